@@ -1,0 +1,87 @@
+"""Forward kinematics of an S-R-S arm, vectorised over leading dimensions of q."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drake_srs.kinematics.arm import JOINT_AXES, SrsArm
+
+
+def as_joint_array(q) -> np.ndarray:
+    """q as a float array (..., 7); raises ValueError on a wrong shape or a non-finite entry."""
+    q = np.asarray(q, dtype=float)
+    if q.ndim == 0 or q.shape[-1] != 7:
+        raise ValueError(f"joint positions must have shape (..., 7), got {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise ValueError("joint positions contain NaN or inf")
+    return q
+
+
+def _axis_rotations(q: np.ndarray) -> np.ndarray:
+    """(..., 7, 3, 3): the rotation of each joint about its own axis (z or y)."""
+    c, s = np.cos(q), np.sin(q)
+    R = np.zeros(q.shape + (3, 3))
+    for k, axis in enumerate(JOINT_AXES):
+        i, j = (0, 1) if axis == "z" else (2, 0)  # the plane the axis rotates
+        other = 3 - i - j
+        R[..., k, i, i] = c[..., k]
+        R[..., k, j, j] = c[..., k]
+        R[..., k, i, j] = -s[..., k]
+        R[..., k, j, i] = s[..., k]
+        R[..., k, other, other] = 1.0
+    return R
+
+
+def link_poses(arm: SrsArm, q) -> np.ndarray:
+    """(..., 9, 4, 4): poses in W of the base, links 1..7 (the link each joint moves) and the
+    flange E."""
+    q = as_joint_array(q)
+    joint = _axis_rotations(q)
+    X = np.zeros(q.shape[:-1] + (9, 4, 4))
+    X[..., :, 3, 3] = 1.0
+    X[..., 0, :3, :3] = np.eye(3)
+    R = np.broadcast_to(np.eye(3), q.shape[:-1] + (3, 3))
+    p = np.zeros(q.shape[:-1] + (3,))
+    p[..., 2] = arm.d_bs
+    for k in range(7):
+        if k == 3:  # E1 sits d_se above the shoulder along the upper arm
+            p = p + arm.d_se * R[..., :, 2]
+        elif k == 5:  # W1 sits d_ew beyond the elbow along the forearm
+            p = p + arm.d_ew * R[..., :, 2]
+        R = R @ joint[..., k, :, :]
+        X[..., k + 1, :3, :3] = R
+        X[..., k + 1, :3, 3] = p
+    X[..., 8, :3, :3] = R
+    X[..., 8, :3, 3] = p + arm.d_wf * R[..., :, 2]
+    return X
+
+
+def forward_kinematics(arm: SrsArm, q) -> np.ndarray:
+    """X_WE (..., 4, 4): the pose of the tool flange in the base frame W."""
+    return link_poses(arm, q)[..., 8, :, :]
+
+
+def shoulder_position(arm: SrsArm) -> np.ndarray:
+    """p_WS (3,): the shoulder centre, fixed on the S1 axis."""
+    return np.array([0.0, 0.0, arm.d_bs])
+
+
+def elbow_position(arm: SrsArm, q) -> np.ndarray:
+    """p_WElbow (..., 3): the elbow centre (the E1 joint origin)."""
+    return link_poses(arm, q)[..., 4, :3, 3]
+
+
+def wrist_position(arm: SrsArm, q) -> np.ndarray:
+    """p_WW (..., 3): the wrist centre (the W1 joint origin)."""
+    return link_poses(arm, q)[..., 6, :3, 3]
+
+
+def capsules_in_world(arm: SrsArm, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The arm's collision capsules at q: segment ends p_a, p_b (..., K, 3) in W and radii (K,)."""
+    X = link_poses(arm, q)
+    link = np.array([c.link for c in arm.capsules], dtype=int)
+    X = X[..., link, :, :]
+    R, p = X[..., :3, :3], X[..., :3, 3]
+    p_a = p + np.einsum("...kij,kj->...ki", R, np.array([c.p_a for c in arm.capsules]))
+    p_b = p + np.einsum("...kij,kj->...ki", R, np.array([c.p_b for c in arm.capsules]))
+    return p_a, p_b, np.array([c.radius for c in arm.capsules])
