@@ -10,9 +10,23 @@ from drake_srs.kinematics.fk import (
     shoulder_position,
     wrist_position,
 )
+from drake_srs.kinematics.ik import (
+    ALL_CONFIGS,
+    Config,
+    PoseCoefficients,
+    arm_angle,
+    config_of,
+    feasible_arm_angles,
+    feasible_arm_angles_batch,
+    in_intervals,
+    pose_coefficients,
+    solve_ik,
+    solve_ik_batch,
+)
 
 __all__ = [
-    "LINK_NAMES", "PA10", "Capsule", "SrsArm",
-    "capsules_in_world", "elbow_position", "forward_kinematics", "link_poses",
-    "shoulder_position", "wrist_position",
+    "ALL_CONFIGS", "LINK_NAMES", "PA10", "Capsule", "Config", "PoseCoefficients", "SrsArm",
+    "arm_angle", "capsules_in_world", "config_of", "elbow_position", "feasible_arm_angles",
+    "feasible_arm_angles_batch", "forward_kinematics", "in_intervals", "link_poses",
+    "pose_coefficients", "shoulder_position", "solve_ik", "solve_ik_batch", "wrist_position",
 ]

@@ -20,7 +20,7 @@
   Collision geometry: one capsule or sphere per link with the link radius; the camera's self
   filter and the clearance monitor use it.
 -->
-<robot name="pa10">
+<robot name="pa10" xmlns:drake="http://drake.mit.edu">
   <material name="pa10_white"><color rgba="0.92 0.92 0.90 1"/></material>
   <material name="pa10_grey"><color rgba="0.35 0.37 0.40 1"/></material>
   <material name="pa10_blue"><color rgba="0.15 0.30 0.60 1"/></material>
@@ -211,4 +211,18 @@
     <joint name="W1"/><actuator name="W1_motor"/></transmission>
   <transmission name="W2_trans"><type>transmission_interface/SimpleTransmission</type>
     <joint name="W2"/><actuator name="W2_motor"/></transmission>
+
+  <!-- The arm's capsules overlap where neighbouring housings meet (S1 and S3 at the shoulder):
+       self-collision is not modelled, only the arm against the world. -->
+  <drake:collision_filter_group name="pa10_links">
+    <drake:member link="base_link"/>
+    <drake:member link="S1_link"/>
+    <drake:member link="S2_link"/>
+    <drake:member link="S3_link"/>
+    <drake:member link="E1_link"/>
+    <drake:member link="E2_link"/>
+    <drake:member link="W1_link"/>
+    <drake:member link="W2_link"/>
+    <drake:ignored_collision_filter_group name="pa10_links"/>
+  </drake:collision_filter_group>
 </robot>

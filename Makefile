@@ -1,0 +1,22 @@
+# Each target sets up .venv itself on a fresh machine (Python 3.10+, packages from PyPI).
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+INSTALLED := $(VENV)/.installed
+
+.PHONY: test demo bench graph clean
+
+$(INSTALLED): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e ".[test]"
+	touch $(INSTALLED)
+
+test: $(INSTALLED)
+	$(PY) -m pytest -q
+
+bench: $(INSTALLED)
+	$(VENV)/bin/drake-srs bench --out bench/results
+
+clean:
+	rm -rf $(VENV) out bench/results .pytest_cache .hypothesis

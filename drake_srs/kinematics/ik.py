@@ -1,0 +1,543 @@
+"""Shimizu's analytic inverse kinematics of an S-R-S arm with joint limits (IEEE T-RO 2008).
+
+For a flange pose X_WE the shoulder and wrist rotations are affine in (sin ψ, cos ψ) of the
+arm angle ψ:  R_03(ψ) = A_s sin ψ + B_s cos ψ + C_s  and  R_47(ψ) = A_w sin ψ + B_w cos ψ + C_w.
+Every joint is then a closed-form function of ψ: θ2, θ6 of cosine type, θ1, θ3, θ5, θ7 of
+tangent type, θ4 fixed by the pose. The feasible arm angles follow in closed form from the ψ
+at which each joint meets a limit (roots of a·sin ψ + b·cos ψ + c = 0) and from the singular
+arm angles (θ2 or θ6 = 0), the circle being cut there and each arc tested once.
+
+Internally the shoulder and wrist rotations are those of the standard DH table (pa10.md):
+R_03 = Rz θ1 Rx(-π/2) Rz θ2 Rx(π/2) Rz θ3 Rx(-π/2), R_34 = Rz θ4 Rx(π/2),
+R_47 = Rz θ5 Rx(-π/2) Rz θ6 Rx(π/2) Rz θ7; frame 7 is the flange frame E.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from itertools import product
+from typing import NamedTuple
+
+import numpy as np
+
+from drake_srs.kinematics.arm import SrsArm
+from drake_srs.kinematics.fk import as_joint_array
+
+TWO_PI = 2.0 * np.pi
+LIMIT_TOLERANCE = 1e-7
+"""rad: a joint this close outside its limit counts as on it (and is clipped onto it). It is
+above the ~1e-8 rad to which joints are defined near full stretch (θ4 → 0)."""
+ORTHONORMAL_TOLERANCE = 1e-6
+SINGULAR_SIN = 1e-7
+"""Within this |sin θ2| (|sin θ6|) of the shoulder (wrist) singularity the two branches of
+θ2 (θ6) meet; near full stretch sin θ2 carries noise of ~1e-8."""
+SINGULAR_TOLERANCE = 1e-12
+"""How close to ±1 the cosine of θ2 or θ6 may come for ψ to count as a singular arm angle."""
+
+
+class Config(NamedTuple):
+    """A global configuration: the signs (+1 or -1) of θ2 (shoulder), θ4 (elbow), θ6 (wrist)."""
+
+    shoulder: int = 1
+    elbow: int = 1
+    wrist: int = 1
+
+
+ALL_CONFIGS = tuple(Config(*signs) for signs in product((1, -1), repeat=3))
+
+
+def config_of(q) -> Config:
+    """The global configuration of joint positions q (7,); a zero angle counts as +1."""
+    q = as_joint_array(q)
+    if q.ndim != 1:
+        raise ValueError(f"config_of takes one configuration (7,), got {q.shape}")
+    return Config(*(1 if q[k] >= 0 else -1 for k in (1, 3, 5)))
+
+
+def _as_config(config) -> Config:
+    config = Config(*config)
+    if any(s not in (1, -1) for s in config):
+        raise ValueError(f"a configuration is three signs, each +1 or -1, got {tuple(config)}")
+    return config
+
+
+def _as_angles(psi) -> np.ndarray:
+    psi = np.asarray(psi, dtype=float)
+    if not np.all(np.isfinite(psi)):
+        raise ValueError("the arm angle contains NaN or inf")
+    return psi
+
+
+def _shoulder_rotation(t1, t2, t3) -> np.ndarray:
+    """R_03 of the DH table for shoulder angles (...)."""
+    c1, s1, c2, s2, c3, s3 = np.cos(t1), np.sin(t1), np.cos(t2), np.sin(t2), np.cos(t3), np.sin(t3)
+    R = np.empty(np.shape(c1 * c2 * c3) + (3, 3))
+    R[..., 0, 0] = c1 * c2 * c3 - s1 * s3
+    R[..., 0, 1] = -s2 * c1
+    R[..., 0, 2] = -s1 * c3 - s3 * c1 * c2
+    R[..., 1, 0] = s1 * c2 * c3 + s3 * c1
+    R[..., 1, 1] = -s1 * s2
+    R[..., 1, 2] = c1 * c3 - s1 * s3 * c2
+    R[..., 2, 0] = -s2 * c3
+    R[..., 2, 1] = -c2
+    R[..., 2, 2] = s2 * s3
+    return R
+
+
+def _elbow_rotation(t4) -> np.ndarray:
+    """R_34 = Rz θ4 Rx(π/2)."""
+    c4, s4 = np.cos(t4), np.sin(t4)
+    R = np.zeros(np.shape(t4) + (3, 3))
+    R[..., 0, 0], R[..., 0, 2] = c4, s4
+    R[..., 1, 0], R[..., 1, 2] = s4, -c4
+    R[..., 2, 1] = 1.0
+    return R
+
+
+class _ScalarMath:
+    """The math the IK needs, on Python floats: one pose and one arm angle, fast in CPython."""
+
+    sqrt, hypot, sin, cos, atan2 = (staticmethod(f) for f in (math.sqrt, math.hypot, math.sin, math.cos, math.atan2))
+    round = staticmethod(round)
+
+    @staticmethod
+    def acos(x):
+        return math.acos(min(1.0, max(-1.0, x)))
+
+    @staticmethod
+    def clip(x, lo, hi):
+        return min(hi, max(lo, x))
+
+    @staticmethod
+    def select(condition, a, b):
+        return a if condition else b
+
+
+class _ArrayMath:
+    """The same math on numpy arrays: many poses or many arm angles at once (ufuncs only, as
+    their wrappers cost more than the arithmetic on the small arrays of one pose)."""
+
+    sqrt, hypot, sin, cos, atan2, round, select = np.sqrt, np.hypot, np.sin, np.cos, np.arctan2, np.rint, np.where
+
+    @staticmethod
+    def clip(x, lo, hi):
+        return np.minimum(np.maximum(x, lo), hi)
+
+    @staticmethod
+    def acos(x):
+        return np.arccos(np.minimum(np.maximum(x, -1.0), 1.0))
+
+
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+class PoseCoefficients(NamedTuple):
+    """The part of the IK that depends on the pose only, shared by every arm angle.
+
+    entries: fourteen (a, b, c), each the entry a·sin ψ + b·cos ψ + c of R_03(ψ) (S) or
+    R_47(ψ) (W), shoulder and wrist side by side (see ENTRIES); a (14, 3, ...) array for many
+    poses. theta4: the elbow angle. reachable: whether the wrist centre can be reached with θ4
+    within its limits.
+    """
+
+    entries: tuple
+    theta4: object
+    reachable: object
+
+
+ENTRIES = (
+    ("-S11", "W12"),  # sin θ1·sin θ2, sin θ5·sin θ6: numerators of tan θ1, tan θ5
+    ("-S01", "W02"),  # cos θ1·sin θ2, cos θ5·sin θ6: their denominators
+    ("-S21", "W22"),  # cos θ2, cos θ6
+    ("S00", "W00"),  # first columns, from which θ3 and θ7 follow given the other two joints
+    ("S10", "W10"),
+    ("S20", "W20"),  # -sin θ2·cos θ3, -sin θ6·cos θ7: minus the denominators of tan θ3, tan θ7
+    ("S22", "W21"),  # sin θ2·sin θ3, sin θ6·sin θ7: numerators of tan θ3, tan θ7
+)
+"""The entries of R_03 and R_47 the joints are read from, in the order of
+PoseCoefficients.entries (row by row: shoulder, then wrist)."""
+
+
+def _reference(arm: SrsArm, x_sw, length, c4, s4, xp):
+    """The unit shoulder-to-wrist vector u and the columns of the reference shoulder rotation
+    R_03^o (θ3 = 0): there the arm plane is vertical, the wrist has azimuth θ1 and inclination
+    β from the S1 axis, and the upper arm is inclined α less: θ2 = β - α. On the S1 axis (the
+    algorithmic singularity) the azimuth is taken as 0."""
+    u = (x_sw[0] / length, x_sw[1] / length, x_sw[2] / length)
+    horizontal = xp.sqrt(x_sw[0] ** 2 + x_sw[1] ** 2)
+    on_axis = horizontal <= 1e-12 * length
+    safe = xp.select(on_axis, 1.0, horizontal)
+    c1, s1 = xp.select(on_axis, 1.0, x_sw[0] / safe), xp.select(on_axis, 0.0, x_sw[1] / safe)
+    cos_b, sin_b = x_sw[2] / length, horizontal / length
+    cos_a, sin_a = (arm.d_se + arm.d_ew * c4) / length, arm.d_ew * s4 / length
+    c2, s2 = cos_b * cos_a + sin_b * sin_a, sin_b * cos_a - cos_b * sin_a
+    ref = ((c1 * c2, s1 * c2, -s2), (-s2 * c1, -s1 * s2, -c2), (-s1, c1, 0.0 * c1))  # columns
+    return u, ref
+
+
+def _pose_coefficients(arm: SrsArm, r0, r1, r2, p, elbow_sign, xp) -> PoseCoefficients:
+    """Shimizu's A, B, C for one pose (or many): R_03(ψ) = A_s sin ψ + B_s cos ψ + C_s with
+    A_s = [u×] R_03^o, B_s = -[u×]² R_03^o, C_s = u uᵀ R_03^o, and R_47 = R_34ᵀ R_03ᵀ R_07,
+    reduced to the entries the joint angles are read from (ENTRIES).
+
+    A pose is unreachable when the wrist centre is farther than d_se + d_ew or nearer than
+    |d_se - d_ew| from the shoulder, or when the elbow angle it needs is outside E1's limits.
+    """
+    x_sw = (p[0] - arm.d_wf * r2[0], p[1] - arm.d_wf * r2[1], p[2] - arm.d_wf * r2[2] - arm.d_bs)
+    length_sq = _dot(x_sw, x_sw)
+    length = xp.sqrt(length_sq) + 1e-300
+    cos4 = (length_sq - arm.d_se**2 - arm.d_ew**2) / (2.0 * arm.d_se * arm.d_ew)
+    reachable = abs(cos4) <= 1.0 + 1e-12
+    c4 = xp.clip(cos4, -1.0, 1.0)
+    theta4 = elbow_sign * xp.acos(c4)
+    s4 = elbow_sign * xp.sqrt(1.0 - c4 * c4)
+    reachable = reachable & (theta4 >= arm.lower[3] - LIMIT_TOLERANCE) & (theta4 <= arm.upper[3] + LIMIT_TOLERANCE)
+    u, ref = _reference(arm, x_sw, length, c4, s4, xp)
+
+    w = [_cross(u, q) for q in ref]  # columns of A_s = [u×] R_03^o
+    m = [_dot(u, q) for q in ref]  # C_s = u mᵀ, B_s = R_03^o - C_s
+
+    def shoulder(i, j):
+        return w[j][i], ref[j][i] - u[i] * m[j], u[i] * m[j]
+
+    # Wrist: G_X = X_sᵀ R_07 for X = A, B, C; then R_47 = R_34ᵀ G with
+    # R_34ᵀ = [[c4, s4, 0], [0, 0, 1], [s4, -c4, 0]].
+    r = (r0, r1, r2)
+    tau = [_dot(u, rj) for rj in r]
+
+    def gram(k, j):
+        g_c = m[k] * tau[j]
+        return _dot(w[k], r[j]), _dot(ref[k], r[j]) - g_c, g_c
+
+    def wrist(i, j):
+        if i == 1:
+            return gram(2, j)
+        g0, g1 = gram(0, j), gram(1, j)
+        if i == 0:
+            return tuple(c4 * a + s4 * b for a, b in zip(g0, g1))
+        return tuple(s4 * a - c4 * b for a, b in zip(g0, g1))
+
+    entries = []
+    for pair in ENTRIES:
+        for name in pair:
+            sign, side, i, j = (-1.0, *name[1:]) if name[0] == "-" else (1.0, *name)
+            abc = (shoulder if side == "S" else wrist)(int(i), int(j))
+            entries.append(tuple(sign * v for v in abc))
+    if xp is _ArrayMath:
+        entries = np.asarray(np.broadcast_arrays(*(v for abc in entries for v in abc)))
+        entries = entries.reshape((len(entries) // 3, 3) + np.shape(theta4))
+    return PoseCoefficients(entries, theta4, reachable)
+
+
+def _spherical(n, d, cos_b, x0, x1, x2, sign, xp):
+    """The angles (a, b, c) of a spherical joint R = Rz(a) Ry(b) Rz(c) Rx(·) on the branch
+    sign(b) = sign: a = atan2(n, d) and b = sign·atan2(|sin b|, cos b), with (n, d) =
+    sin b·(sin a, cos a); then c from R's first column (x0, x1, x2) given a and b, so that R
+    comes back exactly even at the singularity b = 0, where only a + c is defined: within
+    SINGULAR_SIN of it a is set by noise, so there a = c = (a + c)/2, which keeps both inside
+    any limits that span ±π/2 and meets R to within π·SINGULAR_SIN."""
+    sin_b = xp.hypot(n, d)
+    a = xp.select(sin_b < SINGULAR_SIN, 0.5 * xp.atan2(x1, x0), xp.atan2(sign * n, sign * d))
+    b = sign * xp.atan2(sin_b, cos_b)
+    ca, sa, cb, sb = xp.cos(a), xp.sin(a), xp.cos(b), xp.sin(b)
+    c = xp.atan2(ca * x1 - sa * x0, cb * (ca * x0 + sa * x1) - sb * x2)
+    return a, b, c
+
+
+def _joint_values(arm: SrsArm, coeffs: PoseCoefficients, psi, config: Config, xp):
+    """The seven joint angles at arm angle psi, each in (-π, π], on this configuration: a list
+    of floats for one pose and one angle, else an array (..., 7) computed all at once."""
+    s, c = xp.sin(psi), xp.cos(psi)
+    entries = coeffs.entries
+    if not isinstance(entries, np.ndarray):
+        v = [a * s + b * c + k for a, b, k in entries]
+        shoulder = _spherical(*v[0:12:2], config.shoulder, xp)
+        wrist = _spherical(*v[1:12:2], config.wrist, xp)
+        return [*shoulder, coeffs.theta4, *wrist]
+    extra = np.ndim(psi) - (entries.ndim - 2)  # the arm angles' own leading dimensions
+    if extra > 0:
+        entries = entries.reshape(entries.shape[:2] + (1,) * extra + entries.shape[2:])
+    v = entries[:, 0] * s + entries[:, 1] * c + entries[:, 2]  # (14, ...)
+    v = v.reshape((7, 2) + v.shape[1:])  # shoulder and wrist side by side: both at once
+    signs = np.array([config.shoulder, config.wrist]).reshape((2,) + (1,) * (v.ndim - 2))
+    a, b, c = _spherical(*v[:6], signs, xp)
+    theta4 = np.broadcast_to(coeffs.theta4, a.shape[1:])
+    return np.stack([a[0], b[0], c[0], theta4, a[1], b[1], c[1]], axis=-1)
+
+
+def _into_limits(theta, lo, hi, near, xp):
+    """Elementwise: the value θ + 2πk inside [lo, hi] (the turn nearest `near` if given, else θ
+    itself where it is inside, else one turn inward), clipped onto the limits within
+    LIMIT_TOLERANCE, and whether it is within them."""
+    if near is not None:
+        theta = theta + TWO_PI * xp.round((near - theta) / TWO_PI)
+    theta = theta + TWO_PI * (theta < lo - LIMIT_TOLERANCE) - TWO_PI * (theta > hi + LIMIT_TOLERANCE)
+    ok = (theta >= lo - LIMIT_TOLERANCE) & (theta <= hi + LIMIT_TOLERANCE)
+    return xp.clip(theta, lo, hi), ok
+
+
+def _check_rotation(r0, r1, r2, xp) -> None:
+    residuals = (_dot(r0, r0) - 1.0, _dot(r1, r1) - 1.0, _dot(r2, r2) - 1.0, _dot(r0, r1), _dot(r0, r2), _dot(r1, r2))
+    det = _dot(_cross(r0, r1), r2)
+    if xp is _ScalarMath:
+        worst, reflection = max(abs(v) for v in residuals), det < 0
+    else:
+        worst, reflection = np.max(np.abs(residuals)), np.any(det < 0)
+    if worst > ORTHONORMAL_TOLERANCE:
+        raise ValueError(f"the pose's rotation is not orthonormal (RᵀR - I off by {worst:.3g})")
+    if reflection:
+        raise ValueError("the pose's rotation is a reflection (determinant -1)")
+
+
+def _pose(X_WE, xp):
+    """Checks poses X_WE (..., 4, 4) and returns their rotation columns r0, r1, r2 and position
+    p as 3-tuples: of floats (_ScalarMath), or of arrays over the leading dimensions."""
+    X = np.asarray(X_WE, dtype=float)
+    if X.ndim < 2 or X.shape[-2:] != (4, 4):
+        raise ValueError(f"a pose must have shape (..., 4, 4), got {X.shape}")
+    if xp is _ScalarMath:
+        f = X.ravel().tolist()
+        finite = all(map(math.isfinite, f))
+        bottom = max(abs(f[12]), abs(f[13]), abs(f[14]), abs(f[15] - 1.0)) if finite else 0.0
+        columns = tuple((f[j], f[4 + j], f[8 + j]) for j in range(4))
+    else:
+        finite = np.isfinite(X).all()
+        bottom = np.abs(X[..., 3, :] - (0.0, 0.0, 0.0, 1.0)).max() if finite else 0.0
+        M = np.moveaxis(X, (-2, -1), (0, 1))
+        columns = tuple((M[0, j], M[1, j], M[2, j]) for j in range(4))
+    if not finite:
+        raise ValueError("the pose contains NaN or inf")
+    if bottom > ORTHONORMAL_TOLERANCE:
+        raise ValueError("the pose's last row must be [0, 0, 0, 1]")
+    _check_rotation(*columns[:3], xp)
+    return columns
+
+
+def pose_coefficients(arm: SrsArm, X_WE, elbow_sign=1) -> PoseCoefficients:
+    """The pose-only part of the IK for poses X_WE (..., 4, 4) (arrays over the leading
+    dimensions), to evaluate at many arm angles with joint_values."""
+    return _pose_coefficients(arm, *_pose(X_WE, _ArrayMath), elbow_sign, _ArrayMath)
+
+
+def solve_ik_batch(arm: SrsArm, X_WE, psi, config=Config(), q_near=None) -> tuple[np.ndarray, np.ndarray]:
+    """Joint positions for flange poses X_WE (..., 4, 4) at arm angles psi (broadcast against
+    the poses' leading dimensions), on the global configuration `config`.
+
+    Returns q (..., 7) and ok (...): ok is False (and q NaN) where the pose is unreachable or a
+    joint would leave its limits. Joints whose range reaches past ±π take the turn nearest
+    q_near (..., 7) when it is given, else the value in (-π, π] where that is within limits.
+    """
+    config = _as_config(config)
+    coeffs = pose_coefficients(arm, X_WE, config.elbow)
+    return _solve_batch(arm, coeffs, _as_angles(psi), config, q_near)
+
+
+def _solve_batch(arm, coeffs, psi, config, q_near=None):
+    theta = _joint_values(arm, coeffs, psi, config, _ArrayMath)
+    near = None if q_near is None else np.asarray(q_near, dtype=float)
+    q, ok = _into_limits(theta, arm.lower, arm.upper, near, _ArrayMath)
+    ok = ok.all(axis=-1) & coeffs.reachable
+    return np.where(ok[..., None], q, np.nan), ok
+
+
+def solve_ik(arm: SrsArm, X_WE, psi: float, config=Config(), q_near=None):
+    """q (7,) reaching the flange pose X_WE (4, 4) at arm angle psi within the joint limits, or
+    None where that pose, arm angle and configuration have no solution within the limits
+    (an unreachable pose included). q_near picks the turn of joints whose range exceeds ±π."""
+    if np.shape(X_WE) != (4, 4) or np.ndim(psi) != 0:
+        raise ValueError("solve_ik takes one pose (4, 4) and one arm angle; use solve_ik_batch")
+    psi = float(psi)
+    if not math.isfinite(psi):
+        raise ValueError("the arm angle is NaN or inf")
+    config = _as_config(config)
+    coeffs = _pose_coefficients(arm, *_pose(X_WE, _ScalarMath), config.elbow, _ScalarMath)
+    if not coeffs.reachable:
+        return None
+    near = (None,) * 7 if q_near is None else as_joint_array(q_near).tolist()
+    theta = _joint_values(arm, coeffs, psi, config, _ScalarMath)
+    q, ok = zip(*map(_into_limits, theta, arm.q_lower, arm.q_upper, near, (_ScalarMath,) * 7))
+    return np.array(q) if all(ok) else None
+
+
+def arm_angle(arm: SrsArm, q):
+    """ψ (...) of joint positions q (..., 7): the rotation about the shoulder→wrist axis that
+    carries the reference shoulder rotation R_03^o (θ3 = 0) onto the actual one."""
+    q = as_joint_array(q)
+    R03 = _shoulder_rotation(q[..., 0], q[..., 1], q[..., 2])
+    c4, s4 = np.cos(q[..., 3]), np.sin(q[..., 3])
+    upper_arm = -R03[..., :, 1]  # R_03 (0, -1, 0)
+    forearm = s4[..., None] * R03[..., :, 0] - c4[..., None] * R03[..., :, 1]  # R_03 R_34 z
+    x_sw = arm.d_se * upper_arm + arm.d_ew * forearm
+    length = np.linalg.norm(x_sw, axis=-1)
+    u, ref = _reference(arm, np.moveaxis(x_sw, -1, 0), length, c4, s4, _ArrayMath)
+    u = np.stack(u, axis=-1)
+    R_ref = np.stack([np.stack(np.broadcast_arrays(*column), axis=-1) for column in ref], axis=-1)
+    M = R03 @ np.swapaxes(R_ref, -1, -2)  # Rot(u, ψ)
+    sin_psi = 0.5 * (
+        u[..., 0] * (M[..., 2, 1] - M[..., 1, 2])
+        + u[..., 1] * (M[..., 0, 2] - M[..., 2, 0])
+        + u[..., 2] * (M[..., 1, 0] - M[..., 0, 1])
+    )
+    cos_psi = 0.5 * (np.trace(M, axis1=-2, axis2=-1) - 1.0)
+    psi = np.arctan2(sin_psi, cos_psi)
+    return float(psi) if psi.ndim == 0 else psi
+
+
+def _cosine_bounds(lower: float, upper: float, sign: int) -> tuple[float, float]:
+    """The range of cos θ for θ = sign·acos(f) within [lower, upper]."""
+    lo, hi = (lower, upper) if sign > 0 else (-upper, -lower)
+    return np.cos(min(hi, np.pi)), np.cos(max(lo, 0.0))
+
+
+TANGENT_JOINTS = ((0, 0, 2, 1.0), (2, 12, 10, -1.0), (4, 1, 3, 1.0), (6, 13, 11, -1.0))
+"""(joint, numerator entry, denominator entry, its sign) of the tangent-type joints."""
+COSINE_JOINTS = ((1, 4), (5, 5))
+"""(joint, entry of its cosine) of the cosine-type joints θ2 and θ6."""
+
+
+@functools.lru_cache(maxsize=64)
+def _limit_equations(arm: SrsArm, config: Config):
+    """What the limits of `arm` on `config` ask of the entries, as index arrays and constants:
+    a tangent-type joint meets a limit L (or L ± π) where n·cos L - d·sin L = 0 (joints whose
+    range is a full turn never leave it); a cosine-type joint meets one where its cosine
+    equals a bound of the range the limits allow on this configuration."""
+    rows = [(num, den, sign, limit) for joint, num, den, sign in TANGENT_JOINTS
+            if arm.upper[joint] - arm.lower[joint] < TWO_PI
+            for limit in (arm.q_lower[joint], arm.q_upper[joint])]
+    num, den, sign, limit = (np.array(v) for v in zip(*rows)) if rows else (np.zeros(0, int),) * 2 + (np.zeros(0),) * 2
+    signs = {1: config.shoulder, 5: config.wrist}
+    cosines = [(entry, bound) for joint, entry in COSINE_JOINTS
+               for bound in _cosine_bounds(arm.q_lower[joint], arm.q_upper[joint], signs[joint]) if abs(bound) < 1.0]
+    cosine_entries, bounds = (np.array(v) for v in zip(*cosines)) if cosines else (np.zeros(0, int), np.zeros(0))
+    return num, den, np.cos(limit), sign * np.sin(limit), cosine_entries, bounds
+
+
+def _critical_angles(arm: SrsArm, entries: np.ndarray, config: Config):
+    """Where the feasibility of a joint can change: the arm angles at which a joint meets a
+    limit, and the singular arm angles (θ2 or θ6 = 0 or ±π, where θ1, θ3 or θ5, θ7 jump).
+
+    entries: PoseCoefficients.entries of one pose or N poses, an array (14, 3, ...). Returns
+    angles (..., M) in [-π, π), NaN where an equation has no root, and singular (..., M)."""
+    numerators, denominators, cos_limit, sin_limit, cosine_entries, bounds = _limit_equations(arm, config)
+    shape = (-1,) + (1,) * (entries.ndim - 1)
+    tangent_rows = entries[numerators] * cos_limit.reshape(shape) - entries[denominators] * sin_limit.reshape(shape)
+    cosine_rows = entries[cosine_entries]
+    cosine_rows[:, 2] -= bounds.reshape(shape[:1] + shape[2:])
+    # The last two rows are cos θ2 and cos θ6 themselves, = r·cos(ψ - φ) + c: they reach ±1
+    # (a singular arm angle) only at their extremes ψ = φ and φ + π.
+    rows = np.concatenate([tangent_rows, cosine_rows, entries[4:6]])  # (K + 2, 3, ...)
+    a, b, c = rows[:, 0], rows[:, 1], rows[:, 2]
+    r, phi = np.hypot(a, b), np.arctan2(a, b)  # a·sin ψ + b·cos ψ = r·cos(ψ - φ)
+    m = -c[:-2] / np.maximum(r[:-2], 1e-300)
+    half = np.arccos(np.minimum(np.maximum(m, -1.0), 1.0))
+    angles = np.concatenate([phi[:-2] - half, phi[:-2] + half, phi[-2:], phi[-2:] + np.pi])
+    singular = np.zeros(angles.shape, dtype=bool)
+    singular[-4:-2] = c[-2:] + r[-2:] >= 1.0 - SINGULAR_TOLERANCE
+    singular[-2:] = c[-2:] - r[-2:] <= -1.0 + SINGULAR_TOLERANCE
+    no_root = np.abs(m) > 1.0 + 1e-12  # a limit just touched is a (double) root; r = 0 has none
+    present = np.concatenate([~no_root, ~no_root, singular[-4:]])
+    angles = np.where(present, (angles + np.pi) % TWO_PI - np.pi, np.nan)
+    axes = tuple(range(1, angles.ndim)) + (0,)
+    return angles.transpose(axes), singular.transpose(axes)
+
+
+def _intervals_on_circle(cuts: np.ndarray, singular: np.ndarray, feasible: np.ndarray) -> list[tuple[float, float]]:
+    """Joins the arcs between sorted cut angles into maximal feasible intervals.
+
+    Arc j runs from cuts[j] to the next cut (the last one wraps round to cuts[0] + 2π);
+    feasible[j] says whether it is feasible. Neighbouring feasible arcs merge unless the cut
+    between them is a singular arm angle. Intervals come out as (lo, hi) with lo in [-π, π)
+    and lo < hi <= lo + 2π; the whole circle is (-π, π).
+    """
+    n = len(cuts)
+    if n == 0:
+        return [(-np.pi, np.pi)] if feasible[0] else []
+    ends = np.append(cuts[1:], cuts[0] + TWO_PI)
+    boundaries = [j for j in range(n) if singular[j] or feasible[j] != feasible[j - 1]]
+    if not boundaries:
+        return [(-np.pi, np.pi)] if feasible[0] else []
+    intervals = []
+    first = boundaries[0]
+    start = None
+    for step in range(n):
+        j = (first + step) % n
+        lo = cuts[j] + (TWO_PI if j < first else 0.0)
+        if start is not None and (j in boundaries):
+            intervals.append((start, lo))
+            start = None
+        if feasible[j] and start is None:
+            start = lo
+    if start is not None:
+        intervals.append((start, cuts[first] + TWO_PI))
+    return [(float((lo + np.pi) % TWO_PI - np.pi), float((lo + np.pi) % TWO_PI - np.pi + hi - lo))
+            for lo, hi in intervals]
+
+
+def _feasible_arcs(arm: SrsArm, coeffs: PoseCoefficients, config: Config):
+    """The critical angles of one pose (or N), sorted, and whether the arc from each to the next
+    is feasible: each arc is tested once, at its midpoint, since feasibility changes only at the
+    critical angles. Returns angles, singular, feasible (..., M) and count (...) of angles."""
+    entries = np.asarray(coeffs.entries)
+    angles, singular = _critical_angles(arm, entries, config)
+    order = np.argsort(angles, axis=-1)  # NaN sorts last
+    angles = np.take_along_axis(angles, order, axis=-1)
+    singular = np.take_along_axis(singular, order, axis=-1)
+    count = (~np.isnan(angles)).sum(axis=-1)
+    wrapped = np.concatenate([angles[..., 1:], angles[..., :1]], axis=-1)
+    following = np.where(np.arange(1, angles.shape[-1] + 1) < count[..., None], wrapped, angles[..., :1] + TWO_PI)
+    middle = 0.5 * (angles + following)
+    middle[np.isnan(middle)] = 0.0  # a pose with no critical angle: test the circle at 0
+    theta4, reachable = coeffs.theta4, coeffs.reachable
+    if np.ndim(theta4) > 0:  # N poses: one row of midpoints per pose
+        entries, theta4, reachable = entries[..., None], theta4[:, None], reachable[:, None]
+    theta = _joint_values(arm, PoseCoefficients(entries, theta4, reachable), middle, config, _ArrayMath)
+    _, within = _into_limits(theta, arm.lower, arm.upper, None, _ArrayMath)
+    return angles, singular, within.all(axis=-1) & reachable, count
+
+
+def feasible_arm_angles_batch(arm: SrsArm, X_WE, config=Config()) -> list:
+    """feasible_arm_angles for poses X_WE (N, 4, 4): a list of N interval lists."""
+    config = _as_config(config)
+    if np.ndim(X_WE) != 3:
+        raise ValueError(f"feasible_arm_angles_batch takes poses (N, 4, 4), got {np.shape(X_WE)}")
+    coeffs = pose_coefficients(arm, X_WE, config.elbow)
+    angles, singular, feasible, count = _feasible_arcs(arm, coeffs, config)
+    return [
+        _intervals_on_circle(angles[i, :n], singular[i, :n], feasible[i, : max(n, 1)]) if coeffs.reachable[i] else []
+        for i, n in enumerate(count.tolist())
+    ]
+
+
+def feasible_arm_angles(arm: SrsArm, X_WE, config=Config()) -> list[tuple[float, float]]:
+    """The arm angles at which the flange pose X_WE (4, 4) has a solution on `config` with every
+    joint within its limits, as closed intervals (lo, hi) in radians, computed in closed form.
+
+    lo lies in [-π, π) and lo < hi <= lo + 2π: an interval through ±π comes out once, with
+    hi > π; the whole circle is (-π, π). Intervals are cut at singular arm angles, where θ1
+    and θ3 (or θ5 and θ7) jump by π: the arm cannot move continuously through them. An
+    unreachable pose gives [].
+    """
+    if np.shape(X_WE) != (4, 4):
+        raise ValueError("feasible_arm_angles takes one pose (4, 4); use feasible_arm_angles_batch")
+    config = _as_config(config)
+    coeffs = _pose_coefficients(arm, *_pose(X_WE, _ScalarMath), config.elbow, _ScalarMath)
+    if not coeffs.reachable:
+        return []
+    angles, singular, feasible, count = _feasible_arcs(arm, coeffs, config)
+    n = int(count)
+    return _intervals_on_circle(angles[:n], singular[:n], feasible[: max(n, 1)])
+
+
+def in_intervals(intervals, psi: float, tolerance: float = 0.0) -> bool:
+    """Whether arm angle psi lies in one of the intervals (as returned by feasible_arm_angles)."""
+    for lo, hi in intervals:
+        offset = (psi - lo) % TWO_PI
+        if offset <= hi - lo + tolerance or offset >= TWO_PI - tolerance:
+            return True
+    return False

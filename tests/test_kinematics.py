@@ -1,0 +1,381 @@
+"""The numpy kinematics alone: FK, arm angle, Shimizu IK and its feasible arm angles."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from drake_srs.kinematics import (
+    ALL_CONFIGS,
+    PA10,
+    Config,
+    SrsArm,
+    arm_angle,
+    config_of,
+    elbow_position,
+    feasible_arm_angles,
+    feasible_arm_angles_batch,
+    forward_kinematics,
+    in_intervals,
+    shoulder_position,
+    solve_ik,
+    solve_ik_batch,
+    wrist_position,
+)
+from drake_srs.kinematics.ik import SINGULAR_SIN
+
+GRID = np.linspace(-np.pi, np.pi, 3600, endpoint=False)
+STEP = GRID[1] - GRID[0]
+
+
+def joint_positions(margin_from_singular=0.0):
+    """q within the PA-10's limits; θ2, θ4, θ6 at least `margin_from_singular` from zero."""
+
+    def joint(k):
+        lo, hi = PA10.q_lower[k], PA10.q_upper[k]
+        values = st.floats(lo, hi, allow_nan=False)
+        if k in (1, 3, 5) and margin_from_singular > 0:
+            values = values.filter(lambda v: abs(v) >= margin_from_singular)
+        return values
+
+    return st.tuples(*(joint(k) for k in range(7))).map(np.array)
+
+
+def wrapped(angle):
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
+def assert_same_pose(X, Y, tol=1e-9):
+    np.testing.assert_allclose(X[:3, 3], Y[:3, 3], atol=tol, rtol=0)
+    assert rotation_angle(X[:3, :3].T @ Y[:3, :3]) <= tol
+
+
+def rotation_angle(R):
+    """The angle of rotation R, accurate near zero (acos of the trace is not)."""
+    skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return math.atan2(np.linalg.norm(skew) / 2, (np.trace(R) - 1) / 2)
+
+
+def random_q(rng, n=None):
+    return rng.uniform(PA10.lower, PA10.upper, None if n is None else (n, 7))
+
+
+# --- forward kinematics -------------------------------------------------------------------
+
+
+def test_zero_pose_points_straight_up():
+    q = np.zeros(7)
+    X = forward_kinematics(PA10, q)
+    np.testing.assert_allclose(X[:3, :3], np.eye(3))
+    np.testing.assert_allclose(X[:3, 3], [0, 0, 0.317 + 0.450 + 0.480 + 0.070])
+    np.testing.assert_allclose(elbow_position(PA10, q), [0, 0, 0.317 + 0.450])
+    np.testing.assert_allclose(wrist_position(PA10, q), [0, 0, 0.317 + 0.450 + 0.480])
+
+
+def test_fk_matches_the_dh_table():
+    """The product-of-rotations FK equals the standard DH chain of pa10.md."""
+    alpha = [-np.pi / 2, np.pi / 2, -np.pi / 2, np.pi / 2, -np.pi / 2, np.pi / 2, 0]
+    d = [PA10.d_bs, 0, PA10.d_se, 0, PA10.d_ew, 0, PA10.d_wf]
+    rng = np.random.default_rng(0)
+    for q in random_q(rng, 50):
+        T = np.eye(4)
+        for theta, a, di in zip(q, alpha, d):
+            ct, st_, ca, sa = np.cos(theta), np.sin(theta), np.cos(a), np.sin(a)
+            T = T @ np.array([[ct, -st_ * ca, st_ * sa, 0], [st_, ct * ca, -ct * sa, 0], [0, sa, ca, di], [0, 0, 0, 1]])
+        np.testing.assert_allclose(forward_kinematics(PA10, q), T, atol=1e-12)
+
+
+def test_fk_is_batched():
+    q = random_q(np.random.default_rng(1), 12).reshape(3, 4, 7)
+    X = forward_kinematics(PA10, q)
+    assert X.shape == (3, 4, 4, 4)
+    np.testing.assert_allclose(X[2, 1], forward_kinematics(PA10, q[2, 1]))
+
+
+# --- round trip ---------------------------------------------------------------------------
+
+
+@settings(max_examples=300, deadline=None)
+@given(joint_positions(margin_from_singular=0.05))
+def test_round_trip_returns_q(q):
+    X = forward_kinematics(PA10, q)
+    psi, config = arm_angle(PA10, q), config_of(q)
+    near = solve_ik(PA10, X, psi, config, q_near=q)
+    assert near is not None
+    np.testing.assert_allclose(near, q, atol=1e-8, rtol=0)
+    # Without q_near, joints whose range exceeds ±π may come back a turn away.
+    plain = solve_ik(PA10, X, psi, config)
+    np.testing.assert_allclose(wrapped(plain - q), 0, atol=1e-8)
+    assert_same_pose(forward_kinematics(PA10, plain), X)
+
+
+def near_singular(q, distance=1e-6):
+    return min(abs(math.sin(q[1])), abs(q[3]), abs(math.sin(q[5]))) < distance
+
+
+@settings(max_examples=300, deadline=None)
+@given(joint_positions())
+def test_every_solution_reaches_the_pose_within_limits(q):
+    """Even at and near the singular configurations (θ2, θ4 or θ6 near 0). Within SINGULAR_SIN
+    of the shoulder or wrist singularity the pair (θ1, θ3) or (θ5, θ7) is split evenly, which
+    meets the pose to π·SINGULAR_SIN; elsewhere to 1e-9."""
+    X = forward_kinematics(PA10, q)
+    result = solve_ik(PA10, X, arm_angle(PA10, q), config_of(q))
+    assert result is not None
+    assert np.all(result >= PA10.lower) and np.all(result <= PA10.upper)
+    assert_same_pose(forward_kinematics(PA10, result), X, tol=np.pi * SINGULAR_SIN if near_singular(q) else 1e-9)
+
+
+def test_home_pose_straight_up():
+    """q = 0 is singular three times over: stretched, wrist on the S1 axis, θ2 = θ6 = 0."""
+    X = forward_kinematics(PA10, np.zeros(7))
+    assert arm_angle(PA10, np.zeros(7)) == 0.0
+    np.testing.assert_allclose(solve_ik(PA10, X, 0.0), np.zeros(7), atol=1e-7)
+    intervals = feasible_arm_angles(PA10, X)
+    assert in_intervals(intervals, 0.0)
+
+
+def test_batched_round_trip():
+    rng = np.random.default_rng(2)
+    q = random_q(rng, 2000)
+    q[:, [1, 3, 5]] = np.abs(q[:, [1, 3, 5]]) + 0.05  # one configuration for the whole batch
+    q = np.clip(q, PA10.lower, PA10.upper)
+    X = forward_kinematics(PA10, q)
+    result, ok = solve_ik_batch(PA10, X, arm_angle(PA10, q), Config(1, 1, 1), q_near=q)
+    assert ok.all()
+    np.testing.assert_allclose(result, q, atol=1e-8, rtol=0)
+
+
+def test_batch_broadcasts_one_pose_over_many_angles():
+    X = forward_kinematics(PA10, np.array([0.3, 0.7, -0.4, 1.2, 0.5, -0.8, 0.2]))
+    q, ok = solve_ik_batch(PA10, X, GRID[::100])
+    assert q.shape == (36, 7) and ok.shape == (36,)
+    for psi, qi, oki in zip(GRID[::100], q, ok):
+        single = solve_ik(PA10, X, psi)
+        assert (single is not None) == oki
+        if oki:
+            np.testing.assert_allclose(qi, single, atol=1e-12)
+        else:
+            assert np.isnan(qi).all()
+
+
+@pytest.mark.parametrize("config", ALL_CONFIGS)
+def test_each_global_configuration(config):
+    """A pose inside the workspace has solutions on all 8 branches, each on its own branch."""
+    X = forward_kinematics(PA10, np.array([0.2, 0.6, 0.3, 1.3, 0.4, 0.9, -0.5]))
+    intervals = feasible_arm_angles(PA10, X, config)
+    assert intervals, f"no feasible arm angle on {config}"
+    lo, hi = intervals[0]
+    q = solve_ik(PA10, X, 0.5 * (lo + hi), config)
+    assert config_of(q) == config
+    assert_same_pose(forward_kinematics(PA10, q), X)
+
+
+# --- feasible arm angles ------------------------------------------------------------------
+
+
+def near_an_end(psi, intervals):
+    return any(min(abs(wrapped(psi - lo)), abs(wrapped(psi - hi))) < STEP for lo, hi in intervals)
+
+
+@settings(max_examples=120, deadline=None)
+@given(joint_positions(), st.sampled_from(ALL_CONFIGS))
+def test_intervals_agree_with_a_dense_grid(q, config):
+    """Every ψ of a 3600-point grid inside an interval solves within limits; every ψ outside
+    does not (up to one grid step at the ends)."""
+    X = forward_kinematics(PA10, q)
+    intervals = feasible_arm_angles(PA10, X, config)
+    _, ok = solve_ik_batch(PA10, X, GRID, config)
+    inside = np.array([in_intervals(intervals, psi) for psi in GRID])
+    disagree = [psi for psi, a, b in zip(GRID, inside, ok) if a != b and not near_an_end(psi, intervals)]
+    assert not disagree, f"{intervals}: grid disagrees at {disagree[:5]}"
+    if config == config_of(q):
+        assert in_intervals(intervals, arm_angle(PA10, q), tolerance=1e-9)
+
+
+def test_intervals_are_well_formed_and_batched():
+    rng = np.random.default_rng(3)
+    X = forward_kinematics(PA10, random_q(rng, 200))
+    batch = feasible_arm_angles_batch(PA10, X)
+    for Xi, intervals in zip(X, batch):
+        assert intervals == feasible_arm_angles(PA10, Xi)
+        for lo, hi in intervals:
+            assert -np.pi <= lo < np.pi and lo < hi <= lo + 2 * np.pi
+
+
+@settings(max_examples=60, deadline=None)
+@given(joint_positions(margin_from_singular=0.05))
+def test_interval_ends_solve_and_just_outside_does_not(q):
+    X = forward_kinematics(PA10, q)
+    config = config_of(q)
+    for lo, hi in feasible_arm_angles(PA10, X, config):
+        assert solve_ik(PA10, X, lo, config) is not None
+        assert solve_ik(PA10, X, hi, config) is not None
+        full_circle = hi - lo >= 2 * np.pi - 1e-12
+        for outside in (lo - 1e-3, hi + 1e-3):
+            if not full_circle and not in_intervals(feasible_arm_angles(PA10, X, config), outside):
+                assert solve_ik(PA10, X, outside, config) is None
+
+
+# --- self-motion --------------------------------------------------------------------------
+
+
+@settings(max_examples=60, deadline=None)
+@given(joint_positions(margin_from_singular=0.05))
+def test_self_motion_keeps_the_flange_and_turns_the_elbow_on_its_circle(q):
+    X = forward_kinematics(PA10, q)
+    config = config_of(q)
+    psi0 = arm_angle(PA10, q)
+    lo, hi = next((lo, hi) for lo, hi in feasible_arm_angles(PA10, X, config) if in_intervals([(lo, hi)], psi0, 1e-9))
+    p_S, p_W = shoulder_position(PA10), wrist_position(PA10, q)
+    u = (p_W - p_S) / np.linalg.norm(p_W - p_S)
+    e0 = elbow_position(PA10, q) - p_S
+    for psi in np.linspace(lo, hi, 9):
+        qi = solve_ik(PA10, X, psi, config, q_near=q)
+        assert_same_pose(forward_kinematics(PA10, qi), X)
+        assert abs(wrapped(arm_angle(PA10, qi) - psi)) < 1e-8
+        # The elbow is e0 turned by ψ - ψ0 about the shoulder-wrist axis (Rodrigues).
+        t = psi - psi0
+        expected = e0 * np.cos(t) + np.cross(u, e0) * np.sin(t) + u * (u @ e0) * (1 - np.cos(t))
+        np.testing.assert_allclose(elbow_position(PA10, qi) - p_S, expected, atol=1e-9)
+
+
+# --- edge cases ---------------------------------------------------------------------------
+
+
+def pose_with_wrist_at(p_W, R=np.eye(3)):
+    X = np.eye(4)
+    X[:3, :3] = R
+    X[:3, 3] = np.asarray(p_W) + PA10.d_wf * R[:, 2]
+    return X
+
+
+def test_fully_stretched_arm():
+    q = np.array([0.4, 0.8, -0.3, 0.0, 0.6, -0.7, 0.1])
+    X = forward_kinematics(PA10, q)
+    psi = arm_angle(PA10, q)
+    assert math.isfinite(psi)
+    for config in ALL_CONFIGS:
+        intervals = feasible_arm_angles(PA10, X, config)
+        for lo, hi in intervals:
+            result = solve_ik(PA10, X, 0.5 * (lo + hi), config)
+            assert result is not None and abs(result[3]) < 1e-6
+            assert_same_pose(forward_kinematics(PA10, result), X)
+    assert in_intervals(feasible_arm_angles(PA10, X, config_of(q)), psi, 1e-9)
+
+
+def test_wrist_on_the_s1_axis_is_defined():
+    """The algorithmic singularity: the reference plane takes azimuth 0 there. With the flange
+    upright, θ3 = 0 on the branches where θ2 and θ4 have opposite signs and θ3 = ±π (beyond
+    S3's limits) on the others, so only half the branches are feasible."""
+    X = pose_with_wrist_at([0, 0, PA10.d_bs + 0.7])
+    feasible = {config: feasible_arm_angles(PA10, X, config) for config in ALL_CONFIGS}
+    assert {config for config, intervals in feasible.items() if intervals} == {
+        config for config in ALL_CONFIGS if config.shoulder == -config.elbow}
+    for config, intervals in feasible.items():
+        for lo, hi in intervals:
+            for psi in np.linspace(lo, hi, 7):
+                result = solve_ik(PA10, X, psi, config)
+                assert result is not None
+                assert_same_pose(forward_kinematics(PA10, result), X)
+                assert abs(wrapped(arm_angle(PA10, result) - psi)) < 1e-7
+
+
+def test_reach_boundaries():
+    reach = PA10.d_se + PA10.d_ew
+    horizontal = np.array([1.0, 0.0, 0.0])
+    shoulder = shoulder_position(PA10)
+    on_boundary = pose_with_wrist_at(shoulder + reach * horizontal)
+    assert feasible_arm_angles(PA10, on_boundary)
+    result = solve_ik(PA10, on_boundary, feasible_arm_angles(PA10, on_boundary)[0][0])
+    assert result is not None and abs(result[3]) < 1e-6
+    too_far = pose_with_wrist_at(shoulder + (reach + 1e-6) * horizontal)
+    assert solve_ik(PA10, too_far, 0.0) is None
+    assert feasible_arm_angles(PA10, too_far) == []
+    # Nearer than |d_se - d_ew| (and, for the PA-10, folded beyond E1's ±137°).
+    for distance in (0.0, 0.01, abs(PA10.d_se - PA10.d_ew), 0.2):
+        too_close = pose_with_wrist_at(shoulder + distance * horizontal)
+        assert solve_ik(PA10, too_close, 0.0) is None
+        assert feasible_arm_angles(PA10, too_close) == []
+    _, ok = solve_ik_batch(PA10, np.stack([on_boundary, too_far]), 0.0)
+    assert not ok[1]
+
+
+def test_singular_arm_angle_cuts_the_interval():
+    """With θ2 = 0 at ψ*, θ1 and θ3 jump by π there: ψ* must be an end of an interval."""
+    q = np.array([0.3, 0.0, 0.5, 1.0, 0.2, 0.7, 0.1])
+    X = forward_kinematics(PA10, q)
+    psi_star = arm_angle(PA10, q)
+    ends = [end for interval in feasible_arm_angles(PA10, X, Config(1, 1, 1)) for end in interval]
+    assert min(abs(wrapped(np.array(ends) - psi_star))) < 1e-6
+    result = solve_ik(PA10, X, psi_star, Config(1, 1, 1))
+    assert result is not None and abs(result[1]) < 1e-6
+
+
+def test_joint_ranges_beyond_a_turn_use_q_near():
+    q = np.array([0.3, 0.7, -0.4, 1.2, 4.0, -0.8, -4.2])  # E2 and W2 beyond ±π
+    X = forward_kinematics(PA10, q)
+    result = solve_ik(PA10, X, arm_angle(PA10, q), config_of(q), q_near=q)
+    np.testing.assert_allclose(result, q, atol=1e-8)
+    plain = solve_ik(PA10, X, arm_angle(PA10, q), config_of(q))
+    assert abs(plain[4] - (4.0 - 2 * np.pi)) < 1e-8
+
+
+def test_another_srs_arm_is_just_other_parameters():
+    iiwa = SrsArm(0.340, 0.400, 0.400, 0.126, q_lower=(-2.96, -2.09, -2.96, -2.09, -2.96, -2.09, -3.05),
+                  q_upper=(2.96, 2.09, 2.96, 2.09, 2.96, 2.09, 3.05))
+    rng = np.random.default_rng(4)
+    for q in rng.uniform(iiwa.lower, iiwa.upper, (100, 7)):
+        X = forward_kinematics(iiwa, q)
+        result = solve_ik(iiwa, X, arm_angle(iiwa, q), config_of(q))
+        assert result is not None
+        assert_same_pose(forward_kinematics(iiwa, result), X)
+
+
+# --- bad input ----------------------------------------------------------------------------
+
+
+def test_malformed_input_raises_value_error_naming_the_problem():
+    X = forward_kinematics(PA10, np.full(7, 0.3))
+    with pytest.raises(ValueError, match="shape"):
+        solve_ik_batch(PA10, X[:3, :3], 0.0)
+    with pytest.raises(ValueError, match=r"one pose \(4, 4\)"):
+        solve_ik(PA10, X[:3, :3], 0.0)
+    with pytest.raises(ValueError, match="one pose"):
+        solve_ik(PA10, np.stack([X, X]), 0.0)
+    skewed = X.copy()
+    skewed[0, 0] += 0.01
+    with pytest.raises(ValueError, match="orthonormal"):
+        solve_ik(PA10, skewed, 0.0)
+    with pytest.raises(ValueError, match="orthonormal"):
+        feasible_arm_angles(PA10, skewed)
+    mirrored = X.copy()
+    mirrored[:3, 0] *= -1
+    with pytest.raises(ValueError, match="reflection"):
+        solve_ik_batch(PA10, mirrored, 0.0)
+    with pytest.raises(ValueError, match="NaN"):
+        solve_ik(PA10, np.where(np.eye(4) > 0, np.nan, X), 0.0)
+    with pytest.raises(ValueError, match="NaN"):
+        solve_ik(PA10, X, float("nan"))
+    with pytest.raises(ValueError, match="last row"):
+        solve_ik(PA10, X + np.diag([0, 0, 0, 1.0]), 0.0)
+    with pytest.raises(ValueError, match="sign"):
+        solve_ik(PA10, X, 0.0, (1, 0, 1))
+    with pytest.raises(ValueError, match=r"\(\.\.\., 7\)"):
+        arm_angle(PA10, np.zeros(6))
+    with pytest.raises(ValueError, match="NaN"):
+        forward_kinematics(PA10, np.full(7, np.nan))
+    with pytest.raises(ValueError, match="q_lower < q_upper"):
+        SrsArm(0.3, 0.4, 0.4, 0.1, q_lower=(1.0,) * 7, q_upper=(0.0,) * 7)
+
+
+def test_malformed_urdf_names_the_joint(tmp_path):
+    from drake_srs.models import PA10_URDF
+
+    text = PA10_URDF.read_text().replace('<origin xyz="0 0 0.450"/>', '<origin xyz="0.01 0 0.450"/>')
+    path = tmp_path / "bent.urdf"
+    path.write_text(text)
+    with pytest.raises(ValueError, match="E1"):
+        SrsArm.from_urdf(path)
