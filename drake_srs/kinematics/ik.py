@@ -203,10 +203,11 @@ def _pose_coefficients(arm: SrsArm, r0, r1, r2, p, elbow_sign, xp) -> PoseCoeffi
     w = [_cross(u, q) for q in ref]  # columns of A_s = [u×] R_03^o
     m = [_dot(u, q) for q in ref]  # C_s = u mᵀ, B_s = R_03^o - C_s
 
-    def shoulder(i, j):
-        return w[j][i], ref[j][i] - u[i] * m[j], u[i] * m[j]
+    def shoulder(i, j, sign=1.0):
+        c_ij = u[i] * m[j]
+        return sign * w[j][i], sign * (ref[j][i] - c_ij), sign * c_ij
 
-    # Wrist: G_X = X_sᵀ R_07 for X = A, B, C; then R_47 = R_34ᵀ G with
+    # Wrist: G_X = X_sᵀ R_07 for X = A, B, C, so R_47 = R_34ᵀ G with
     # R_34ᵀ = [[c4, s4, 0], [0, 0, 1], [s4, -c4, 0]].
     r = (r0, r1, r2)
     tau = [_dot(u, rj) for rj in r]
@@ -215,20 +216,23 @@ def _pose_coefficients(arm: SrsArm, r0, r1, r2, p, elbow_sign, xp) -> PoseCoeffi
         g_c = m[k] * tau[j]
         return _dot(w[k], r[j]), _dot(ref[k], r[j]) - g_c, g_c
 
-    def wrist(i, j):
-        if i == 1:
-            return gram(2, j)
+    def first_row(j):
         g0, g1 = gram(0, j), gram(1, j)
-        if i == 0:
-            return tuple(c4 * a + s4 * b for a, b in zip(g0, g1))
-        return tuple(s4 * a - c4 * b for a, b in zip(g0, g1))
+        return c4 * g0[0] + s4 * g1[0], c4 * g0[1] + s4 * g1[1], c4 * g0[2] + s4 * g1[2]
 
-    entries = []
-    for pair in ENTRIES:
-        for name in pair:
-            sign, side, i, j = (-1.0, *name[1:]) if name[0] == "-" else (1.0, *name)
-            abc = (shoulder if side == "S" else wrist)(int(i), int(j))
-            entries.append(tuple(sign * v for v in abc))
+    def last_row(j):
+        g0, g1 = gram(0, j), gram(1, j)
+        return s4 * g0[0] - c4 * g1[0], s4 * g0[1] - c4 * g1[1], s4 * g0[2] - c4 * g1[2]
+
+    entries = [  # in the order of ENTRIES
+        shoulder(1, 1, -1.0), gram(2, 2),
+        shoulder(0, 1, -1.0), first_row(2),
+        shoulder(2, 1, -1.0), last_row(2),
+        shoulder(0, 0), first_row(0),
+        shoulder(1, 0), gram(2, 0),
+        shoulder(2, 0), last_row(0),
+        shoulder(2, 2), last_row(1),
+    ]
     if xp is _ArrayMath:
         entries = np.asarray(np.broadcast_arrays(*(v for abc in entries for v in abc)))
         entries = entries.reshape((len(entries) // 3, 3) + np.shape(theta4))
