@@ -1,0 +1,30 @@
+"""The camera module's math in pure numpy (no pydrake): the SR4000 error model, the jump-edge
+filter, the cube-world, the self filter and the nearest-obstacle search, and the pipeline that
+chains them on one frame. reference.py holds a slow, paper-faithful cube-world for tests."""
+
+from drake_srs.perception.camera import CameraIntrinsics, depth_to_points, pixel_rays
+from drake_srs.perception.cubeworld import CubeWorld, CubeWorldParams, build_cube_world, grid_points
+from drake_srs.perception.frames import as_pose, inverse_pose, transform_points
+from drake_srs.perception.jump_edge import JumpEdgeParams, jump_edge_filter
+from drake_srs.perception.obstacle import Obstacle, ObstacleParams, nearest_obstacle, nearest_to
+from drake_srs.perception.pipeline import FrameResult, PerceptionParams, process_frame, process_points
+from drake_srs.perception.self_filter import (
+    SelfFilterParams,
+    arm_capsules_in_camera,
+    capsule_clearance,
+    cubes_off_capsules,
+    remove_arm_cubes,
+)
+from drake_srs.perception.sr4000 import Sr4000Params, apply_sr4000_errors, fixed_pattern_offsets, noise_sigma
+
+__all__ = [
+    "CameraIntrinsics", "depth_to_points", "pixel_rays",
+    "CubeWorld", "CubeWorldParams", "build_cube_world", "grid_points",
+    "as_pose", "inverse_pose", "transform_points",
+    "JumpEdgeParams", "jump_edge_filter",
+    "Obstacle", "ObstacleParams", "nearest_obstacle", "nearest_to",
+    "FrameResult", "PerceptionParams", "process_frame", "process_points",
+    "SelfFilterParams", "arm_capsules_in_camera", "capsule_clearance", "cubes_off_capsules",
+    "remove_arm_cubes",
+    "Sr4000Params", "apply_sr4000_errors", "fixed_pattern_offsets", "noise_sigma",
+]

@@ -1,0 +1,158 @@
+"""The cube-world of section 3.3: a grid filter that turns points into occupied cubes.
+
+The space in front of the camera is cut into cubes of edge SC on a lattice aligned with C (cube
+index = floor(p / SC), so the cube of index i spans [i SC, (i + 1) SC) on each axis). A cube is an
+object when it holds at least NP points. The paper searched a kd-tree of all cube centres in the
+viewing pyramid for each point (reference.py does that); on a regular lattice the nearest centre
+is the cube that contains the point, so here each point's cube is one floor, and the points are
+counted per cube with an integer linear index and np.bincount: no search, no sort of floats.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+_DENSE_CELLS_MAX = 1 << 22
+"""Largest bounding box (in cells) counted with one np.bincount (32 MB of counts); beyond it
+np.unique counts the distinct cells instead."""
+
+
+@dataclass(frozen=True)
+class CubeWorldParams:
+    """Parameters of the cube-world."""
+
+    cube_size_m: float = 0.10
+    """SC: the paper's 10 cm (5 cm in its Figs 7-8)."""
+    min_points: int = 20
+    """NP: the fewest points that make a cube an object."""
+    range_of_view_m: float = 8.0
+    """Points with 0 < z < range enter the grid. On z-depth, not radial distance: the paper's
+    viewing range is a pyramid, which a plane z = range closes, and Drake depth is z-depth."""
+    pixel_stride: int = 1
+    """Use every nth pixel: rows and columns 0, n, 2n... (n^2 fewer points)."""
+    stride_flat: bool = False
+    """Stride over the row-major list of all pixels instead (n times fewer points). Table 2's
+    cycle times fall roughly as 1/n (1200 ms at n = 1, 580 ms at n = 2, 150 ms at n = 10), which
+    fits the paper taking every nth of the 25344 pixels this way."""
+
+    def __post_init__(self):
+        if not self.cube_size_m > 0:
+            raise ValueError(f"cube_size_m must be > 0, got {self.cube_size_m}")
+        if not (int(self.min_points) == self.min_points >= 1):
+            raise ValueError(f"min_points must be an integer >= 1, got {self.min_points}")
+        if not self.range_of_view_m > 0:
+            raise ValueError(f"range_of_view_m must be > 0, got {self.range_of_view_m}")
+        if not (int(self.pixel_stride) == self.pixel_stride >= 1):
+            raise ValueError(f"pixel_stride must be an integer >= 1, got {self.pixel_stride}")
+
+
+@dataclass(frozen=True, eq=False)
+class CubeWorld:
+    """Occupied cubes in C, sorted by lattice index: `indices` (M, 3) int, `centres` (M, 3),
+    `centroids` (M, 3) of the points in each cube, `counts` (M,) and the edge `cube_size`."""
+
+    indices: np.ndarray
+    centres: np.ndarray
+    centroids: np.ndarray
+    counts: np.ndarray
+    cube_size: float
+
+    @classmethod
+    def empty(cls, cube_size: float) -> "CubeWorld":
+        return cls(np.empty((0, 3), np.int64), np.empty((0, 3)), np.empty((0, 3)), np.empty(0, np.int64), cube_size)
+
+    def __len__(self) -> int:
+        return len(self.counts)
+
+    def select(self, mask: np.ndarray) -> "CubeWorld":
+        """The cubes where `mask` (M,) is True."""
+        return CubeWorld(
+            self.indices[mask], self.centres[mask], self.centroids[mask], self.counts[mask], self.cube_size
+        )
+
+
+def _grid_coordinates(points_C, keep, params: CubeWorldParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """x, y, z (N,), contiguous, of the input's dtype: the coordinates of the points that enter
+    the grid."""
+    points = np.asarray(points_C)
+    if points.shape[-1:] != (3,) or points.ndim not in (2, 3):
+        raise ValueError(f"points_C must be (H, W, 3) or (N, 3), got shape {points.shape}")
+    if keep is not None:
+        keep = np.asarray(keep, dtype=bool)
+        if keep.shape != points.shape[:-1]:
+            raise ValueError(f"keep must have shape {points.shape[:-1]}, got {keep.shape}")
+    n = int(params.pixel_stride)
+    if points.ndim == 3 and n > 1:
+        if params.stride_flat:
+            points = points.reshape(-1, 3)[::n]
+            keep = None if keep is None else keep.reshape(-1)[::n]
+        else:
+            points = points[::n, ::n]
+            keep = None if keep is None else keep[::n, ::n]
+    x, y, z = np.moveaxis(points, -1, 0)  # views: contiguous planes for depth_to_points' points
+    with np.errstate(invalid="ignore"):
+        use = (z > 0) & (z < params.range_of_view_m) & np.isfinite(x) & np.isfinite(y)
+    if keep is not None:
+        use &= keep
+    used = np.flatnonzero(use)
+    return tuple(np.take(coordinate, used) for coordinate in (x, y, z))
+
+
+def grid_points(points_C, keep=None, params: CubeWorldParams = CubeWorldParams()) -> np.ndarray:
+    """(N, 3) float64: the points that enter the grid, in row-major pixel order. Organised points
+    (H, W, 3) with a keep mask (H, W) go through the pixel stride; an unorganised (N, 3) array is
+    taken as it is. Non-finite points and points outside 0 < z < range are dropped."""
+    return np.stack(_grid_coordinates(points_C, keep, params), axis=1).astype(np.float64)
+
+
+def build_cube_world(points_C, keep=None, params: CubeWorldParams = CubeWorldParams()) -> CubeWorld:
+    """The occupied cubes (>= NP points) of the points that pass `keep` (see grid_points)."""
+    coordinates = _grid_coordinates(points_C, keep, params)
+    size = float(params.cube_size_m)
+    if len(coordinates[0]) < params.min_points:
+        return CubeWorld.empty(size)
+    index = np.empty((3, len(coordinates[0])), np.int64)
+    for axis, c in enumerate(coordinates):  # floor(p / SC), in float64 whatever the points' dtype
+        scaled = np.divide(c, size, dtype=np.float64)
+        index[axis] = np.floor(scaled, out=scaled)
+    low = index.min(axis=1)
+    extent = index.max(axis=1) - low + 1
+    linear = index[0] - low[0]  # ((i - i0) * ny + (j - j0)) * nz + (k - k0), in place
+    linear *= extent[1]
+    linear += index[1] - low[1]
+    linear *= extent[2]
+    linear += index[2] - low[2]
+    cells = int(np.prod(extent))
+    if cells <= _DENSE_CELLS_MAX:  # count over the bounding box of the points
+        counts = np.bincount(linear, minlength=cells)
+        occupied = np.flatnonzero(counts >= params.min_points)
+        if cells <= 4 * len(linear):  # a small box: a full lookup table is cheapest
+            rank_of_cell = np.full(cells, len(occupied), np.int64)
+            rank_of_cell[occupied] = np.arange(len(occupied))
+            rank = rank_of_cell[linear]
+        else:  # a large box: skip filling the table, it is read only where occupied
+            rank_of_cell = np.empty(cells, np.int64)
+            rank_of_cell[occupied] = np.arange(len(occupied))
+            rank = np.where(counts[linear] >= params.min_points, rank_of_cell[linear], len(occupied))
+        counts = counts[occupied]
+    else:  # a box too large to count densely (far outliers): count the distinct cells
+        cells_seen, inverse, counts = np.unique(linear, return_inverse=True, return_counts=True)
+        dense = counts >= params.min_points
+        occupied, counts = cells_seen[dense], counts[dense]
+        rank = np.where(dense[inverse], (np.cumsum(dense) - 1)[inverse], len(occupied))
+    if len(occupied) == 0:
+        return CubeWorld.empty(size)
+    # Points outside occupied cubes go to the extra last bin, which is dropped.
+    sums = np.stack([np.bincount(rank, weights=c, minlength=len(occupied) + 1)[:-1] for c in coordinates], axis=1)
+    indices = np.stack(
+        [occupied // (extent[1] * extent[2]), (occupied // extent[2]) % extent[1], occupied % extent[2]], axis=1
+    ) + low
+    return CubeWorld(
+        indices=indices,
+        centres=(indices + 0.5) * size,
+        centroids=sums / counts[:, None],
+        counts=counts,
+        cube_size=size,
+    )

@@ -1,0 +1,130 @@
+"""The jump-edge filter of the paper (section 3.4, eqs 2-6), on organised points.
+
+The paper's eqs 3-5 read literally keep the sparse points and drop every point with a far
+neighbour; this implements their evident intent (DESIGN.md):
+
+* sparse points (eqs 2-3): drop p_i when the mean distance to its valid 8-neighbours exceeds
+  d_th, or when it has no valid neighbour at all;
+* jump edges (eqs 4-5, the paper's cheap stand-in for the angle test): drop p_i when the largest
+  |z_i - z_n| over its valid 8-neighbours exceeds Z_th;
+* optionally the angle test of May et al. [13], in the shadow-point form used by laser-scan
+  filters: xi is the angle at p_i between the plane normal to the viewing ray and the vector to a
+  neighbour, sin(xi) = |(p_n - p_i) . p_i| / (|p_n - p_i| |p_i|). A surface seen face-on gives
+  xi ~ 0, a mixed pixel strung along the ray between two surfaces gives xi ~ 90 deg; drop p_i
+  when the largest xi exceeds xi_th. Compared in sine form, so no trigonometric function is
+  evaluated per pixel;
+* an amplitude gate when an amplitude image is given: drop pixels below `min_amplitude` (low
+  signal, and wrapped ranges, whose distance-compensated amplitude is near zero).
+
+Both ends of a depth jump lose their boundary pixel (the max is over all neighbours), which
+erodes object outlines by one pixel; that is the paper's filter.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+@dataclass(frozen=True)
+class JumpEdgeParams:
+    """Thresholds of the jump-edge filter. `inf` (or 0 for the amplitude) switches a test off.
+
+    Why these defaults: on a noise-free plane tilted 60 deg the largest neighbour |dz| within
+    1-5 m is 0.04 m, so 0.15 m leaves room for the SR4000's range noise (a few cm within 3 m);
+    a mixed pixel sits between its foreground and background neighbours, so one of them is at
+    least half the jump away in z, and every mixed pixel of a jump deeper than 2 Z_th = 0.3 m is
+    removed (in the tests, those of 0.5 m jumps too). Beyond ~5 m at 15 MHz the noise (5-10 cm)
+    makes the filter drop most points of a surface; raise the thresholds to keep them.
+    """
+
+    enabled: bool = True
+    max_mean_neighbour_distance_m: float = 0.15
+    """d_th of eq 3."""
+    max_neighbour_dz_m: float = 0.15
+    """Z_th of eq 5."""
+    angle_test: bool = False
+    """Also run the angle test of May et al. (adds ~65% to the filter's time)."""
+    max_edge_angle_rad: float = math.radians(85.0)
+    """xi_th: the largest accepted angle between a neighbour vector and the plane normal to the
+    ray, which on a smooth surface is the incidence angle; 85 deg keeps noise-free planes seen
+    at up to ~80 deg."""
+    min_amplitude: float = 100.0
+    """Amplitude gate, in the SR4000 .dat export's units (0..~3500). In the real frames pixels
+    below ~100 have a temporal range noise of 0.2-2.5 m; wrapped pixels read ~0."""
+
+
+def jump_edge_filter(points_C, params: JumpEdgeParams = JumpEdgeParams(), amplitude=None) -> np.ndarray:
+    """Keep mask (H, W) for organised points (H, W, 3): True where the point is finite and passes
+    every enabled test. NaN neighbours and neighbours outside the image are ignored. A point with
+    no valid neighbour is dropped as sparse whenever any neighbour test is enabled."""
+    points = np.asarray(points_C)
+    if points.ndim != 3 or points.shape[2] != 3:
+        raise ValueError(f"points_C must be organised as (H, W, 3), got shape {points.shape}")
+    height, width = points.shape[:2]
+    # Work on flat float32 planes of width W + 1: the extra NaN column makes every neighbour pair
+    # that would wrap around a row invalid, so each neighbour direction is one contiguous shift.
+    row = width + 1
+    planes = np.full((3, height, row), np.nan, np.float32)
+    planes[:, :, :width] = np.moveaxis(points, 2, 0)
+    x, y, z = planes.reshape(3, -1)
+    keep = np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
+    if amplitude is not None:
+        amplitude = np.asarray(amplitude)
+        if amplitude.shape != (height, width):
+            raise ValueError(f"amplitude must have shape {(height, width)}, got {amplitude.shape}")
+        if params.enabled and params.min_amplitude > 0:
+            keep.reshape(height, row)[:, :width] &= amplitude >= params.min_amplitude
+
+    test_distance = bool(np.isfinite(params.max_mean_neighbour_distance_m))
+    test_dz = bool(np.isfinite(params.max_neighbour_dz_m))
+    if params.enabled and (test_distance or test_dz or params.angle_test):
+        x[~keep] = z[~keep] = np.nan  # gated and invalid pixels are no one's neighbour
+        keep &= _neighbour_tests(x, y, z, row, params, test_distance, test_dz)
+    return np.ascontiguousarray(keep.reshape(height, row)[:, :width])
+
+
+def _neighbour_tests(x, y, z, row, params: JumpEdgeParams, test_distance: bool, test_dz: bool) -> np.ndarray:
+    """The pass mask of the neighbour tests on flat planes of row length `row`. Each unordered
+    neighbour pair (right, down, down-right, down-left) is visited once and credited to both."""
+    size = x.size
+    distance_sum = np.zeros(size, np.float32)
+    neighbours = np.zeros(size, np.uint8)
+    largest_dz = np.zeros(size, np.float32)
+    if params.angle_test:
+        ray_norm = np.sqrt(x * x + y * y + z * z)
+        sin_threshold = np.float32(math.sin(params.max_edge_angle_rad))
+        steep = np.zeros(size, bool)
+    for shift in (1, row, row + 1, row - 1):
+        a, b = slice(0, size - shift), slice(shift, size)
+        ex = x[b] - x[a]
+        ey = y[b] - y[a]
+        ez = z[b] - z[a]
+        length = ex * ex
+        length += ey * ey
+        length += ez * ez
+        np.sqrt(length, out=length)
+        valid = length == length  # False where either end is NaN
+        neighbours[a] += valid
+        neighbours[b] += valid
+        if params.angle_test:
+            limit = sin_threshold * length
+            steep[a] |= np.abs(ex * x[a] + ey * y[a] + ez * z[a]) > limit * ray_norm[a]
+            steep[b] |= np.abs(ex * x[b] + ey * y[b] + ez * z[b]) > limit * ray_norm[b]
+        if test_distance:
+            np.fmax(length, np.float32(0), out=length)  # NaN -> 0
+            distance_sum[a] += length
+            distance_sum[b] += length
+        if test_dz:
+            np.abs(ez, out=ez)
+            np.fmax(largest_dz[a], ez, out=largest_dz[a])
+            np.fmax(largest_dz[b], ez, out=largest_dz[b])
+    passed = neighbours > 0
+    if test_distance:
+        passed &= distance_sum <= np.float32(params.max_mean_neighbour_distance_m) * neighbours
+    if test_dz:
+        passed &= largest_dz <= np.float32(params.max_neighbour_dz_m)
+    if params.angle_test:
+        passed &= ~steep
+    return passed
