@@ -1,0 +1,221 @@
+"""Scenarios: what one simulation runs, as dataclasses loaded from YAML with yaml_load_typed.
+
+A scenario file (diagrams/*.scenarios.yaml) maps names to scenarios. Unknown keys and wrong
+types are errors that name the key, the scenario and the file; `--set key=value` overrides go
+through the same loader.
+"""
+
+
+import dataclasses
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+
+from drake_srs.models import MODELS_DIR
+
+SCENARIOS_DIR = MODELS_DIR.parent / "diagrams"
+DEFAULT_FILE = SCENARIOS_DIR / "paper.scenarios.yaml"
+DEFAULT_SCENARIO = "fig7_from_right"
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be loaded; the message names the key and the file."""
+
+
+@dataclass
+class Rates:
+    """The scheduler: every module system takes its period from here."""
+
+    robot_period_s: float = 0.001
+    """T_r: the robot module (controller, IK) and the plant's discrete step."""
+    camera_period_s: float = 0.020
+    """T_c: one SR4000 frame (50 fps)."""
+    camera_latency_s: float = 0.0
+    """Extra delay from a frame to its obstacle reaching the robot module (the paper's slow
+    camera PC: 89-1200 ms a cycle)."""
+    camera_offset_s: float = 0.0
+    """Time of the first camera frame."""
+    monitor_period_s: float = 0.005
+    """The ground-truth monitor's sampling period."""
+
+
+@dataclass
+class PoseWaypoint:
+    """A desired flange pose at a time: position in W and roll-pitch-yaw (fixed axes x, y, z)."""
+
+    time_s: float = 0.0
+    position_m: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.6])
+    rpy_rad: list[float] = field(default_factory=lambda: [0.0, 3.141592653589793, 0.0])
+
+
+@dataclass
+class Task:
+    """The flange's path (held, a line, or piecewise poses, with minimum-jerk timing between
+    waypoints) and the arm angle the arm keeps when nothing is near."""
+
+    waypoints: list[PoseWaypoint] = field(default_factory=lambda: [PoseWaypoint()])
+    psi_nominal_rad: float = 0.0
+    config: list[int] = field(default_factory=lambda: [1, 1, 1])
+    """Global configuration: the signs of θ2, θ4, θ6."""
+
+
+@dataclass
+class PointWaypoint:
+    time_s: float = 0.0
+    position_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dataclass
+class Obstacle:
+    """The moving obstacle (a hand: a sphere; a forearm: a capsule along its path's z), moved
+    piecewise linearly through its waypoints; seen by the camera, with proximity geometry."""
+
+    shape: str = "sphere"
+    radius_m: float = 0.06
+    length_m: float = 0.0
+    waypoints: list[PointWaypoint] = field(default_factory=lambda: [PointWaypoint(0.0, [1.5, 0.0, 0.5])])
+
+
+@dataclass
+class Camera:
+    """Where the ToF camera sits (looking from position_m at look_at_m) and its image."""
+
+    position_m: list[float] = field(default_factory=lambda: [1.8, -1.0, 1.4])
+    look_at_m: list[float] = field(default_factory=lambda: [0.3, 0.0, 0.7])
+    width: int = 176
+    height: int = 144
+    fov_y_deg: float = 34.6
+
+
+@dataclass
+class Scenario:
+    """One simulation: the task, the obstacle, the camera, the rates and the avoidance."""
+
+    description: str = ""
+    duration_s: float = 4.0
+    seed: int = 0
+    avoidance: bool = True
+    rates: Rates = field(default_factory=Rates)
+    task: Task = field(default_factory=Task)
+    obstacle: Obstacle = field(default_factory=Obstacle)
+    camera: Camera = field(default_factory=Camera)
+    name: str = ""
+
+    def validate(self, where: str) -> "Scenario":
+        """Checks values the types cannot: positive times and sizes, known names."""
+        checks = [
+            (self.duration_s > 0, "duration_s", "must be > 0"),
+            (self.rates.robot_period_s > 0, "rates.robot_period_s", "must be > 0"),
+            (self.rates.camera_period_s >= self.rates.robot_period_s, "rates.camera_period_s",
+             "must be >= rates.robot_period_s"),
+            (self.rates.camera_latency_s >= 0, "rates.camera_latency_s", "must be >= 0"),
+            (self.rates.monitor_period_s > 0, "rates.monitor_period_s", "must be > 0"),
+            (len(self.task.waypoints) >= 1, "task.waypoints", "needs at least one waypoint"),
+            (len(self.task.config) == 3 and all(s in (1, -1) for s in self.task.config),
+             "task.config", "must be three signs, each 1 or -1"),
+            (self.obstacle.shape in ("sphere", "capsule"), "obstacle.shape", "must be 'sphere' or 'capsule'"),
+            (self.obstacle.radius_m > 0, "obstacle.radius_m", "must be > 0"),
+            (len(self.obstacle.waypoints) >= 1, "obstacle.waypoints", "needs at least one waypoint"),
+            (self.camera.width > 0 and self.camera.height > 0, "camera.width/height", "must be > 0"),
+            (0 < self.camera.fov_y_deg < 180, "camera.fov_y_deg", "must be in (0, 180)"),
+        ]
+        for waypoints, key in ((self.task.waypoints, "task.waypoints"), (self.obstacle.waypoints, "obstacle.waypoints")):
+            times = [w.time_s for w in waypoints]
+            checks.append((times == sorted(times), key, "times must not decrease"))
+            checks += [(len(w.position_m) == 3, f"{key}[{i}].position_m", "must have 3 entries")
+                       for i, w in enumerate(waypoints)]
+        checks += [(len(w.rpy_rad) == 3, f"task.waypoints[{i}].rpy_rad", "must have 3 entries")
+                   for i, w in enumerate(self.task.waypoints)]
+        for ok, key, problem in checks:
+            if not ok:
+                raise ScenarioError(f"{where}: '{key}' {problem}")
+        return self
+
+
+_SCALARS = {float: (int, float), int: (int,), bool: (bool,), str: (str,)}
+
+
+def _schema_problems(data, schema, path=""):
+    """What is wrong with YAML data against a schema (a dataclass, list[...] or a scalar
+    type): unknown keys and wrong types, each naming its dotted key."""
+    if dataclasses.is_dataclass(schema):
+        if not isinstance(data, dict):
+            return [f"'{path.rstrip('.') or 'scenario'}' must be a mapping, got {data!r}"]
+        hints = typing.get_type_hints(schema)
+        problems = [f"unknown key '{path}{key}'" for key in data if key not in hints]
+        for key, value in data.items():
+            if key in hints:
+                problems += _schema_problems(value, hints[key], f"{path}{key}.")
+        return problems
+    key = path.rstrip(".")
+    if typing.get_origin(schema) is list:
+        if not isinstance(data, list):
+            return [f"'{key}' must be a list, got {data!r}"]
+        (item,) = typing.get_args(schema)
+        return [problem for i, element in enumerate(data) for problem in _schema_problems(element, item, f"{key}[{i}].")]
+    allowed = _SCALARS[schema]
+    if not isinstance(data, allowed) or (schema is not bool and isinstance(data, bool)):
+        return [f"'{key}' must be {schema.__name__}, got {data!r}"]
+    return []
+
+
+def _load(data: dict, where: str, defaults: Scenario | None = None) -> Scenario:
+    problems = _schema_problems(data, Scenario)
+    if problems:
+        raise ScenarioError(f"{where}: {'; '.join(problems)}")
+    return yaml_load_typed(schema=Scenario, data=yaml.safe_dump(data), defaults=defaults)
+
+
+def read_scenario_file(path: str | Path) -> dict:
+    """The raw mapping name -> scenario data of a scenarios file."""
+    path = Path(path)
+    try:
+        document = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as error:
+        raise ScenarioError(f"{path}: cannot read scenarios: {error}") from None
+    if not isinstance(document, dict) or not all(isinstance(v, dict) for v in document.values()):
+        raise ScenarioError(f"{path}: a scenarios file maps names to scenarios")
+    return document
+
+
+def scenario_names(path: str | Path = DEFAULT_FILE) -> dict[str, str]:
+    """name -> description of every scenario in a file."""
+    return {name: data.get("description", "") for name, data in read_scenario_file(path).items()}
+
+
+def load_scenario(name_or_file: str = DEFAULT_SCENARIO, overrides: list[str] = ()) -> Scenario:
+    """A scenario by name (from diagrams/paper.scenarios.yaml), or `FILE` (its only or first
+    scenario), or `FILE:NAME`; then `key=value` overrides, e.g. "rates.camera_period_s=0.1"."""
+    path, name = _locate(name_or_file)
+    scenarios = read_scenario_file(path)
+    if name is None:
+        name = next(iter(scenarios))
+    if name not in scenarios:
+        raise ScenarioError(f"{path}: no scenario '{name}' (there are: {', '.join(scenarios)})")
+    where = f"{path}, scenario '{name}'"
+    scenario = _load(scenarios[name], where)
+    scenario.name = name
+    for override in overrides:
+        key, sep, value = override.partition("=")
+        if not sep or not key:
+            raise ScenarioError(f"--set {override!r}: expected key=value")
+        nested: dict = {}
+        node = nested
+        *parents, leaf = key.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = yaml.safe_load(value)
+        scenario = _load(nested, f"--set {override!r} on {where}", defaults=scenario)
+    return scenario.validate(where)
+
+
+def _locate(name_or_file: str) -> tuple[Path, str | None]:
+    file, _, name = name_or_file.partition(":")
+    if file.endswith((".yaml", ".yml")):
+        if not Path(file).is_file():
+            raise ScenarioError(f"{file}: no such scenarios file")
+        return Path(file), name or None
+    return DEFAULT_FILE, name_or_file

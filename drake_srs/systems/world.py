@@ -1,0 +1,73 @@
+"""The world around the arm: the moving obstacle, registered with SceneGraph so the camera sees
+it and the monitor can measure its distance to every link."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import (
+    Capsule,
+    FramePoseVector,
+    GeometryFrame,
+    GeometryInstance,
+    IllustrationProperties,
+    MakePhongIllustrationProperties,
+    PerceptionProperties,
+    ProximityProperties,
+    Rgba,
+    SceneGraph,
+    Sphere,
+)
+from pydrake.geometry import RenderLabel
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem
+
+OBSTACLE_COLOR = Rgba(0.85, 0.55, 0.40, 1.0)
+
+
+def piecewise_linear(times: np.ndarray, positions: np.ndarray, t: float) -> np.ndarray:
+    """positions (N, 3) at times (N,) interpolated linearly at t, held beyond the ends."""
+    return np.array([np.interp(t, times, positions[:, k]) for k in range(3)])
+
+
+class ObstacleMotion(LeafSystem):
+    """Moves a sphere (a hand) or a capsule (a forearm, its axis vertical) through waypoints,
+    piecewise linearly in time. It owns the obstacle's geometry in SceneGraph (proximity,
+    perception and illustration roles) and drives its pose.
+
+    Output ports: `geometry_pose` (FramePoseVector, to SceneGraph's source pose port) and
+    `p_WO` (3,): the obstacle's centre in W, the ground truth.
+    """
+
+    def __init__(self, scene_graph: SceneGraph, times, positions, radius_m: float, length_m: float = 0.0):
+        super().__init__()
+        self.set_name("obstacle_motion")
+        self._times = np.asarray(times, dtype=float)
+        self._positions = np.asarray(positions, dtype=float).reshape(-1, 3)
+        if len(self._times) != len(self._positions) or np.any(np.diff(self._times) < 0):
+            raise ValueError("obstacle waypoints need one time per position, in order")
+        self.source_id = scene_graph.RegisterSource("obstacle")
+        self.frame_id = scene_graph.RegisterFrame(self.source_id, GeometryFrame("obstacle"))
+        shape = Capsule(radius_m, length_m) if length_m > 0 else Sphere(radius_m)
+        instance = GeometryInstance(RigidTransform(), shape, "obstacle")
+        instance.set_proximity_properties(ProximityProperties())
+        perception = PerceptionProperties()
+        perception.AddProperty("phong", "diffuse", OBSTACLE_COLOR)
+        perception.AddProperty("label", "id", RenderLabel(1))
+        instance.set_perception_properties(perception)
+        instance.set_illustration_properties(MakePhongIllustrationProperties(OBSTACLE_COLOR.rgba))
+        self.geometry_id = scene_graph.RegisterGeometry(self.source_id, self.frame_id, instance)
+        self.DeclareAbstractOutputPort(
+            "geometry_pose", lambda: AbstractValue.Make(FramePoseVector()), self._calc_pose)
+        self.DeclareVectorOutputPort("p_WO", 3, self._calc_position)
+
+    def position_at(self, t: float) -> np.ndarray:
+        return piecewise_linear(self._times, self._positions, t)
+
+    def _calc_pose(self, context, output):
+        poses = FramePoseVector()
+        poses.set_value(self.frame_id, RigidTransform(self.position_at(context.get_time())))
+        output.set_value(poses)
+
+    def _calc_position(self, context, output):
+        output.SetFromVector(self.position_at(context.get_time()))
