@@ -9,7 +9,7 @@ import sys
 from drake_srs.models import MODELS_DIR
 
 BENCH_DIR = MODELS_DIR.parent / "bench"
-BENCHMARKS = ("ik",)
+BENCHMARKS = ("ik", "camera")
 """Scripts in bench/, each with run(out_dir) -> dict."""
 
 
