@@ -1,0 +1,197 @@
+"""The robot module as Drake LeafSystems: TrajectoryGenerator → ArmAngleController →
+AnalyticIk. Thin adapters of drake_srs.control: ports and events here, the math there.
+
+One held boundary per tick of T_r, no extra latency. ArmAngleController and AnalyticIk both
+update on the same periodic event (period_s, offset_s), and every discrete update of a tick
+sees the context as it was before the tick. ArmAngleController's outputs are therefore not
+its state but the tick computed from its state and its current inputs (a cache entry, so the
+work is done once per tick): at tick k AnalyticIk reads ψ_k computed from the tick-k pose
+and obstacle, and ArmAngleController stores the very same result as its state. A change of
+the desired pose in (t_{k-1}, t_k] reaches q_command at t_k, as in
+`drake_srs.control.robot_module_step`, which the pair reproduces exactly. Held for the rest
+of the diagram is what AnalyticIk outputs, q_command: the robot module's boundary. Between
+ticks ArmAngleController's outputs show the tick that would be taken with the current inputs.
+
+Poses on ports are RigidTransform (AbstractValue); obstacle_W is the camera module's vector
+[x, y, z, valid, frame_time] in W (valid = 1 when an obstacle was found).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
+
+from drake_srs.control import (
+    DEFAULT_MAX_JOINT_STEP_RAD,
+    ArmAngleState,
+    AvoidanceParams,
+    FeasibleIntervalCache,
+    IkStatus,
+    PoseTrajectory,
+    RobotModuleInputs,
+    controller_tick,
+    ik_step,
+)
+from drake_srs.kinematics import PA10, Config, SrsArm
+
+OBSTACLE_SIZE = 5
+"""obstacle_W: [x, y, z, valid, frame_time]."""
+
+
+class TrajectoryGenerator(LeafSystem):
+    """The desired flange pose and nominal arm angle as functions of time; no state.
+
+    waypoints: drake_srs.control.Waypoint, sorted by time (see PoseTrajectory: hold before
+    the first and after the last, minimum-jerk lines between, a step where two share a time).
+    psi_nominal_rad: the arm angle (rad) to hold when nothing is in the way.
+    Outputs: X_WE_desired (RigidTransform), psi_nominal (1,).
+    """
+
+    def __init__(self, waypoints, psi_nominal_rad: float = 0.0):
+        super().__init__()
+        self.set_name("trajectory_generator")
+        self._trajectory = PoseTrajectory(waypoints)
+        self._psi_nominal = float(psi_nominal_rad)
+        self.DeclareAbstractOutputPort(
+            "X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose, {self.time_ticket()}
+        )
+        self.DeclareVectorOutputPort("psi_nominal", 1, self._calc_psi, {self.nothing_ticket()})
+
+    def _calc_pose(self, context, value):
+        value.set_value(RigidTransform(self._trajectory.pose(context.get_time())))
+
+    def _calc_psi(self, context, output):
+        output.SetAtIndex(0, self._psi_nominal)
+
+
+class ArmAngleController(LeafSystem):
+    """The spring-damper of eqs 7-10 on the arm angle, one tick every period_s.
+
+    arm, config: the S-R-S arm and the global configuration the IK runs on. params: the
+    AvoidanceParams. period_s, offset_s: the robot tick T_r (s) and its phase, the same as
+    AnalyticIk's. psi_initial_rad: the arm angle the arm starts at (rad; give the nominal
+    one for a smooth start).
+    Inputs: X_WE_desired (RigidTransform), psi_nominal (1,), obstacle_W (5,), ik_status (1,)
+    (AnalyticIk's: whether it carried out the last command; it is held state, so this
+    feedback makes no algebraic loop).
+    Outputs (this tick's result, see the module docstring): psi_command (1,) rad,
+    intrusion (1,) C_f in m (NaN with no obstacle), clamped (1,) 1.0 where ψ was clamped
+    into its feasible interval.
+    Discrete state: arm_angle [I (m·s), φ (rad), ψ command, ψ applied (rad)] and feasible_interval
+    [X_WE it was computed at (16, row-major; NaN: never), lo, hi (NaN: none)].
+    """
+
+    def __init__(
+        self, arm: SrsArm = PA10, config=Config(), params: AvoidanceParams = AvoidanceParams(),
+        period_s: float = 1e-3, *, psi_initial_rad: float, offset_s: float = 0.0,
+    ):
+        super().__init__()
+        self.set_name("arm_angle_controller")
+        self._arm, self._config, self._params, self._period = arm, Config(*config), params, float(period_s)
+        self._pose_port = self.DeclareAbstractInputPort("X_WE_desired", AbstractValue.Make(RigidTransform()))
+        self._psi_nominal_port = self.DeclareVectorInputPort("psi_nominal", 1)
+        self._obstacle_port = self.DeclareVectorInputPort("obstacle_W", OBSTACLE_SIZE)
+        self._ik_status_port = self.DeclareVectorInputPort("ik_status", 1)
+        self._arm_angle = self.DeclareDiscreteState(np.array(ArmAngleState.at_rest(float(psi_initial_rad))))
+        self._interval = self.DeclareDiscreteState(np.full(18, np.nan))
+        self._tick = self.DeclareCacheEntry(
+            "controller_tick",
+            ValueProducer(allocate=lambda: AbstractValue.Make(object()), calc=self._calc_tick),
+            {self.all_input_ports_ticket(), self.xd_ticket()},
+        )
+        after_tick = {self._tick.ticket()}
+        self.DeclareVectorOutputPort("psi_command", 1, self._calc_psi, after_tick)
+        self.DeclareVectorOutputPort("intrusion", 1, self._calc_intrusion, after_tick)
+        self.DeclareVectorOutputPort("clamped", 1, self._calc_clamped, after_tick)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, offset_s, self._update)
+
+    def _calc_tick(self, context, value):
+        obstacle = self._obstacle_port.Eval(context)
+        inputs = RobotModuleInputs(
+            self._pose_port.Eval(context).GetAsMatrix4(),
+            float(self._psi_nominal_port.Eval(context)[0]),
+            obstacle[:3],
+            bool(obstacle[3] > 0.5),
+        )
+        state = ArmAngleState(*context.get_discrete_state(self._arm_angle).value().tolist())
+        stored = context.get_discrete_state(self._interval).value().copy()
+        interval = None if math.isnan(stored[16]) else (float(stored[16]), float(stored[17]))
+        cache = FeasibleIntervalCache(stored[:16].reshape(4, 4), interval)
+        applied = self._ik_status_port.Eval(context)[0] == IkStatus.OK
+        value.set_value(
+            controller_tick(self._arm, self._config, state, cache, inputs, self._params, self._period, applied)
+        )
+
+    def _calc_psi(self, context, output):
+        output.SetAtIndex(0, self._tick.Eval(context).result.psi_command_rad)
+
+    def _calc_intrusion(self, context, output):
+        output.SetAtIndex(0, self._tick.Eval(context).result.intrusion_m)
+
+    def _calc_clamped(self, context, output):
+        output.SetAtIndex(0, float(self._tick.Eval(context).result.clamped))
+
+    def _update(self, context, discrete_state):
+        tick = self._tick.Eval(context)
+        discrete_state.get_mutable_vector(self._arm_angle).SetFromVector(tick.result.state)
+        cache = tick.interval_cache
+        interval = (math.nan, math.nan) if cache.interval is None else cache.interval
+        discrete_state.get_mutable_vector(self._interval).SetFromVector(np.append(cache.X_WE.ravel(), interval))
+        return EventStatus.Succeeded()
+
+
+class AnalyticIk(LeafSystem):
+    """Shimizu's analytic IK at the commanded arm angle, one tick every period_s: the robot
+    module's held joint command.
+
+    arm, config: the S-R-S arm and the global configuration to stay on. period_s, offset_s:
+    the robot tick T_r (s) and its phase, the same as ArmAngleController's. q_initial (7,):
+    the command before the first tick. max_joint_step_rad: a solution farther than this from
+    the last command (a branch change) is refused like a missing one.
+    Inputs: X_WE_desired (RigidTransform), psi_command (1,).
+    Outputs: q_command (7,); state_command (14,) = [q_command, its change over the last tick
+    / period_s], the desired state of a PD-controlled plant with velocity feed-forward;
+    ik_status (1,) 0 = ok, 1 = held: no solution, 2 = held: the solution would jump.
+    Discrete state: q_command (7,), q_previous (7,) (the command one tick before), ik_status.
+    """
+
+    def __init__(
+        self, arm: SrsArm = PA10, config=Config(), period_s: float = 1e-3, *, q_initial,
+        max_joint_step_rad: float = DEFAULT_MAX_JOINT_STEP_RAD, offset_s: float = 0.0,
+    ):
+        super().__init__()
+        self.set_name("analytic_ik")
+        q_initial = np.asarray(q_initial, dtype=float)
+        if q_initial.shape != (7,) or not np.all(np.isfinite(q_initial)):
+            raise ValueError(f"AnalyticIk.q_initial must be 7 finite joint angles, got {q_initial}")
+        self._arm, self._config, self._period = arm, Config(*config), float(period_s)
+        self._max_joint_step = float(max_joint_step_rad)
+        self._pose_port = self.DeclareAbstractInputPort("X_WE_desired", AbstractValue.Make(RigidTransform()))
+        self._psi_port = self.DeclareVectorInputPort("psi_command", 1)
+        self._q_command = self.DeclareDiscreteState(q_initial)
+        self._q_previous = self.DeclareDiscreteState(q_initial)
+        self._status = self.DeclareDiscreteState(1)
+        self.DeclareStateOutputPort("q_command", self._q_command)
+        self.DeclareVectorOutputPort("state_command", BasicVector(14), self._calc_state_command, {self.xd_ticket()})
+        self.DeclareStateOutputPort("ik_status", self._status)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, offset_s, self._update)
+
+    def _calc_state_command(self, context, output):
+        q = context.get_discrete_state(self._q_command).value()
+        q_previous = context.get_discrete_state(self._q_previous).value()
+        output.SetFromVector(np.concatenate([q, (q - q_previous) / self._period]))
+
+    def _update(self, context, discrete_state):
+        q_previous = context.get_discrete_state(self._q_command).value()
+        ik = ik_step(
+            self._arm, self._config, self._pose_port.Eval(context).GetAsMatrix4(),
+            float(self._psi_port.Eval(context)[0]), q_previous, self._max_joint_step,
+        )
+        discrete_state.get_mutable_vector(self._q_command).SetFromVector(ik.q_command)
+        discrete_state.get_mutable_vector(self._q_previous).SetFromVector(q_previous)
+        discrete_state.get_mutable_vector(self._status).SetAtIndex(0, float(ik.status))
+        return EventStatus.Succeeded()

@@ -1,0 +1,233 @@
+"""The robot module's LeafSystems, each alone and then as the chain TrajectoryGenerator →
+ArmAngleController → AnalyticIk in a short simulation: one update per T_r, and no extra tick
+of latency between the controller and the IK."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_srs.control import (
+    AvoidanceParams,
+    IkStatus,
+    RobotModuleInputs,
+    RobotModuleState,
+    Waypoint,
+    controller_tick,
+    minimum_jerk,
+    redundancy_circle,
+    robot_module_step,
+    rotation_from_rpy,
+)
+from drake_srs.kinematics import PA10, arm_angle, config_of, elbow_position, forward_kinematics, solve_ik
+from drake_srs.systems import AnalyticIk, ArmAngleController, TrajectoryGenerator
+
+T_R = 1e-3
+Q0 = np.array([0.0, 0.5, 0.0, 1.5, 0.0, 1.1, 0.0])
+X0 = forward_kinematics(PA10, Q0)
+PSI0 = arm_angle(PA10, Q0)
+CONFIG = config_of(Q0)
+CIRCLE = redundancy_circle(PA10, X0, PSI0, CONFIG)
+NEAR_ELBOW = CIRCLE.p_elbow + 0.1 * CIRCLE.tangent / np.linalg.norm(CIRCLE.tangent)
+NO_OBSTACLE = np.array([0.0, 0.0, 0.0, 0.0, 0.0])
+
+
+def obstacle(p_W, valid=True, frame_time=0.0):
+    return np.array([*p_W, 1.0 if valid else 0.0, frame_time])
+
+
+def controller_with_inputs(obstacle_W, X_WE=X0, psi_nominal=PSI0):
+    controller = ArmAngleController(PA10, CONFIG, AvoidanceParams(), T_R, psi_initial_rad=PSI0)
+    context = controller.CreateDefaultContext()
+    controller.GetInputPort("X_WE_desired").FixValue(context, RigidTransform(X_WE))
+    controller.GetInputPort("psi_nominal").FixValue(context, [psi_nominal])
+    controller.GetInputPort("obstacle_W").FixValue(context, obstacle_W)
+    controller.GetInputPort("ik_status").FixValue(context, [IkStatus.OK])
+    return controller, context
+
+
+def tick(system, context, times=1):
+    """Applies the system's periodic update `times` times, as the simulator would."""
+    for _ in range(times):
+        context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
+        context.SetTime(context.get_time() + T_R)
+
+
+# --- each system alone -------------------------------------------------------------------------
+
+
+def test_trajectory_generator_outputs_poses_over_time():
+    a = Waypoint(0.5, [0.5, 0.0, 0.6], [math.pi, 0.2, 0.0])
+    b = Waypoint(1.5, [0.5, 0.3, 0.6], [math.pi, 0.2, 0.8])
+    generator = TrajectoryGenerator([a, b], psi_nominal_rad=0.25)
+    assert generator.get_name() == "trajectory_generator"
+    context = generator.CreateDefaultContext()
+    assert context.num_total_states() == 0
+    pose_port = generator.GetOutputPort("X_WE_desired")
+    for t, s in ((0.0, 0.0), (0.5, 0.0), (0.75, minimum_jerk(0.25)), (1.0, 0.5), (2.0, 1.0)):
+        context.SetTime(t)
+        pose = pose_port.Eval(context)
+        assert isinstance(pose, RigidTransform)
+        np.testing.assert_allclose(pose.translation(), [0.5, 0.3 * s, 0.6], atol=1e-12)
+    context.SetTime(2.0)
+    expected = RollPitchYaw(b.rpy_rad).ToRotationMatrix().matrix()  # Drake's own convention
+    np.testing.assert_allclose(pose_port.Eval(context).rotation().matrix(), expected, atol=1e-12)
+    drake_rotation = RollPitchYaw(a.rpy_rad).ToRotationMatrix().matrix()
+    np.testing.assert_allclose(rotation_from_rpy(a.rpy_rad), drake_rotation, atol=1e-12)
+    assert generator.GetOutputPort("psi_nominal").Eval(context)[0] == 0.25
+
+
+def test_controller_keeps_nominal_psi_without_obstacle():
+    controller, context = controller_with_inputs(NO_OBSTACLE, psi_nominal=PSI0 + 0.0)
+    assert controller.get_name() == "arm_angle_controller"
+    tick(controller, context, 200)
+    assert controller.GetOutputPort("psi_command").Eval(context)[0] == pytest.approx(PSI0, abs=1e-15)
+    assert math.isnan(controller.GetOutputPort("intrusion").Eval(context)[0])
+    assert controller.GetOutputPort("clamped").Eval(context)[0] == 0.0
+    np.testing.assert_array_equal(context.get_discrete_state(0).value(), [0.0, 0.0, PSI0, PSI0])
+
+
+def test_controller_moves_psi_away_from_an_obstacle_near_the_elbow():
+    """The obstacle 10 cm ahead along the elbow's tangent: ψ goes down, the elbow away; the
+    output before a tick is exactly what the tick stores."""
+    controller, context = controller_with_inputs(obstacle(NEAR_ELBOW))
+    psi_port = controller.GetOutputPort("psi_command")
+    assert controller.GetOutputPort("intrusion").Eval(context)[0] == pytest.approx(0.21 - 0.1)
+    for _ in range(300):
+        announced = psi_port.Eval(context)[0]
+        tick(controller, context)
+        assert context.get_discrete_state(0).value()[2] == announced
+    psi = context.get_discrete_state(0).value()[2]
+    assert psi < PSI0 - 0.1
+    elbow = redundancy_circle(PA10, X0, psi, CONFIG).p_elbow
+    assert np.linalg.norm(elbow - NEAR_ELBOW) > np.linalg.norm(CIRCLE.p_elbow - NEAR_ELBOW) + 0.05
+
+
+def test_analytic_ik_solves_then_holds_an_unreachable_pose():
+    ik = AnalyticIk(PA10, CONFIG, T_R, q_initial=Q0)
+    assert ik.get_name() == "analytic_ik"
+    context = ik.CreateDefaultContext()
+    np.testing.assert_array_equal(ik.GetOutputPort("q_command").Eval(context), Q0)
+    moved = X0.copy()
+    moved[1, 3] += 0.005
+    ik.GetInputPort("X_WE_desired").FixValue(context, RigidTransform(moved))
+    ik.GetInputPort("psi_command").FixValue(context, [PSI0])
+    tick(ik, context)
+    q = ik.GetOutputPort("q_command").Eval(context)
+    np.testing.assert_allclose(forward_kinematics(PA10, q), moved, atol=1e-9)
+    assert arm_angle(PA10, q) == pytest.approx(PSI0, abs=1e-9)
+    assert ik.GetOutputPort("ik_status").Eval(context)[0] == IkStatus.OK
+    np.testing.assert_allclose(ik.GetOutputPort("state_command").Eval(context), np.r_[q, (q - Q0) / T_R], atol=1e-9)
+
+    unreachable = X0.copy()
+    unreachable[:3, 3] = [2.0, 0.0, 0.3]
+    ik.GetInputPort("X_WE_desired").FixValue(context, RigidTransform(unreachable))
+    tick(ik, context, 3)
+    np.testing.assert_array_equal(ik.GetOutputPort("q_command").Eval(context), q)
+    assert ik.GetOutputPort("ik_status").Eval(context)[0] == IkStatus.NO_SOLUTION
+    np.testing.assert_array_equal(ik.GetOutputPort("state_command").Eval(context)[7:], np.zeros(7))
+
+
+def test_analytic_ik_checks_its_initial_q():
+    with pytest.raises(ValueError, match="q_initial"):
+        AnalyticIk(PA10, CONFIG, T_R, q_initial=np.zeros(6))
+
+
+# --- the robot module in a diagram -------------------------------------------------------------
+
+
+def robot_module(waypoints, obstacle_W):
+    """TrajectoryGenerator → ArmAngleController → AnalyticIk; obstacle_W a vector (held
+    constant) or a trajectory of it."""
+    builder = DiagramBuilder()
+    generator = builder.AddSystem(TrajectoryGenerator(waypoints, PSI0))
+    controller = builder.AddSystem(ArmAngleController(PA10, CONFIG, AvoidanceParams(), T_R, psi_initial_rad=PSI0))
+    ik = builder.AddSystem(AnalyticIk(PA10, CONFIG, T_R, q_initial=Q0))
+    if isinstance(obstacle_W, PiecewisePolynomial):
+        source = builder.AddSystem(TrajectorySource(obstacle_W))
+    else:
+        source = builder.AddSystem(ConstantVectorSource(obstacle_W))
+    source.set_name("obstacle")
+    pose = generator.GetOutputPort("X_WE_desired")
+    builder.Connect(pose, controller.GetInputPort("X_WE_desired"))
+    builder.Connect(pose, ik.GetInputPort("X_WE_desired"))
+    builder.Connect(generator.GetOutputPort("psi_nominal"), controller.GetInputPort("psi_nominal"))
+    builder.Connect(source.get_output_port(), controller.GetInputPort("obstacle_W"))
+    builder.Connect(controller.GetOutputPort("psi_command"), ik.GetInputPort("psi_command"))
+    builder.Connect(ik.GetOutputPort("ik_status"), controller.GetInputPort("ik_status"))
+    diagram = builder.Build()
+    return diagram, controller, ik
+
+
+def test_one_update_per_tick_and_the_same_cycle_as_the_plain_function():
+    """0.2 s at T_r = 1 ms with an obstacle near the elbow: 200 discrete updates (ticks at 0,
+    1, ..., 199 ms), and q_command equal, bit for bit, to robot_module_step run 200 times:
+    the IK at tick k uses the ψ the controller computes at tick k."""
+    diagram, controller, ik = robot_module([Waypoint.from_pose(0.0, X0)], obstacle(NEAR_ELBOW))
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.2)
+    assert simulator.get_num_discrete_updates() == 200
+    context = simulator.get_context()
+    state = RobotModuleState.at_rest(PA10, Q0)
+    X_WE = RigidTransform(Waypoint.from_pose(0.0, X0).pose()).GetAsMatrix4()
+    for _ in range(200):
+        inputs = RobotModuleInputs(X_WE, PSI0, NEAR_ELBOW, True)
+        state = robot_module_step(PA10, CONFIG, state, inputs, AvoidanceParams(), T_R).state
+    np.testing.assert_array_equal(ik.GetOutputPort("q_command").Eval(ik.GetMyContextFromRoot(context)), state.q_command)
+    controller_state = controller.GetMyContextFromRoot(context).get_discrete_state(0).value()
+    np.testing.assert_array_equal(controller_state, state.arm_angle)
+    assert np.linalg.norm(elbow_position(PA10, state.q_command) - NEAR_ELBOW) > 0.15
+
+
+def test_the_controller_is_computed_once_per_tick(monkeypatch):
+    """Both the IK's update and the controller's own read the tick: it is a cache entry,
+    computed once per tick, not once per reader."""
+    import drake_srs.systems.robot as robot
+
+    calls = []
+
+    def counted(*args):
+        calls.append(args)
+        return controller_tick(*args)
+
+    monkeypatch.setattr(robot, "controller_tick", counted)
+    diagram, _, _ = robot_module([Waypoint.from_pose(0.0, X0)], obstacle(NEAR_ELBOW))
+    Simulator(diagram).AdvanceTo(0.05)
+    assert len(calls) == 50
+
+
+def test_a_step_reaches_q_command_at_the_next_tick():
+    """At t = 100.5 ms the desired pose steps 1 cm and an obstacle appears near the elbow:
+    after the tick at 100 ms q_command still holds the old pose at the nominal ψ; right after
+    the tick at 101 ms it reaches the new pose at the ψ the controller computed in that same
+    tick, away from the nominal. A controller→IK chain of held stages would show the new ψ
+    only a tick later."""
+    after = X0.copy()
+    after[0, 3] += 0.01
+    step_s = 0.1005
+    waypoints = [Waypoint.from_pose(0.0, X0), Waypoint.from_pose(step_s, X0), Waypoint.from_pose(step_s, after)]
+    appears = PiecewisePolynomial.ZeroOrderHold(
+        [0.0, step_s, 1.0], np.column_stack([NO_OBSTACLE, obstacle(NEAR_ELBOW), obstacle(NEAR_ELBOW)])
+    )
+    diagram, controller, ik = robot_module(waypoints, appears)
+    simulator = Simulator(diagram)
+    q_port = ik.GetOutputPort("q_command")
+    ik_context = ik.GetMyContextFromRoot(simulator.get_context())
+    controller_context = controller.GetMyContextFromRoot(simulator.get_context())
+
+    simulator.AdvanceTo(0.1009)  # ticks up to 100 ms taken
+    q_before = q_port.Eval(ik_context)
+    np.testing.assert_allclose(forward_kinematics(PA10, q_before), X0, atol=1e-9)
+    assert arm_angle(PA10, q_before) == pytest.approx(PSI0, abs=1e-9)
+    simulator.AdvanceTo(0.1011)  # and the tick at 101 ms
+    psi = controller_context.get_discrete_state(0).value()[2]
+    assert abs(psi - PSI0) > 1e-4
+    q = q_port.Eval(ik_context)
+    np.testing.assert_allclose(forward_kinematics(PA10, q), after, atol=1e-9)
+    np.testing.assert_allclose(q, solve_ik(PA10, waypoints[-1].pose(), psi, CONFIG, q_near=q_before), atol=1e-12)
+    assert ik.GetOutputPort("ik_status").Eval(ik_context)[0] == IkStatus.OK
