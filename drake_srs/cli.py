@@ -1,16 +1,50 @@
-"""The drake-srs command line: bench (more subcommands join as they are built)."""
+"""The drake-srs command line: simulate a scenario, draw the system graph, list the scenarios,
+run the benchmarks."""
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import sys
+from pathlib import Path
 
 from drake_srs.models import MODELS_DIR
+from drake_srs.scenario import DEFAULT_FILE, DEFAULT_SCENARIO, ScenarioError, load_scenario, scenario_names
 
 BENCH_DIR = MODELS_DIR.parent / "bench"
-BENCHMARKS = ("ik", "camera")
+BENCHMARKS = ("ik", "camera", "robot")
 """Scripts in bench/, each with run(out_dir) -> dict."""
+SUMMARY_KEYS = ("collision", "min_clearance_m", "min_elbow_clearance_m", "ee_position_error_max_m",
+                "ee_orientation_error_max_rad", "joint_limit_violation", "realtime_factor")
+
+
+def _simulate(args) -> int:
+    from drake_srs.simulation import simulate
+
+    overrides = list(args.set) + (["avoidance=false"] if args.no_avoidance else [])
+    scenario = load_scenario(args.scenario, overrides)
+    out = Path(args.out or f"out/{scenario.name}{'' if scenario.avoidance else '_no_avoidance'}")
+    figures = simulate(scenario, out, replay=not args.no_replay, progress=None if args.quiet else sys.stderr)
+    print(json.dumps({key: figures[key] for key in SUMMARY_KEYS}, indent=2))
+    print(f"wrote {', '.join(figures['files'])}")
+    return 0
+
+
+def _graph(args) -> int:
+    from drake_srs.diagram import build_diagram
+    from drake_srs.report import write_system_graph
+
+    path = write_system_graph(build_diagram(load_scenario(args.scenario)).diagram, Path(args.out))
+    print(f"wrote {path}" + ("" if path.suffix == Path(args.out).suffix else
+                             f" (Graphviz's dot is missing: `apt-get install graphviz`, then `dot -T{Path(args.out).suffix[1:]} {path} -o {args.out}`)"))
+    return 0
+
+
+def _scenarios(args) -> int:
+    for name, description in scenario_names(args.file).items():
+        print(f"{name}\n    {description}")
+    return 0
 
 
 def _bench(args) -> int:
@@ -23,15 +57,44 @@ def _bench(args) -> int:
     return 0
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="drake-srs", description=__doc__.splitlines()[0])
-    commands = parser.add_subparsers(dest="command", required=True)
+def parser() -> argparse.ArgumentParser:
+    main_parser = argparse.ArgumentParser(prog="drake-srs", description=__doc__.splitlines()[0])
+    commands = main_parser.add_subparsers(dest="command", required=True)
+
+    simulate = commands.add_parser("simulate", help="simulate a scenario; write metrics, time series, plots, replay")
+    simulate.add_argument("--scenario", default=DEFAULT_SCENARIO,
+                          help=f"a name in {DEFAULT_FILE.name}, or FILE[:NAME] (default: {DEFAULT_SCENARIO})")
+    simulate.add_argument("--out", help="output folder (default: out/<scenario>)")
+    simulate.add_argument("--no-avoidance", action="store_true", help="the controller never sees the obstacle")
+    simulate.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                          help="override a scenario key, e.g. --set rates.camera_period_s=0.1 (repeatable)")
+    simulate.add_argument("--no-replay", action="store_true", help="skip the Meshcat recording (replay.html)")
+    simulate.add_argument("--quiet", action="store_true", help="no progress bar")
+    simulate.set_defaults(run=_simulate)
+
+    graph = commands.add_parser("graph", help="the system graph of a scenario's diagram (SVG, PNG or DOT)")
+    graph.add_argument("--out", default="diagrams/system.svg", help="file: .svg, .png or .dot")
+    graph.add_argument("--scenario", default=DEFAULT_SCENARIO)
+    graph.set_defaults(run=_graph)
+
+    scenarios = commands.add_parser("scenarios", help="list the named scenarios")
+    scenarios.add_argument("--file", default=DEFAULT_FILE)
+    scenarios.set_defaults(run=_scenarios)
+
     bench = commands.add_parser("bench", help="run every benchmark, print tables, write JSON")
     bench.add_argument("--out", default="bench/results", help="folder for the JSON results")
     bench.add_argument("--only", nargs="*", choices=BENCHMARKS, help="run only these benchmarks")
     bench.set_defaults(run=_bench)
-    args = parser.parse_args(argv)
-    return args.run(args)
+    return main_parser
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except ScenarioError as error:
+        print(f"drake-srs {args.command}: {error}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

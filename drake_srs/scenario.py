@@ -14,6 +14,7 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
+from drake_srs.control.trajectory import Waypoint
 from drake_srs.models import MODELS_DIR
 
 SCENARIOS_DIR = MODELS_DIR.parent / "diagrams"
@@ -43,20 +44,12 @@ class Rates:
 
 
 @dataclass
-class PoseWaypoint:
-    """A desired flange pose at a time: position in W and roll-pitch-yaw (fixed axes x, y, z)."""
-
-    time_s: float = 0.0
-    position_m: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.6])
-    rpy_rad: list[float] = field(default_factory=lambda: [0.0, 3.141592653589793, 0.0])
-
-
-@dataclass
 class Task:
     """The flange's path (held, a line, or piecewise poses, with minimum-jerk timing between
     waypoints) and the arm angle the arm keeps when nothing is near."""
 
-    waypoints: list[PoseWaypoint] = field(default_factory=lambda: [PoseWaypoint()])
+    waypoints: list[Waypoint] = field(
+        default_factory=lambda: [Waypoint(0.0, [0.6, 0.0, 0.3], [0.0, 3.141592653589793, 0.0])])
     psi_nominal_rad: float = 0.0
     config: list[int] = field(default_factory=lambda: [1, 1, 1])
     """Global configuration: the signs of θ2, θ4, θ6."""
@@ -91,6 +84,35 @@ class Camera:
 
 
 @dataclass
+class Controller:
+    """The arm-angle spring-damper's tuning: the fields of drake_srs.control.AvoidanceParams
+    that a scenario may set (same names, same meaning)."""
+
+    d_st: float = 0.15
+    K_p: float = 2.0
+    K_i: float = 40.0
+    d0: float = 0.02
+    response_time_constant_s: float = 0.02
+    max_rate_rad_s: float = 1.0
+    return_time_constant_s: float = 0.5
+
+
+@dataclass
+class Perception:
+    """The camera module's knobs: the cube-world (SC, NP, range of view, pixel stride n of
+    Table 2), the self filter's margin, the obstacle search distance around the elbow, and
+    whether the SR4000 error model runs (off: the ideal rendered depth)."""
+
+    cube_size_m: float = 0.10
+    min_points: int = 20
+    range_of_view_m: float = 8.0
+    pixel_stride: int = 1
+    self_filter_margin_m: float = 0.05
+    search_distance_m: float = 1.0
+    sr4000_errors: bool = True
+
+
+@dataclass
 class Scenario:
     """One simulation: the task, the obstacle, the camera, the rates and the avoidance."""
 
@@ -102,6 +124,8 @@ class Scenario:
     task: Task = field(default_factory=Task)
     obstacle: Obstacle = field(default_factory=Obstacle)
     camera: Camera = field(default_factory=Camera)
+    controller: Controller = field(default_factory=Controller)
+    perception: Perception = field(default_factory=Perception)
     name: str = ""
 
     def validate(self, where: str) -> "Scenario":
@@ -121,6 +145,10 @@ class Scenario:
             (len(self.obstacle.waypoints) >= 1, "obstacle.waypoints", "needs at least one waypoint"),
             (self.camera.width > 0 and self.camera.height > 0, "camera.width/height", "must be > 0"),
             (0 < self.camera.fov_y_deg < 180, "camera.fov_y_deg", "must be in (0, 180)"),
+            (self.perception.cube_size_m > 0, "perception.cube_size_m", "must be > 0"),
+            (self.perception.min_points >= 1, "perception.min_points", "must be >= 1"),
+            (self.perception.pixel_stride >= 1, "perception.pixel_stride", "must be >= 1"),
+            (self.controller.d_st > 0, "controller.d_st", "must be > 0"),
         ]
         for waypoints, key in ((self.task.waypoints, "task.waypoints"), (self.obstacle.waypoints, "obstacle.waypoints")):
             times = [w.time_s for w in waypoints]

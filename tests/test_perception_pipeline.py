@@ -20,6 +20,7 @@ from drake_srs.perception import (
     transform_points,
 )
 from drake_srs.perception.frames import inverse_pose
+from drake_srs.perception.obstacle import ObstacleParams
 from drake_srs.perception.scenes import look_at, render_depth
 
 CAMERA = CameraIntrinsics()
@@ -58,11 +59,14 @@ def test_the_arm_is_not_its_own_obstacle():
     assert capsule_clearance(without.p_WO[None], p_a, p_b, radii)[0] < 0.03
 
 
-def test_with_a_floor_the_obstacle_found_is_off_the_arm():
+def test_the_floor_is_not_an_obstacle_unless_asked():
     depth, amplitude = emulated_frame()
-    result = process_frame(depth, X_WC, Q, amplitude=amplitude)
+    assert not process_frame(depth, X_WC, Q, amplitude=amplitude).found  # only the floor is near
+    everything = PerceptionParams(obstacle=ObstacleParams(min_height_m=-np.inf))
+    result = process_frame(depth, X_WC, Q, amplitude=amplitude, params=everything)
     p_a, p_b, radii = capsules_in_world(PA10, Q)
     assert result.found  # the floor is within 1 m of the elbow
+    assert result.p_WO[2] < ObstacleParams().min_height_m
     assert capsule_clearance(result.p_WO[None], p_a, p_b, radii)[0] > SelfFilterParams().margin_m
     free_W = transform_points(X_WC, result.free_cubes.centroids)
     assert np.all(capsule_clearance(free_W, p_a, p_b, radii) > SelfFilterParams().margin_m)

@@ -18,6 +18,9 @@ class ObstacleParams:
 
     search_distance_m: float = 1.0
     """Only cubes whose centroid is within this of the elbow centre count as obstacles."""
+    min_height_m: float = 0.05
+    """Only cubes whose centroid is at least this high in W count: the floor the arm stands on
+    is not an obstacle (-inf counts everything)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,6 +46,8 @@ def nearest_to(
     if len(cubes) == 0:
         return Obstacle.none()
     distance = np.linalg.norm(cubes.centroids - p_CElbow, axis=1)
+    height_W = cubes.centroids @ X_WC[2, :3] + X_WC[2, 3]
+    distance[height_W < params.min_height_m] = np.inf
     nearest = int(np.argmin(distance))
     if not distance[nearest] <= params.search_distance_m:
         return Obstacle.none()

@@ -19,6 +19,7 @@ Poses on ports are RigidTransform (AbstractValue); obstacle_W is the camera modu
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -80,7 +81,8 @@ class ArmAngleController(LeafSystem):
     feedback makes no algebraic loop).
     Outputs (this tick's result, see the module docstring): psi_command (1,) rad,
     intrusion (1,) C_f in m (NaN with no obstacle), clamped (1,) 1.0 where ψ was clamped
-    into its feasible interval.
+    into its feasible interval, compute_s (1,) the wall-clock seconds the tick took (a
+    measurement, not simulated time).
     Discrete state: arm_angle [I (m·s), φ (rad), ψ command, ψ applied (rad)] and feasible_interval
     [X_WE it was computed at (16, row-major; NaN: never), lo, hi (NaN: none)].
     """
@@ -107,9 +109,11 @@ class ArmAngleController(LeafSystem):
         self.DeclareVectorOutputPort("psi_command", 1, self._calc_psi, after_tick)
         self.DeclareVectorOutputPort("intrusion", 1, self._calc_intrusion, after_tick)
         self.DeclareVectorOutputPort("clamped", 1, self._calc_clamped, after_tick)
+        self.DeclareVectorOutputPort("compute_s", 1, self._calc_compute_time, after_tick)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, offset_s, self._update)
 
     def _calc_tick(self, context, value):
+        start = time.perf_counter()
         obstacle = self._obstacle_port.Eval(context)
         inputs = RobotModuleInputs(
             self._pose_port.Eval(context).GetAsMatrix4(),
@@ -122,21 +126,23 @@ class ArmAngleController(LeafSystem):
         interval = None if math.isnan(stored[16]) else (float(stored[16]), float(stored[17]))
         cache = FeasibleIntervalCache(stored[:16].reshape(4, 4), interval)
         applied = self._ik_status_port.Eval(context)[0] == IkStatus.OK
-        value.set_value(
-            controller_tick(self._arm, self._config, state, cache, inputs, self._params, self._period, applied)
-        )
+        tick = controller_tick(self._arm, self._config, state, cache, inputs, self._params, self._period, applied)
+        value.set_value((tick, time.perf_counter() - start))
 
     def _calc_psi(self, context, output):
-        output.SetAtIndex(0, self._tick.Eval(context).result.psi_command_rad)
+        output.SetAtIndex(0, self._tick.Eval(context)[0].result.psi_command_rad)
 
     def _calc_intrusion(self, context, output):
-        output.SetAtIndex(0, self._tick.Eval(context).result.intrusion_m)
+        output.SetAtIndex(0, self._tick.Eval(context)[0].result.intrusion_m)
 
     def _calc_clamped(self, context, output):
-        output.SetAtIndex(0, float(self._tick.Eval(context).result.clamped))
+        output.SetAtIndex(0, float(self._tick.Eval(context)[0].result.clamped))
+
+    def _calc_compute_time(self, context, output):
+        output.SetAtIndex(0, self._tick.Eval(context)[1])
 
     def _update(self, context, discrete_state):
-        tick = self._tick.Eval(context)
+        tick, _ = self._tick.Eval(context)
         discrete_state.get_mutable_vector(self._arm_angle).SetFromVector(tick.result.state)
         cache = tick.interval_cache
         interval = (math.nan, math.nan) if cache.interval is None else cache.interval
@@ -155,8 +161,10 @@ class AnalyticIk(LeafSystem):
     Inputs: X_WE_desired (RigidTransform), psi_command (1,).
     Outputs: q_command (7,); state_command (14,) = [q_command, its change over the last tick
     / period_s], the desired state of a PD-controlled plant with velocity feed-forward;
-    ik_status (1,) 0 = ok, 1 = held: no solution, 2 = held: the solution would jump.
-    Discrete state: q_command (7,), q_previous (7,) (the command one tick before), ik_status.
+    ik_status (1,) 0 = ok, 1 = held: no solution, 2 = held: the solution would jump;
+    compute_s (1,) the wall-clock seconds the last tick's solve took (inputs already read).
+    Discrete state: q_command (7,), q_previous (7,) (the command one tick before), ik_status,
+    compute_s.
     """
 
     def __init__(
@@ -175,9 +183,11 @@ class AnalyticIk(LeafSystem):
         self._q_command = self.DeclareDiscreteState(q_initial)
         self._q_previous = self.DeclareDiscreteState(q_initial)
         self._status = self.DeclareDiscreteState(1)
+        self._compute_time = self.DeclareDiscreteState(np.full(1, np.nan))
         self.DeclareStateOutputPort("q_command", self._q_command)
         self.DeclareVectorOutputPort("state_command", BasicVector(14), self._calc_state_command, {self.xd_ticket()})
         self.DeclareStateOutputPort("ik_status", self._status)
+        self.DeclareStateOutputPort("compute_s", self._compute_time)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, offset_s, self._update)
 
     def _calc_state_command(self, context, output):
@@ -187,10 +197,10 @@ class AnalyticIk(LeafSystem):
 
     def _update(self, context, discrete_state):
         q_previous = context.get_discrete_state(self._q_command).value()
-        ik = ik_step(
-            self._arm, self._config, self._pose_port.Eval(context).GetAsMatrix4(),
-            float(self._psi_port.Eval(context)[0]), q_previous, self._max_joint_step,
-        )
+        X_WE, psi = self._pose_port.Eval(context).GetAsMatrix4(), float(self._psi_port.Eval(context)[0])
+        start = time.perf_counter()
+        ik = ik_step(self._arm, self._config, X_WE, psi, q_previous, self._max_joint_step)
+        discrete_state.get_mutable_vector(self._compute_time).SetAtIndex(0, time.perf_counter() - start)
         discrete_state.get_mutable_vector(self._q_command).SetFromVector(ik.q_command)
         discrete_state.get_mutable_vector(self._q_previous).SetFromVector(q_previous)
         discrete_state.get_mutable_vector(self._status).SetAtIndex(0, float(ik.status))

@@ -1,0 +1,162 @@
+"""The whole system as one Drake Diagram, built from a Scenario. This module only wires.
+
+    SceneGraph (PA-10, room, obstacle) ─► camera module (every T_c) ─► obstacle_W (held)
+    trajectory ─► arm-angle controller ─► analytic IK (every T_r) ─► q, q̇ desired (held)
+    ─► MultibodyPlant PA-10 (discrete at T_r, PD on the actuators, gravity off for the arm)
+    monitor (ground truth) ─► log
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import numpy as np
+from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, MeshcatVisualizer, Role
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import PdControllerGains
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, LogVectorOutput, VectorLogSink
+
+from drake_srs.control import AvoidanceParams, PoseTrajectory
+from drake_srs.kinematics import PA10, Config, solve_ik
+from drake_srs.perception import CameraIntrinsics, PerceptionParams, Sr4000Params
+from drake_srs.perception.cubeworld import CubeWorldParams
+from drake_srs.perception.obstacle import ObstacleParams
+from drake_srs.perception.scenes import look_at
+from drake_srs.perception.self_filter import SelfFilterParams
+from drake_srs.scenario import Scenario, ScenarioError
+from drake_srs.station import LINK_BODIES, add_pa10, add_room
+from drake_srs.systems import (
+    AnalyticIk,
+    ArmAngleController,
+    ObstacleMotion,
+    TrajectoryGenerator,
+    add_camera_module,
+    add_renderer,
+)
+from drake_srs.systems.monitor import Monitor
+
+PD_KP = (16000.0, 16000.0, 6000.0, 6000.0, 1200.0, 1200.0, 400.0)
+"""N·m/rad: the joints' position gains (the PA-10's servo loop, stiff against its effort limits)."""
+PD_KD = (320.0, 320.0, 100.0, 100.0, 16.0, 16.0, 4.0)
+"""N·m·s/rad: the joints' velocity gains (about critically damped with the link inertias)."""
+NO_OBSTACLE = (np.nan, np.nan, np.nan, 0.0, np.nan)
+"""obstacle_W when avoidance is off: nothing seen."""
+
+
+class Built(NamedTuple):
+    """The diagram and the parts a caller reads: the plant, the arm's model instance, the log
+    of the monitor, the initial joint positions, the Meshcat visualizer (or None)."""
+
+    diagram: Diagram
+    plant: MultibodyPlant
+    arm: object
+    log: VectorLogSink
+    q_initial: np.ndarray
+    visualizer: object = None
+
+
+def perception_params(scenario: Scenario) -> PerceptionParams:
+    camera, knobs = scenario.camera, scenario.perception
+    return PerceptionParams(
+        intrinsics=CameraIntrinsics(camera.width, camera.height, np.radians(camera.fov_y_deg)),
+        cube_world=CubeWorldParams(cube_size_m=knobs.cube_size_m, min_points=knobs.min_points,
+                                   range_of_view_m=knobs.range_of_view_m, pixel_stride=knobs.pixel_stride),
+        self_filter=SelfFilterParams(margin_m=knobs.self_filter_margin_m),
+        obstacle=ObstacleParams(search_distance_m=knobs.search_distance_m),
+    )
+
+
+def avoidance_params(scenario: Scenario) -> AvoidanceParams:
+    return dataclasses.replace(AvoidanceParams(), **dataclasses.asdict(scenario.controller))
+
+
+def initial_configuration(scenario: Scenario) -> np.ndarray:
+    """The joints at the task's first pose and nominal arm angle (the arm starts there, at rest)."""
+    X_WE = PoseTrajectory(scenario.task.waypoints).pose(0.0)
+    q = solve_ik(PA10, X_WE, scenario.task.psi_nominal_rad, Config(*scenario.task.config))
+    if q is None:
+        raise ScenarioError(f"scenario '{scenario.name}': the first task pose has no solution at "
+                            f"psi_nominal_rad = {scenario.task.psi_nominal_rad} on config {scenario.task.config}")
+    return q
+
+
+def build_diagram(scenario: Scenario, meshcat=None) -> Built:
+    """The diagram of `scenario` (its `avoidance` flag decides whether the camera's obstacle
+    reaches the controller; the camera module runs either way), drawn in `meshcat` if given."""
+    rates, config = scenario.rates, Config(*scenario.task.config)
+    q_initial = initial_configuration(scenario)
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=rates.robot_period_s)
+    arm = add_pa10(plant)
+    add_room(plant)
+    plant.set_gravity_enabled(arm, False)  # the servo holds the arm: a held command holds the pose
+    plant.Finalize()
+    for index, kp, kd in zip(plant.GetJointActuatorIndices(arm), PD_KP, PD_KD, strict=True):
+        plant.get_joint_actuator(index).set_controller_gains(PdControllerGains(p=kp, d=kd))
+    plant.SetDefaultPositions(arm, q_initial)
+
+    obstacle = scenario.obstacle
+    motion = builder.AddSystem(ObstacleMotion(
+        scene_graph, [w.time_s for w in obstacle.waypoints], [w.position_m for w in obstacle.waypoints],
+        obstacle.radius_m, obstacle.length_m if obstacle.shape == "capsule" else 0.0))
+    builder.Connect(motion.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(motion.source_id))
+    # The obstacle is not the plant's: keep it out of the plant's contact (the monitor's
+    # pairwise distance query ignores filters, so it still measures every link).
+    others = [g for g in scene_graph.model_inspector().GetAllGeometryIds(Role.kProximity) if g != motion.geometry_id]
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeBetween(GeometrySet(motion.geometry_id), GeometrySet(others)))
+
+    joints = builder.AddSystem(Demultiplexer([7, 7]))
+    joints.set_name("joint_positions")
+    builder.Connect(plant.get_state_output_port(arm), joints.get_input_port())
+    q_measured = joints.get_output_port(0)
+
+    add_renderer(scene_graph)
+    camera = add_camera_module(
+        builder, scene_graph, look_at(scenario.camera.position_m, scenario.camera.look_at_m),
+        params=perception_params(scenario),
+        sr4000=Sr4000Params() if scenario.perception.sr4000_errors else Sr4000Params.ideal(),
+        period_s=rates.camera_period_s, offset_s=rates.camera_offset_s, latency_s=rates.camera_latency_s,
+        seed=scenario.seed, q_source=q_measured)
+
+    trajectory = builder.AddSystem(TrajectoryGenerator(scenario.task.waypoints, scenario.task.psi_nominal_rad))
+    controller = builder.AddSystem(ArmAngleController(
+        PA10, config, avoidance_params(scenario), rates.robot_period_s, psi_initial_rad=scenario.task.psi_nominal_rad))
+    ik = builder.AddSystem(AnalyticIk(PA10, config, rates.robot_period_s, q_initial=q_initial))
+    for system in (controller, ik):
+        builder.Connect(trajectory.GetOutputPort("X_WE_desired"), system.GetInputPort("X_WE_desired"))
+    builder.Connect(trajectory.GetOutputPort("psi_nominal"), controller.GetInputPort("psi_nominal"))
+    if scenario.avoidance:
+        obstacle_seen = camera.obstacle_W
+    else:
+        blind = builder.AddSystem(ConstantVectorSource(np.array(NO_OBSTACLE)))
+        blind.set_name("avoidance_off")
+        obstacle_seen = blind.get_output_port()
+    builder.Connect(obstacle_seen, controller.GetInputPort("obstacle_W"))
+    builder.Connect(controller.GetOutputPort("psi_command"), ik.GetInputPort("psi_command"))
+    builder.Connect(ik.GetOutputPort("ik_status"), controller.GetInputPort("ik_status"))
+    builder.Connect(ik.GetOutputPort("state_command"), plant.get_desired_state_input_port(arm))
+
+    links = [plant.GetCollisionGeometriesForBody(plant.GetBodyByName(body, arm))[0] for body in LINK_BODIES]
+    monitor = builder.AddSystem(Monitor(motion.geometry_id, links))
+    builder.Connect(scene_graph.get_query_output_port(), monitor.GetInputPort("query_object"))
+    builder.Connect(q_measured, monitor.GetInputPort("q"))
+    builder.Connect(trajectory.GetOutputPort("X_WE_desired"), monitor.GetInputPort("X_WE_desired"))
+    for name, port in (("psi_command", controller.GetOutputPort("psi_command")),
+                       ("intrusion", controller.GetOutputPort("intrusion")),
+                       ("ik_status", ik.GetOutputPort("ik_status")),
+                       ("controller_compute_s", controller.GetOutputPort("compute_s")),
+                       ("ik_compute_s", ik.GetOutputPort("compute_s")),
+                       ("camera_cycle_s", camera.camera_cycle_s)):
+        builder.Connect(port, monitor.GetInputPort(name))
+    builder.Connect(motion.GetOutputPort("p_WO"), monitor.GetInputPort("p_WO_true"))
+    builder.Connect(obstacle_seen, monitor.GetInputPort("obstacle_W"))
+    log = LogVectorOutput(monitor.get_output_port(), builder, rates.monitor_period_s)
+    log.set_name("monitor_log")
+    visualizer = None if meshcat is None else MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+
+    diagram = builder.Build()
+    diagram.set_name(f"drake_srs_{scenario.name or 'scenario'}")
+    return Built(diagram, plant, arm, log, q_initial, visualizer)

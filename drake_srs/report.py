@@ -1,0 +1,132 @@
+"""What a simulation leaves behind: metrics.json, timeseries.csv, plots.png, replay.html and
+the system graph, computed from the monitor's log."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from drake_srs.kinematics import PA10
+from drake_srs.systems.monitor import COLUMNS
+
+COLUMN = {name: i for i, name in enumerate(COLUMNS)}
+
+
+def _stats(values: np.ndarray, scale: float) -> dict:
+    values = values[np.isfinite(values)]
+    if len(values) == 0:
+        return {"median": None, "p99": None, "samples": 0}
+    return {"median": float(np.median(values) * scale), "p99": float(np.percentile(values, 99) * scale),
+            "samples": int(len(values))}
+
+
+def distinct_runs(values: np.ndarray) -> np.ndarray:
+    """The values of a held signal once per change (a camera cycle is logged once per frame,
+    not once per monitor sample)."""
+    values = values[np.isfinite(values)]
+    if len(values) == 0:
+        return values
+    return values[np.concatenate([[True], np.diff(values) != 0])]
+
+
+def metrics(scenario, times: np.ndarray, data: np.ndarray, wall_s: float, peak_memory_mb: float) -> dict:
+    """The run's figures (DESIGN.md's keys): ground-truth clearances, flange error, joint
+    limits, cycle times, realtime factor."""
+    column = {name: data[i] for i, name in enumerate(COLUMNS)}
+    margins = data[[COLUMN[f"limit_margin_{j}_rad"] for j in PA10.joint_names]]
+    min_clearance = float(np.nanmin(column["min_clearance_m"]))
+    return {
+        "scenario": scenario.name,
+        "description": scenario.description,
+        "avoidance": bool(scenario.avoidance),
+        "duration_s": float(scenario.duration_s),
+        "collision": bool(min_clearance <= 0.0),
+        "min_clearance_m": min_clearance,
+        "min_elbow_clearance_m": float(np.nanmin(column["elbow_clearance_m"])),
+        "ee_position_error_max_m": float(np.nanmax(column["ee_position_error_m"])),
+        "ee_orientation_error_max_rad": float(np.nanmax(column["ee_orientation_error_rad"])),
+        "joint_limit_violation": bool(np.nanmin(margins) < 0.0),
+        "joint_limit_margin_min_rad": float(np.nanmin(margins)),
+        "ik_held_fraction": float(np.mean(column["ik_status"] != 0)),
+        "obstacle_seen_fraction": float(np.mean(column["seen"] > 0.5)),
+        "max_intrusion_m": float(np.nanmax(column["intrusion_m"])) if np.isfinite(column["intrusion_m"]).any() else None,
+        "psi_range_rad": [float(np.nanmin(column["psi_rad"])), float(np.nanmax(column["psi_rad"]))],
+        "camera_cycle_ms": _stats(distinct_runs(column["camera_cycle_s"]), 1e3),
+        "robot_cycle_us": _stats(column["robot_cycle_s"], 1e6),
+        "rates": {"robot_period_s": scenario.rates.robot_period_s, "camera_period_s": scenario.rates.camera_period_s,
+                  "camera_latency_s": scenario.rates.camera_latency_s},
+        "wall_time_s": float(wall_s),
+        "realtime_factor": float(scenario.duration_s / wall_s),
+        "peak_memory_mb": float(peak_memory_mb),
+        "samples": int(len(times)),
+    }
+
+
+def write_timeseries(path: Path, times: np.ndarray, data: np.ndarray) -> None:
+    header = ",".join(("time_s",) + COLUMNS)
+    np.savetxt(path, np.column_stack([times, data.T]), delimiter=",", header=header, comments="", fmt="%.9g")
+
+
+def write_plots(path: Path, times: np.ndarray, data: np.ndarray, title: str) -> None:
+    """Four panels: clearances, the arm angle, the intrusion, the flange error."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    column = {name: data[i] for i, name in enumerate(COLUMNS)}
+    figure, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
+    axes[0].plot(times, column["min_clearance_m"], label="any link")
+    axes[0].plot(times, column["elbow_clearance_m"], label="elbow (E1)")
+    axes[0].axhline(0.0, color="k", lw=0.8)
+    axes[0].set_ylabel("clearance to the\nobstacle (m)")
+    axes[0].legend(loc="upper right")
+    axes[1].plot(times, column["psi_rad"], label="ψ (actual)")
+    axes[1].plot(times, column["psi_command_rad"], "--", label="ψ commanded")
+    axes[1].set_ylabel("arm angle (rad)")
+    axes[1].legend(loc="upper right")
+    axes[2].plot(times, column["intrusion_m"] * 1e3)
+    axes[2].axhline(0.0, color="k", lw=0.8)
+    axes[2].set_ylabel("intrusion C_f (mm)\n(> 0: in the zone)")
+    axes[3].plot(times, column["ee_position_error_m"] * 1e3, label="position (mm)")
+    axes[3].plot(times, column["ee_orientation_error_rad"] * 1e3, label="orientation (mrad)")
+    axes[3].set_ylabel("flange error")
+    axes[3].set_xlabel("time (s)")
+    axes[3].legend(loc="upper right")
+    axes[0].set_title(title)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def write_system_graph(diagram, path: Path) -> Path:
+    """The diagram's system graph as SVG or PNG (by path's suffix) through Graphviz's dot, or
+    as .dot where dot is missing or asked for (`dot -Tsvg system.dot -o system.svg` later)."""
+    dot_text = diagram.GetGraphvizString(max_depth=2)
+    suffix = path.suffix.lower()
+    dot = shutil.which("dot")
+    if suffix == ".dot" or dot is None:
+        path = path.with_suffix(".dot")
+        path.write_text(dot_text)
+        return path
+    subprocess.run([dot, f"-T{suffix[1:]}", "-o", str(path)], input=dot_text.encode(), check=True)
+    return path
+
+
+def write_outputs(out_dir: Path, scenario, times, data, figures: dict, diagram, meshcat=None) -> list[Path]:
+    """Everything into out_dir; returns the files written."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = [out_dir / "metrics.json", out_dir / "timeseries.csv", out_dir / "plots.png"]
+    written[0].write_text(json.dumps(figures, indent=2) + "\n")
+    write_timeseries(written[1], times, data)
+    write_plots(written[2], times, data, f"{scenario.name}: avoidance {'on' if scenario.avoidance else 'off'}")
+    written.append(write_system_graph(diagram, out_dir / "system.svg"))
+    if meshcat is not None:
+        replay = out_dir / "replay.html"
+        replay.write_text(meshcat.StaticHtml())
+        written.append(replay)
+    return written
