@@ -104,7 +104,14 @@ def run(out_dir: str) -> dict:
     def ik_at(X, psi, config):
         return solve_ik(PA10, X, psi, config)
 
-    single = time_calls(ik_at, cases, repeats=25)
+    # A new pose each call (solve_ik remembers the last 1024 poses' coefficients, so repeats
+    # of the 200 would time the cache): 5 000 more random poses. Then the robot module's use:
+    # one held pose at a new arm angle each call.
+    q_fresh = rng.uniform(PA10.lower, PA10.upper, (5000, 7))
+    fresh = list(zip(forward_kinematics(PA10, q_fresh), arm_angle(PA10, q_fresh), [config_of(q) for q in q_fresh]))
+    single = time_calls(ik_at, fresh)
+    held_pose, _, held_config = cases[0]
+    held = time_calls(ik_at, [(held_pose, psi, held_config) for psi in np.linspace(-0.5, 0.5, 5000) + psis[0]])
     feasible = time_calls(lambda X, psi, config: feasible_arm_angles(PA10, X, config), cases, repeats=10)
     pose_only = time_calls(lambda X, psi, config: solve_from_pose(X, config), cases, repeats=5)
 
@@ -117,7 +124,7 @@ def run(out_dir: str) -> dict:
 
     drake_seconds, drake_success, drake_q, solver = drake_ik(poses)
 
-    analytic = summary("solve_ik at a given psi", single, [ik_at(*case) for case in cases], poses)
+    analytic = summary("solve_ik at a given psi (new pose)", single, [ik_at(*case) for case in cases], poses)
     from_pose = summary("feasible_arm_angles + solve_ik (pose only)", pose_only,
                         [solve_from_pose(X, config) for X, _, config in cases], poses)
     drake = summary(f"Drake InverseKinematics ({solver})", drake_seconds, list(drake_q), poses, drake_success)
@@ -125,6 +132,7 @@ def run(out_dir: str) -> dict:
         "poses": N_POSES,
         "solve_ik": analytic,
         "pose_only": from_pose,
+        "solve_ik_held_pose": stats_us(held),
         "feasible_arm_angles": stats_us(feasible),
         "solve_ik_batch": {"n": N_BATCH, **stats_us(batch), "success_rate": float(batch_ok.mean())},
         "feasible_arm_angles_batch": {"n": 1000, **stats_us(feasible_batch)},
@@ -141,6 +149,8 @@ def run(out_dir: str) -> dict:
     print_table(f"IK on the same {N_POSES} random reachable PA-10 poses", rows,
                 ("method", "median µs", "p99 µs", "success", "max pos err m", "max rot err rad"))
     print_table("Analytic IK, other forms", [
+        ("solve_ik, one held pose, new psi each call", f"{results['solve_ik_held_pose']['median_us']:.1f}",
+         f"{results['solve_ik_held_pose']['p99_us']:.1f}"),
         ("feasible_arm_angles (one pose)", f"{results['feasible_arm_angles']['median_us']:.1f}",
          f"{results['feasible_arm_angles']['p99_us']:.1f}"),
         (f"solve_ik_batch, per pose (N = {N_BATCH})", f"{results['solve_ik_batch']['median_us']:.3f}",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -69,6 +70,11 @@ class SrsArm:
         upper.flags.writeable = False
         object.__setattr__(self, "lower", lower)
         object.__setattr__(self, "upper", upper)
+        object.__setattr__(self, "_hash", hash(dataclasses.astuple(self)[:10]))
+
+    def __hash__(self) -> int:
+        """Computed once: the IK caches per arm, and hashing every field each call costs."""
+        return self._hash
 
     @property
     def link_radii(self) -> tuple[float, ...]:

@@ -26,8 +26,8 @@ from drake_srs.kinematics.fk import as_joint_array
 
 TWO_PI = 2.0 * np.pi
 LIMIT_TOLERANCE = 1e-7
-"""rad: a joint this close outside its limit counts as on it (and is clipped onto it). It is
-above the ~1e-8 rad to which joints are defined near full stretch (θ4 → 0)."""
+"""rad: a joint this close outside its limit counts as within it (it is not clipped, so the
+pose stays exact). It is above the ~1e-8 rad to which joints are defined near full stretch."""
 ORTHONORMAL_TOLERANCE = 1e-6
 SINGULAR_SIN = 1e-7
 """Within this |sin θ2| (|sin θ6|) of the shoulder (wrist) singularity the two branches of
@@ -277,13 +277,12 @@ def _joint_values(arm: SrsArm, coeffs: PoseCoefficients, psi, config: Config, xp
 
 def _into_limits(theta, lo, hi, near, xp):
     """Elementwise: the value θ + 2πk inside [lo, hi] (the turn nearest `near` if given, else θ
-    itself where it is inside, else one turn inward), clipped onto the limits within
-    LIMIT_TOLERANCE, and whether it is within them."""
+    itself where it is inside, else one turn inward), and whether it is within the limits
+    (to LIMIT_TOLERANCE)."""
     if near is not None:
         theta = theta + TWO_PI * xp.round((near - theta) / TWO_PI)
     theta = theta + TWO_PI * (theta < lo - LIMIT_TOLERANCE) - TWO_PI * (theta > hi + LIMIT_TOLERANCE)
-    ok = (theta >= lo - LIMIT_TOLERANCE) & (theta <= hi + LIMIT_TOLERANCE)
-    return xp.clip(theta, lo, hi), ok
+    return theta, (theta >= lo - LIMIT_TOLERANCE) & (theta <= hi + LIMIT_TOLERANCE)
 
 
 def _check_rotation(r0, r1, r2, xp) -> None:
@@ -323,6 +322,14 @@ def _pose(X_WE, xp):
     return columns
 
 
+@functools.lru_cache(maxsize=1024)
+def _one_pose_coefficients(arm: SrsArm, pose: bytes, elbow_sign: int) -> PoseCoefficients:
+    """The coefficients of one pose (its 16 float64s as bytes), remembered: a robot that holds
+    its flange pose asks for the same pose every tick, at many arm angles."""
+    X = np.frombuffer(pose, dtype=float).reshape(4, 4)
+    return _pose_coefficients(arm, *_pose(X, _ScalarMath), elbow_sign, _ScalarMath)
+
+
 def pose_coefficients(arm: SrsArm, X_WE, elbow_sign=1) -> PoseCoefficients:
     """The pose-only part of the IK for poses X_WE (..., 4, 4) (arrays over the leading
     dimensions), to evaluate at many arm angles with joint_values."""
@@ -360,13 +367,24 @@ def solve_ik(arm: SrsArm, X_WE, psi: float, config=Config(), q_near=None):
     if not math.isfinite(psi):
         raise ValueError("the arm angle is NaN or inf")
     config = _as_config(config)
-    coeffs = _pose_coefficients(arm, *_pose(X_WE, _ScalarMath), config.elbow, _ScalarMath)
+    coeffs = _one_pose_coefficients(arm, np.asarray(X_WE, dtype=float).tobytes(), config.elbow)
     if not coeffs.reachable:
         return None
     near = (None,) * 7 if q_near is None else as_joint_array(q_near).tolist()
-    theta = _joint_values(arm, coeffs, psi, config, _ScalarMath)
-    q, ok = zip(*map(_into_limits, theta, arm.q_lower, arm.q_upper, near, (_ScalarMath,) * 7))
-    return np.array(q) if all(ok) else None
+    q = []
+    for theta, lo, hi, reference in zip(_joint_values(arm, coeffs, psi, config, _ScalarMath), arm.q_lower,
+                                        arm.q_upper, near):
+        # _into_limits on floats, inlined: this loop is the hot path of the robot module
+        if reference is not None:
+            theta += TWO_PI * round((reference - theta) / TWO_PI)
+        if theta < lo - LIMIT_TOLERANCE:
+            theta += TWO_PI
+        elif theta > hi + LIMIT_TOLERANCE:
+            theta -= TWO_PI
+        if not lo - LIMIT_TOLERANCE <= theta <= hi + LIMIT_TOLERANCE:
+            return None
+        q.append(theta)
+    return np.array(q)
 
 
 def arm_angle(arm: SrsArm, q):
@@ -410,14 +428,18 @@ def _limit_equations(arm: SrsArm, config: Config):
     """What the limits of `arm` on `config` ask of the entries, as index arrays and constants:
     a tangent-type joint meets a limit L (or L ± π) where n·cos L - d·sin L = 0 (joints whose
     range is a full turn never leave it); a cosine-type joint meets one where its cosine
-    equals a bound of the range the limits allow on this configuration."""
+    equals a bound of the range the limits allow on this configuration. The limits are widened
+    by half of LIMIT_TOLERANCE: like solve_ik, the intervals take in a joint that touches its
+    limit where its departure from it is second order, yet their ends still solve."""
+    widen = 0.5 * LIMIT_TOLERANCE
     rows = [(num, den, sign, limit) for joint, num, den, sign in TANGENT_JOINTS
             if arm.upper[joint] - arm.lower[joint] < TWO_PI
-            for limit in (arm.q_lower[joint], arm.q_upper[joint])]
+            for limit in (arm.q_lower[joint] - widen, arm.q_upper[joint] + widen)]
     num, den, sign, limit = (np.array(v) for v in zip(*rows)) if rows else (np.zeros(0, int),) * 2 + (np.zeros(0),) * 2
     signs = {1: config.shoulder, 5: config.wrist}
     cosines = [(entry, bound) for joint, entry in COSINE_JOINTS
-               for bound in _cosine_bounds(arm.q_lower[joint], arm.q_upper[joint], signs[joint]) if abs(bound) < 1.0]
+               for bound in _cosine_bounds(arm.q_lower[joint] - widen, arm.q_upper[joint] + widen,
+                                           signs[joint]) if abs(bound) < 1.0]
     cosine_entries, bounds = (np.array(v) for v in zip(*cosines)) if cosines else (np.zeros(0, int), np.zeros(0))
     return num, den, np.cos(limit), sign * np.sin(limit), cosine_entries, bounds
 
@@ -530,7 +552,7 @@ def feasible_arm_angles(arm: SrsArm, X_WE, config=Config()) -> list[tuple[float,
     if np.shape(X_WE) != (4, 4):
         raise ValueError("feasible_arm_angles takes one pose (4, 4); use feasible_arm_angles_batch")
     config = _as_config(config)
-    coeffs = _pose_coefficients(arm, *_pose(X_WE, _ScalarMath), config.elbow, _ScalarMath)
+    coeffs = _one_pose_coefficients(arm, np.asarray(X_WE, dtype=float).tobytes(), config.elbow)
     if not coeffs.reachable:
         return []
     angles, singular, feasible, count = _feasible_arcs(arm, coeffs, config)
