@@ -37,10 +37,11 @@ from drake_srs.systems import (
 )
 from drake_srs.systems.monitor import Monitor
 
-PD_KP = (16000.0, 16000.0, 6000.0, 6000.0, 1200.0, 1200.0, 400.0)
-"""N·m/rad: the joints' position gains (the PA-10's servo loop, stiff against its effort limits)."""
-PD_KD = (320.0, 320.0, 100.0, 100.0, 16.0, 16.0, 4.0)
-"""N·m·s/rad: the joints' velocity gains (about critically damped with the link inertias)."""
+SERVO_BANDWIDTH_RAD_S = 200.0
+"""The joint servos' natural frequency ω (rad/s), critically damped. Every joint gets the same
+ω — gains Kp = ω²·M_ii, Kd = 2ω·M_ii from the mass matrix's diagonal at the start — so the
+joints lag their commands alike and the arm stays on the self-motion manifold: a common lag
+moves the elbow late, not the flange."""
 NO_OBSTACLE = (np.nan, np.nan, np.nan, 0.0, np.nan)
 """obstacle_W when avoidance is off: nothing seen."""
 
@@ -93,9 +94,12 @@ def build_diagram(scenario: Scenario, meshcat=None) -> Built:
     add_room(plant)
     plant.set_gravity_enabled(arm, False)  # the servo holds the arm: a held command holds the pose
     plant.Finalize()
-    for index, kp, kd in zip(plant.GetJointActuatorIndices(arm), PD_KP, PD_KD, strict=True):
-        plant.get_joint_actuator(index).set_controller_gains(PdControllerGains(p=kp, d=kd))
     plant.SetDefaultPositions(arm, q_initial)
+    context = plant.CreateDefaultContext()
+    inertia = np.diag(plant.CalcMassMatrix(context))[[plant.get_joint(j).velocity_start() for j in plant.GetJointIndices(arm) if plant.get_joint(j).num_velocities()]]
+    for index, m_ii in zip(plant.GetJointActuatorIndices(arm), inertia, strict=True):
+        omega = SERVO_BANDWIDTH_RAD_S
+        plant.get_joint_actuator(index).set_controller_gains(PdControllerGains(p=omega**2 * m_ii, d=2 * omega * m_ii))
 
     obstacle = scenario.obstacle
     motion = builder.AddSystem(ObstacleMotion(

@@ -113,12 +113,14 @@ def test_an_obstacle_10cm_from_a_link_is_kept(seed):
     within_a_cube = radius + np.sqrt(3) * CUBE_SIZE + 0.03
     p_WCentroids = transform_points(X_WC, free.centroids)
     assert np.all(np.linalg.norm(p_WCentroids - centre_W, axis=1) < within_a_cube)
+    above_floor = p_WCentroids[:, 2] >= ObstacleParams().min_height_m
     found = nearest_obstacle(free, X_WC, q)
-    assert found.found
-    assert np.linalg.norm(found.p_WO - centre_W) < within_a_cube
-    elbow = elbow_position(PA10, q)
-    assert found.distance_m == pytest.approx(np.linalg.norm(found.p_WO - elbow))
-    assert found.distance_m == pytest.approx(np.min(np.linalg.norm(p_WCentroids - elbow, axis=1)))
+    assert found.found == above_floor.any()
+    if found.found:
+        assert np.linalg.norm(found.p_WO - centre_W) < within_a_cube
+        elbow = elbow_position(PA10, q)
+        assert found.distance_m == pytest.approx(np.linalg.norm(found.p_WO - elbow))
+        assert found.distance_m == pytest.approx(np.min(np.linalg.norm(p_WCentroids[above_floor] - elbow, axis=1)))
 
 
 def test_disabled_self_filter_keeps_the_arm():

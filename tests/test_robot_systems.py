@@ -226,7 +226,8 @@ def test_a_step_reaches_q_command_at_the_next_tick():
     assert arm_angle(PA10, q_before) == pytest.approx(PSI0, abs=1e-9)
     simulator.AdvanceTo(0.1011)  # and the tick at 101 ms
     psi = controller_context.get_discrete_state(0).value()[2]
-    assert abs(psi - PSI0) > 1e-4
+    # the first step away, as large as the acceleration limit lets it be after rest
+    assert abs(psi - PSI0) == pytest.approx(AvoidanceParams().max_acceleration_rad_s2 * T_R**2, rel=1e-6)
     q = q_port.Eval(ik_context)
     np.testing.assert_allclose(forward_kinematics(PA10, q), after, atol=1e-9)
     np.testing.assert_allclose(q, solve_ik(PA10, waypoints[-1].pose(), psi, CONFIG, q_near=q_before), atol=1e-12)

@@ -80,6 +80,10 @@ class AvoidanceParams:
     K_p·cos(obstacle, tangent) > 1."""
     max_rate_rad_s: float = 1.0
     """rad/s: the fastest the commanded ψ may move."""
+    max_acceleration_rad_s2: float = 40.0
+    """rad/s²: the fastest the commanded ψ's rate may change. Camera noise makes C_f jump from
+    frame to frame; limiting ψ's acceleration keeps the joints' accelerations within what
+    their servos track, so the flange stays put (full rate is reached in 25 ms)."""
     return_time_constant_s: float = 0.5
     """s: the time constant of the first-order return to the nominal ψ."""
     interval_margin_rad: float = 0.02
@@ -282,7 +286,10 @@ def arm_angle_step(
     psi_target = inputs.psi_nominal_rad + phi_target
     max_step = params.max_rate_rad_s * dt
     step = wrap_angle(psi_target - psi_current)
-    psi = psi_current + min(max(step, -max_step), max_step)
+    last_step = wrap_angle(state.psi_command_rad - state.psi_applied_rad) if applied else 0.0
+    max_change = params.max_acceleration_rad_s2 * dt * dt
+    limited = min(max(step, -max_step, last_step - max_change), max_step, last_step + max_change)
+    psi = psi_current + limited
     clamped = False
     if inputs.feasible_interval is not None:
         psi, clamped = clamp_into_interval(psi, psi_current, inputs.feasible_interval, params.interval_margin_rad)
@@ -290,7 +297,7 @@ def arm_angle_step(
         psi = wrap_angle(psi)
     phi = wrap_angle(psi - inputs.psi_nominal_rad)
     if c_f > 0.0:
-        saturated = clamped or abs(step) > max_step
+        saturated = clamped or limited != step
         if (saturated and d_integral * wrap_angle(psi_target - psi) > 0.0) or d_integral * refused_way > 0.0:
             d_integral = 0.0  # anti-wind-up: the command cannot follow further that way
         integral = state.integral_m_s + d_integral

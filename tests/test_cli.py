@@ -1,0 +1,146 @@
+"""The drake-srs command line: `scenarios`, `graph`, `simulate` and its errors (issue 4,
+deliverables 4 and 5). Called through drake_srs.cli.main(argv) (output captured with capsys);
+one check runs the installed entry point in a subprocess."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from drake_srs.cli import main
+from drake_srs.scenario import DEFAULT_FILE
+
+SCENARIOS = ("fig7_from_right", "fig8_from_left", "line_with_crossing_forearm", "fig7_slow_camera")
+SYSTEMS = ("plant", "scene_graph", "tof_camera", "trajectory_generator", "arm_angle_controller",
+           "analytic_ik", "monitor")
+"""Systems the default diagram's graph must name."""
+SHORT = ["--set", "duration_s=0.2", "--no-replay", "--quiet"]
+
+
+def run_cli(capsys, *argv) -> tuple[int, str, str]:
+    code = main([str(a) for a in argv])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+# --- scenarios -------------------------------------------------------------------------------
+
+
+def test_scenarios_lists_the_four_paper_scenarios(capsys):
+    code, out, err = run_cli(capsys, "scenarios")
+    assert code == 0, err
+    names = [line for line in out.splitlines() if line and not line.startswith(" ")]
+    assert names == list(SCENARIOS)
+    assert "Fig. 7" in out and "Fig. 8" in out  # with their descriptions
+
+
+def test_scenarios_of_a_missing_file_is_an_error(capsys, tmp_path):
+    missing = tmp_path / "none.scenarios.yaml"
+    code, out, err = run_cli(capsys, "scenarios", "--file", missing)
+    assert code != 0
+    assert str(missing) in err
+
+
+def test_installed_entry_point_runs():
+    exe = shutil.which("drake-srs", path=str(Path(sys.executable).parent))
+    command = [exe] if exe else [sys.executable, "-m", "drake_srs.cli"]
+    done = subprocess.run([*command, "scenarios"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert all(name in done.stdout for name in SCENARIOS)
+
+
+# --- simulate: bad arguments -----------------------------------------------------------------
+
+BAD_ARGUMENTS = {
+    # name: (argv after `simulate`, what the message must name)
+    "unknown scenario": (["--scenario", "no_such_scenario"], ["no_such_scenario", DEFAULT_FILE.name]),
+    "unknown key": (["--set", "bogus_key=1"], ["bogus_key", DEFAULT_FILE.name]),
+    "unknown nested key": (["--set", "rates.bogus_period_s=0.1"], ["rates.bogus_period_s", DEFAULT_FILE.name]),
+    "malformed --set": (["--set", "duration_s"], ["duration_s", "key=value"]),
+    "bad type": (["--set", "duration_s=soon"], ["duration_s", "float", DEFAULT_FILE.name]),
+    "bad list type": (["--set", "rates.camera_period_s=[0.1]"], ["rates.camera_period_s", DEFAULT_FILE.name]),
+    "bad value": (["--set", "duration_s=-1"], ["duration_s", DEFAULT_FILE.name]),
+    "unreachable first pose": (
+        ["--set", "task.waypoints=[{time_s: 0, position_m: [3, 0, 0.5], rpy_rad: [0, 3.14159, 0]}]"],
+        ["first task pose", "fig7_from_right"]),
+}
+
+
+@pytest.mark.parametrize("case", BAD_ARGUMENTS)
+def test_simulate_bad_arguments_exit_non_zero_with_a_message(capsys, tmp_path, case):
+    argv, named = BAD_ARGUMENTS[case]
+    out_dir = tmp_path / "out"
+    code, out, err = run_cli(capsys, "simulate", *SHORT, *argv, "--out", out_dir)  # argv last: its --set wins
+    assert code != 0, f"{case}: exit code 0"
+    assert err.startswith("drake-srs simulate: "), err
+    assert "Traceback" not in err
+    missing = [word for word in named if word not in err]
+    assert not missing, f"{case}: the message does not name {missing}: {err!r}"
+    assert not out_dir.exists(), f"{case}: simulate wrote outputs"
+
+
+def test_simulate_scenarios_file_that_does_not_exist(capsys, tmp_path):
+    missing = tmp_path / "missing.scenarios.yaml"
+    code, out, err = run_cli(capsys, "simulate", "--scenario", missing, *SHORT, "--out", tmp_path / "out")
+    assert code != 0
+    assert str(missing) in err
+
+
+def test_simulate_unknown_option_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["simulate", "--no-such-option"])
+    assert exit_.value.code != 0
+    assert "--no-such-option" in capsys.readouterr().err
+
+
+# --- graph -----------------------------------------------------------------------------------
+
+
+def test_graph_writes_a_dot_file_naming_the_systems(capsys, tmp_path):
+    path = tmp_path / "x.dot"
+    code, out, err = run_cli(capsys, "graph", "--out", path)
+    assert code == 0, err
+    text = path.read_text()
+    assert text.lstrip().startswith("digraph")
+    missing = [name for name in SYSTEMS if name not in text]
+    assert not missing, f"the graph does not name {missing}"
+    assert str(path) in out
+
+
+@pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz's dot is not installed")
+def test_graph_writes_an_svg(capsys, tmp_path):
+    path = tmp_path / "x.svg"
+    code, out, err = run_cli(capsys, "graph", "--out", path)
+    assert code == 0, err
+    text = path.read_text()
+    assert "<svg" in text and "</svg>" in text
+    assert "analytic_ik" in text and "arm_angle_controller" in text
+
+
+# --- simulate: a short run -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("avoidance", [True, False], ids=["avoidance", "no-avoidance"])
+def test_short_simulate_writes_metrics(capsys, tmp_path, avoidance):
+    out_dir = tmp_path / "run"
+    extra = [] if avoidance else ["--no-avoidance"]
+    code, out, err = run_cli(capsys, "simulate", "--scenario", "fig7_from_right", *SHORT, *extra, "--out", out_dir)
+    assert code == 0, err
+    written = json.loads((out_dir / "metrics.json").read_text())
+    assert written["avoidance"] is avoidance
+    assert written["scenario"] == "fig7_from_right"
+    assert written["duration_s"] == pytest.approx(0.2)
+    assert (out_dir / "timeseries.csv").is_file() and (out_dir / "plots.png").is_file()
+    assert (out_dir / "system.svg").is_file() or (out_dir / "system.dot").is_file()
+    assert not (out_dir / "replay.html").exists()  # --no-replay
+    # stdout: the summary as JSON, then the files written; --quiet: no progress bar.
+    summary = json.loads(out[: out.rindex("}") + 1])
+    assert summary["collision"] == written["collision"]
+    assert summary["min_clearance_m"] == pytest.approx(written["min_clearance_m"])
+    assert str(out_dir / "metrics.json") in out
+    assert "%" not in err and "#" not in err
