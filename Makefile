@@ -12,8 +12,14 @@ $(INSTALLED): pyproject.toml
 	$(PY) -m pip install --quiet -e ".[test]"
 	touch $(INSTALLED)
 
+demo: $(INSTALLED)
+	$(VENV)/bin/drake-srs simulate --scenario fig7_from_right --out out/demo
+
 test: $(INSTALLED)
 	$(PY) -m pytest -q
+
+graph: $(INSTALLED)
+	$(VENV)/bin/drake-srs graph --out diagrams/system.svg
 
 bench: $(INSTALLED)
 	$(VENV)/bin/drake-srs bench --out bench/results

@@ -150,6 +150,9 @@ class Scenario:
             (self.perception.pixel_stride >= 1, "perception.pixel_stride", "must be >= 1"),
             (self.controller.d_st > 0, "controller.d_st", "must be > 0"),
         ]
+        obstacle_times = [w.time_s for w in self.obstacle.waypoints]
+        checks.append((all(a < b for a, b in zip(obstacle_times, obstacle_times[1:])), "obstacle.waypoints",
+                       "times must increase"))
         for waypoints, key in ((self.task.waypoints, "task.waypoints"), (self.obstacle.waypoints, "obstacle.waypoints")):
             times = [w.time_s for w in waypoints]
             checks.append((times == sorted(times), key, "times must not decrease"))

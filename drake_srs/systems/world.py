@@ -21,13 +21,9 @@ from pydrake.geometry import (
 from pydrake.geometry import RenderLabel
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
+from pydrake.trajectories import PiecewisePolynomial
 
 OBSTACLE_COLOR = Rgba(0.85, 0.55, 0.40, 1.0)
-
-
-def piecewise_linear(times: np.ndarray, positions: np.ndarray, t: float) -> np.ndarray:
-    """positions (N, 3) at times (N,) interpolated linearly at t, held beyond the ends."""
-    return np.array([np.interp(t, times, positions[:, k]) for k in range(3)])
 
 
 class ObstacleMotion(LeafSystem):
@@ -42,10 +38,12 @@ class ObstacleMotion(LeafSystem):
     def __init__(self, scene_graph: SceneGraph, times, positions, radius_m: float, length_m: float = 0.0):
         super().__init__()
         self.set_name("obstacle_motion")
-        self._times = np.asarray(times, dtype=float)
-        self._positions = np.asarray(positions, dtype=float).reshape(-1, 3)
-        if len(self._times) != len(self._positions) or np.any(np.diff(self._times) < 0):
-            raise ValueError("obstacle waypoints need one time per position, in order")
+        times = np.asarray(times, dtype=float)
+        positions = np.asarray(positions, dtype=float).reshape(-1, 3)
+        if len(times) != len(positions) or np.any(np.diff(times) <= 0):
+            raise ValueError("obstacle waypoints need one time per position, strictly increasing")
+        knots = np.concatenate([[times[0] - 1.0], times, [times[-1] + 1.0]])  # held beyond the ends
+        self._path = PiecewisePolynomial.FirstOrderHold(knots, np.vstack([positions[:1], positions, positions[-1:]]).T)
         self.source_id = scene_graph.RegisterSource("obstacle")
         self.frame_id = scene_graph.RegisterFrame(self.source_id, GeometryFrame("obstacle"))
         shape = Capsule(radius_m, length_m) if length_m > 0 else Sphere(radius_m)
@@ -62,7 +60,9 @@ class ObstacleMotion(LeafSystem):
         self.DeclareVectorOutputPort("p_WO", 3, self._calc_position)
 
     def position_at(self, t: float) -> np.ndarray:
-        return piecewise_linear(self._times, self._positions, t)
+        """The obstacle's centre in W at time t (held beyond the waypoints)."""
+        t = min(max(t, self._path.start_time()), self._path.end_time())
+        return self._path.value(t).ravel()
 
     def _calc_pose(self, context, output):
         poses = FramePoseVector()
