@@ -166,7 +166,7 @@ def split_step(arm, config, state, inputs, params, dt, timings):
     return RobotModuleResult(next_state, law.psi_command_rad, law.intrusion_m, law.clamped, ik.status)
 
 
-def drive(name: str, params: AvoidanceParams, split: bool = False) -> dict:
+def drive(name: str, params: AvoidanceParams, split: bool = False, step=robot_module_step) -> dict:
     """WARMUP + CYCLES ticks of situation `name`; per timed tick the seconds of the call (or of
     each half), C_f, whether ψ was clamped, whether the interval was recomputed, the IK status."""
     inputs_of = situation_inputs(name, params)
@@ -178,7 +178,7 @@ def drive(name: str, params: AvoidanceParams, split: bool = False) -> dict:
             result = split_step(PA10, CONFIG, state, inputs, params, DT, halves)
         else:
             start = time.perf_counter()
-            result = robot_module_step(PA10, CONFIG, state, inputs, params, DT)
+            result = step(PA10, CONFIG, state, inputs, params, DT)
             seconds.append(time.perf_counter() - start)
         recomputed = result.state.interval_cache is not state.interval_cache
         log.append((result.intrusion_m, result.clamped, recomputed, int(result.ik_status), result.psi_command_rad))
@@ -242,9 +242,7 @@ def reaction_time(params: AvoidanceParams) -> dict:
 def profile_robot_module(params: AvoidanceParams, situation: str = "obstacle_in_zone") -> list[dict]:
     """cProfile of robot_module_step over situation `situation`: the top functions by own time."""
     profiler = cProfile.Profile()
-    profiler.enable()
-    drive(situation, params)
-    profiler.disable()
+    drive(situation, params, step=lambda *args: profiler.runcall(robot_module_step, *args))
     return top_costs(profiler, root="robot_module_step")
 
 
@@ -340,6 +338,48 @@ def instrument_systems() -> dict:
                     if callable(function) and name.startswith(("_calc_", "_update", "_take_frame")):
                         setattr(cls, name, wrap(cls, name, function))
     return table
+
+
+def plant_alone(scenario_name: str = "fig7_from_right") -> dict:
+    """The floor under the C++ part of the loop: the scenario's MultibodyPlant alone (PA-10 and
+    room, discrete at T_r, gravity off for the arm, the PD gains of drake_srs.diagram's plant
+    copied from a built diagram) with its SceneGraph and a constant desired state (the arm held
+    at its start), advanced over the scenario's duration in simulate()'s 50 ms steps."""
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from drake_srs.diagram import build_diagram
+    from drake_srs.scenario import load_scenario
+    from drake_srs.station import add_pa10, add_room
+
+    scenario = load_scenario(scenario_name)
+    built = build_diagram(scenario)
+    gains = [built.plant.get_joint_actuator(i).get_controller_gains()
+             for i in built.plant.GetJointActuatorIndices(built.arm)]
+    q_initial = np.asarray(built.q_initial)
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=scenario.rates.robot_period_s)
+    arm = add_pa10(plant)
+    add_room(plant)
+    plant.set_gravity_enabled(arm, False)
+    plant.Finalize()
+    for index, gain in zip(plant.GetJointActuatorIndices(arm), gains, strict=True):
+        plant.get_joint_actuator(index).set_controller_gains(gain)
+    plant.SetDefaultPositions(arm, q_initial)
+    source = builder.AddSystem(ConstantVectorSource(np.concatenate([q_initial, np.zeros(7)])))
+    builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(arm))
+    simulator = Simulator(builder.Build())
+    simulator.Initialize()
+    steps = max(1, int(round(scenario.duration_s / 0.05)))
+    start = time.perf_counter()
+    for k in range(1, steps + 1):
+        simulator.AdvanceTo(scenario.duration_s * k / steps)
+    loop_s = time.perf_counter() - start
+    return {"scenario": scenario_name, "duration_s": scenario.duration_s, "loop_s": loop_s,
+            "realtime_factor": scenario.duration_s / loop_s,
+            "us_per_step": 1e6 * loop_s / round(scenario.duration_s / scenario.rates.robot_period_s)}
 
 
 def child_loop(scenario_name: str, mode: str) -> None:
@@ -557,10 +597,12 @@ def run(out_dir: str, profile: bool | None = None) -> dict:
     if profile:
         profiles = {}
         if forced or not met["reaction_median_us"]["met"]:
-            with one_core():
-                profiles["robot_module_step"] = profile_robot_module(params)
-            print_profile("cProfile: robot_module_step, situation (b), top own time",
-                          profiles["robot_module_step"], "robot_module_step")
+            profiles["robot_module_step"] = {}
+            for situation, label in SITUATIONS[1:]:
+                with one_core():
+                    profiles["robot_module_step"][situation] = profile_robot_module(params, situation)
+                print_profile(f"cProfile: robot_module_step, {label}, top own time",
+                              profiles["robot_module_step"][situation], "robot_module_step")
         print("\nprofiling the simulation loop (fig7_from_right, replay off), two subprocesses ...", flush=True)
         breakdown = run_child("fig7_from_right", False, loop_mode="breakdown")
         rows, totals = breakdown_rows(breakdown)
@@ -568,6 +610,11 @@ def run(out_dir: str, profile: bool | None = None) -> dict:
                                             breakdown["duration_s"] / breakdown["loop_s"],
                                             "components": totals, "callbacks": rows}
         print_breakdown(breakdown)
+        floor = plant_alone("fig7_from_right")
+        profiles["plant_alone"] = floor
+        print(f"\nthe plant alone (PA-10 + room, SceneGraph, PD, T_r = 1 ms, nothing else): "
+              f"{floor['loop_s']:.2f} s for {floor['duration_s']:.0f} s simulated ({floor['us_per_step']:.0f} µs a "
+              f"step, realtime factor {floor['realtime_factor']:.1f})")
         profiled = run_child("fig7_from_right", False, loop_mode="profile")
         profiles["simulation_cprofile"] = {"loop_s_under_profiler": profiled["loop_s"],
                                            "top_own": profiled["top_own"], "top_cumulative": profiled["top_cumulative"]}

@@ -94,6 +94,7 @@ class Controller:
     d0: float = 0.02
     response_time_constant_s: float = 0.02
     max_rate_rad_s: float = 1.0
+    max_acceleration_rad_s2: float = 40.0
     return_time_constant_s: float = 0.5
 
 

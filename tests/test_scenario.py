@@ -67,3 +67,25 @@ def test_bad_file_names_the_key_and_the_file(tmp_path):
         load_scenario(str(tmp_path / "missing.yaml"))
     with pytest.raises(ScenarioError, match="no scenario 'nope'"):
         load_scenario("nope")
+
+
+def test_the_controller_section_mirrors_avoidance_params():
+    """Same names, same defaults: the scenario's knobs are AvoidanceParams' fields."""
+    import dataclasses
+
+    from drake_srs.control import AvoidanceParams
+    from drake_srs.scenario import Controller
+
+    defaults = AvoidanceParams()
+    for knob in dataclasses.fields(Controller):
+        assert getattr(Controller(), knob.name) == getattr(defaults, knob.name), knob.name
+
+
+def test_the_perception_section_reaches_the_camera_module():
+    from drake_srs.diagram import perception_params
+
+    scenario = load_scenario("fig7_from_right", ["perception.cube_size_m=0.05", "perception.pixel_stride=2",
+                                                 "perception.search_distance_m=0.7", "camera.width=320"])
+    params = perception_params(scenario)
+    assert params.cube_world.cube_size_m == 0.05 and params.cube_world.pixel_stride == 2
+    assert params.obstacle.search_distance_m == 0.7 and params.intrinsics.width == 320
