@@ -34,7 +34,7 @@ def capsule_clearances(points: np.ndarray, p_a: np.ndarray, p_b: np.ndarray, rad
     # One (N, K) array per coordinate: cheaper than (N, K, 3) einsums at these sizes.
     rel = [points[:, j, None] - p_a[None, :, j] for j in range(3)]
     t = (rel[0] * axis[:, 0] + rel[1] * axis[:, 1] + rel[2] * axis[:, 2]) * inverse_length2
-    np.clip(t, 0.0, 1.0, out=t)  # t = 0 for a sphere (p_a == p_b)
+    np.minimum(np.maximum(t, 0.0, out=t), 1.0, out=t)  # t = 0 for a sphere (p_a == p_b)
     distance2 = sum(np.square(rel[j] - t * axis[:, j]) for j in range(3))
     return np.sqrt(distance2) - radii
 
@@ -51,7 +51,7 @@ def _pair_clearance(points, capsule, p_a, p_b, radii) -> np.ndarray:
     rx, ry, rz = x - a[0], y - a[1], z - a[2]
     length2 = axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]
     t = (rx * axis[0] + ry * axis[1] + rz * axis[2]) / np.where(length2 > 0, length2, 1.0)
-    np.clip(t, 0.0, 1.0, out=t)
+    np.minimum(np.maximum(t, 0.0, out=t), 1.0, out=t)
     rx -= t * axis[0]
     ry -= t * axis[1]
     rz -= t * axis[2]
@@ -68,12 +68,12 @@ def arm_capsules_in_camera(X_WC, q, arm: SrsArm = PA10):
 def cubes_off_capsules(cubes: CubeWorld, capsules_C, params: SelfFilterParams = SelfFilterParams()) -> CubeWorld:
     """The cube-world without the points within radius + margin of a capsule (p_a, p_b, radii,
     in the cubes' frame), recounted: cubes left with fewer than NP points go. A point is tested
-    only against the capsules within margin + one cube diagonal of its cube's centroid: no
+    only against the capsules within margin + half a cube diagonal of its cube's centre: no
     point of a cube can be nearer a capsule than that."""
     if not params.enabled or len(cubes) == 0:
         return cubes
-    reach = params.margin_m + cubes.cube_size * np.sqrt(3.0)
-    near = capsule_clearances(cubes.centroids, *capsules_C) <= reach  # (M, K)
+    reach = params.margin_m + cubes.cube_size * np.sqrt(3.0) / 2
+    near = capsule_clearances(cubes.centres, *capsules_C) <= reach  # (M, K)
     if not near.any():
         return cubes
     point, capsule = np.nonzero(near[cubes.point_cube])
