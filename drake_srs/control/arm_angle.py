@@ -38,7 +38,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from drake_srs.kinematics import PA10, Config, SrsArm
+from drake_srs.kinematics import PA10, Config, RedundancyCircle, SrsArm, redundancy_circle
 
 TWO_PI = 2.0 * math.pi
 
@@ -117,59 +117,6 @@ def intrusion(p_obstacle_W, p_elbow_W, d_st: float, d_r: float) -> float:
 def nonlinear_gain(C_f: float, d0: float) -> float:
     """K(C_f) of eq 10: 0 outside the zone, rising linearly to 1 at an intrusion of d0."""
     return min(1.0, max(0.0, C_f / d0))
-
-
-class RedundancyCircle(NamedTuple):
-    """The circle the elbow can move on for a fixed flange pose, at one arm angle ψ.
-
-    centre (3,) on the shoulder→wrist axis u (3,), radius r (m), the elbow p_elbow (3,) at ψ
-    and its tangent ∂p_E/∂ψ = u × (p_elbow - centre) (3,), of length r.
-    """
-
-    centre: np.ndarray
-    u: np.ndarray
-    radius: float
-    p_elbow: np.ndarray
-    tangent: np.ndarray
-
-
-def redundancy_circle(arm: SrsArm, X_WE, psi: float, config=Config()) -> RedundancyCircle | None:
-    """The redundancy circle of flange pose X_WE (4, 4) on `config`, with the elbow at arm
-    angle psi: the reference elbow (θ3 = 0, the arm plane through the S1 axis) rotated by ψ
-    about u. None when the wrist centre is out of the arm's reach."""
-    X = np.asarray(X_WE, dtype=float)
-    p, z = X[:3, 3], X[:3, 2]
-    x = (p[0] - arm.d_wf * z[0], p[1] - arm.d_wf * z[1], p[2] - arm.d_wf * z[2] - arm.d_bs)
-    length_sq = x[0] * x[0] + x[1] * x[1] + x[2] * x[2]
-    length = math.sqrt(length_sq)
-    cos4 = (length_sq - arm.d_se**2 - arm.d_ew**2) / (2.0 * arm.d_se * arm.d_ew)
-    if length == 0.0 or abs(cos4) > 1.0:
-        return None
-    u = (x[0] / length, x[1] / length, x[2] / length)
-    sin4 = (1 if config[1] >= 0 else -1) * math.sqrt(max(0.0, 1.0 - cos4 * cos4))
-    horizontal = math.hypot(x[0], x[1])
-    if horizontal <= 1e-12 * length:  # on the S1 axis the reference azimuth is 0
-        c1, s1 = 1.0, 0.0
-    else:
-        c1, s1 = x[0] / horizontal, x[1] / horizontal
-    cos_b, sin_b = x[2] / length, horizontal / length
-    cos_a, sin_a = (arm.d_se + arm.d_ew * cos4) / length, arm.d_ew * sin4 / length
-    c2, s2 = cos_b * cos_a + sin_b * sin_a, sin_b * cos_a - cos_b * sin_a  # θ2 = β - α
-    upper = (s2 * c1 * arm.d_se, s2 * s1 * arm.d_se, c2 * arm.d_se)  # shoulder → reference elbow
-    along = upper[0] * u[0] + upper[1] * u[1] + upper[2] * u[2]
-    v = (upper[0] - along * u[0], upper[1] - along * u[1], upper[2] - along * u[2])
-    w = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
-    c, s = math.cos(psi), math.sin(psi)
-    radial = (c * v[0] + s * w[0], c * v[1] + s * w[1], c * v[2] + s * w[2])
-    tangent = (c * w[0] - s * v[0], c * w[1] - s * v[1], c * w[2] - s * v[2])  # u × radial
-    centre = np.array((along * u[0], along * u[1], arm.d_bs + along * u[2]))
-    return RedundancyCircle(
-        centre=centre,
-        u=np.array(u),
-        radius=math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]),
-        p_elbow=centre + radial,
-        tangent=np.array(tangent),
-    )
 
 
 def avoidance_direction(p_obstacle_W, p_elbow_W, tangent, preferred: int = 1) -> int:

@@ -14,19 +14,21 @@ from drake_srs.kinematics.ik import (
     ALL_CONFIGS,
     Config,
     PoseCoefficients,
+    RedundancyCircle,
     arm_angle,
     config_of,
     feasible_arm_angles,
     feasible_arm_angles_batch,
     in_intervals,
     pose_coefficients,
+    redundancy_circle,
     solve_ik,
     solve_ik_batch,
 )
 
 __all__ = [
-    "ALL_CONFIGS", "LINK_NAMES", "PA10", "Capsule", "Config", "PoseCoefficients", "SrsArm",
+    "ALL_CONFIGS", "LINK_NAMES", "PA10", "Capsule", "Config", "PoseCoefficients", "RedundancyCircle", "SrsArm",
     "arm_angle", "capsules_in_world", "config_of", "elbow_position", "feasible_arm_angles",
     "feasible_arm_angles_batch", "forward_kinematics", "in_intervals", "link_poses",
-    "pose_coefficients", "shoulder_position", "solve_ik", "solve_ik_batch", "wrist_position",
+    "pose_coefficients", "redundancy_circle", "shoulder_position", "solve_ik", "solve_ik_batch", "wrist_position",
 ]

@@ -567,3 +567,48 @@ def in_intervals(intervals, psi: float, tolerance: float = 0.0) -> bool:
         if offset <= hi - lo + tolerance or offset >= TWO_PI - tolerance:
             return True
     return False
+
+
+class RedundancyCircle(NamedTuple):
+    """The circle the elbow moves on while the flange holds its pose: its centre (3,) on the
+    shoulder→wrist axis u (3,) and radius r (m), with the elbow p_elbow (3,) at an arm angle ψ
+    and its tangent ∂p_E/∂ψ = u × (p_elbow - centre) (3,), of length r."""
+
+    centre: np.ndarray
+    u: np.ndarray
+    radius: float
+    p_elbow: np.ndarray
+    tangent: np.ndarray
+
+
+def redundancy_circle(arm: SrsArm, X_WE, psi: float, config=Config()) -> RedundancyCircle | None:
+    """The redundancy circle of flange pose X_WE (4, 4) on `config`, with the elbow at arm angle
+    psi: the reference elbow (the θ3 = 0 plane, as in the IK) turned by ψ about u. None when the
+    wrist centre is out of reach."""
+    frame = _circle_frame(arm, np.asarray(X_WE, dtype=float).tobytes(), Config(*config).elbow)
+    if frame is None:
+        return None
+    centre, u, v, w, radius = frame
+    c, s = math.cos(psi), math.sin(psi)
+    return RedundancyCircle(centre, u, radius, centre + c * v + s * w, c * w - s * v)
+
+
+@functools.lru_cache(maxsize=1024)
+def _circle_frame(arm: SrsArm, pose: bytes, elbow_sign: int):
+    """The circle's centre, axis u, the reference elbow's offset v from the centre, w = u × v
+    and the radius |v|, for one pose (its 16 float64s as bytes); remembered like the IK's."""
+    if len(pose) != 16 * 8:
+        raise ValueError("redundancy_circle takes one pose (4, 4)")
+    r0, r1, r2, p = _pose(np.frombuffer(pose, dtype=float).reshape(4, 4), _ScalarMath)
+    x_sw = (p[0] - arm.d_wf * r2[0], p[1] - arm.d_wf * r2[1], p[2] - arm.d_wf * r2[2] - arm.d_bs)
+    length = math.sqrt(_dot(x_sw, x_sw))
+    cos4 = (length * length - arm.d_se**2 - arm.d_ew**2) / (2.0 * arm.d_se * arm.d_ew)
+    if length == 0.0 or abs(cos4) > 1.0:
+        return None
+    sin4 = elbow_sign * math.sqrt(max(0.0, 1.0 - cos4 * cos4))
+    u, ref = _reference(arm, x_sw, length, cos4, sin4, _ScalarMath)
+    upper = tuple(-arm.d_se * c for c in ref[1])  # shoulder → reference elbow: R_03^o (0, -d_se, 0)
+    along = _dot(upper, u)
+    v = tuple(upper[k] - along * u[k] for k in range(3))
+    centre = np.array((along * u[0], along * u[1], arm.d_bs + along * u[2]))
+    return centre, np.array(u), np.array(v), np.array(_cross(u, v)), math.sqrt(_dot(v, v))
