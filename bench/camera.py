@@ -33,13 +33,13 @@ from drake_srs.perception import (
     PerceptionParams,
     Sr4000Params,
     apply_sr4000_errors,
+    arm_mask,
     build_cube_world,
     depth_to_points,
     grid_points,
     jump_edge_filter,
     nearest_obstacle,
     process_frame,
-    remove_arm_cubes,
 )
 from drake_srs.perception.reference import pyramid_cube_indices, reference_cube_world
 from drake_srs.perception.scenes import look_at, render_depth
@@ -84,7 +84,7 @@ PAPER_TABLE_2_MS = {1: 1200, 2: 580, 5: 270, 10: 150, 20: 89}
 """Cycle time of the cube-world against the pixel stride n at 8 m."""
 PAPER_PYRAMID_CUBES = 102_554
 PAPER_MODULE_MS = 1200
-STAGES = ("depth_to_points", "jump_edge_filter", "cube_world", "self_filter", "nearest_obstacle", "module",
+STAGES = ("depth_to_points", "jump_edge_filter", "self_filter", "cube_world", "nearest_obstacle", "module",
           "reference_cube_world", "reference_module")
 TARGETS = {"module_176_ms": 2.0, "speedup": 100.0, "module_640_ms": 20.0, "emulated_frame_ms": 10.0}
 
@@ -121,9 +121,9 @@ def lab_frames(intrinsics: CameraIntrinsics, rng: np.random.Generator) -> list[t
 def reference_module(depth, amplitude, intrinsics):
     """The whole module with the reference cube-world in place of ours."""
     points = depth_to_points(depth, intrinsics)
-    keep = jump_edge_filter(points, JUMP_EDGE, amplitude)
+    keep = jump_edge_filter(points, JUMP_EDGE, amplitude) & ~arm_mask(points, X_WC, Q, intrinsics=intrinsics)
     cubes = reference_cube_world(points, keep, CUBE_WORLD, intrinsics, CHILDREN_SEARCHED)
-    return nearest_obstacle(remove_arm_cubes(cubes, X_WC, Q), X_WC, Q)
+    return nearest_obstacle(cubes, X_WC, Q)
 
 
 def frame_summary(frames, intrinsics, params) -> dict:
@@ -133,15 +133,16 @@ def frame_summary(frames, intrinsics, params) -> dict:
     reference = reference_cube_world(result.points_C, result.keep, CUBE_WORLD, intrinsics, CHILDREN_SEARCHED)
     return {
         "valid_pixels": float(np.isfinite(depth).mean()),
-        "kept_by_jump_edge_filter": float(result.keep.mean()),
+        "kept_by_jump_edge_filter": float(result.jump_edge_keep.mean()),
+        "arm_pixels": float(result.arm.mean()),
         "cubes": len(result.cubes),
         "free_cubes": len(result.free_cubes),
         "found": bool(result.found),
         "distance_m": result.distance_m,
         "obstacle_error_m": float(np.linalg.norm(result.p_WO - P_WObstacle)),
         "reference_same_cubes": bool(
-            np.array_equal(reference.indices, result.cubes.indices)
-            and np.array_equal(reference.counts, result.cubes.counts)
+            np.array_equal(reference.indices, result.free_cubes.indices)
+            and np.array_equal(reference.counts, result.free_cubes.counts)
         ),
     }
 
@@ -152,16 +153,16 @@ def time_resolution(name: str, intrinsics: CameraIntrinsics, rng) -> tuple[dict,
     frames = lab_frames(intrinsics, rng)
     params = PerceptionParams(intrinsics=intrinsics, jump_edge=JUMP_EDGE, cube_world=CUBE_WORLD)
     points = [depth_to_points(depth, intrinsics) for depth, _ in frames]
-    keeps = [jump_edge_filter(p, JUMP_EDGE, amplitude) for p, (_, amplitude) in zip(points, frames)]
-    cubes = [build_cube_world(p, k, CUBE_WORLD) for p, k in zip(points, keeps)]
-    free = [remove_arm_cubes(c, X_WC, Q) for c in cubes]
+    jump_edge_keeps = [jump_edge_filter(p, JUMP_EDGE, amplitude) for p, (_, amplitude) in zip(points, frames)]
+    keeps = [k & ~arm_mask(p, X_WC, Q, intrinsics=intrinsics) for p, k in zip(points, jump_edge_keeps)]
+    free = [build_cube_world(p, k, CUBE_WORLD) for p, k in zip(points, keeps)]
     repeats = REPEATS[name]
     stages = {
         "depth_to_points": (lambda d: depth_to_points(d, intrinsics), [(d,) for d, _ in frames]),
         "jump_edge_filter": (lambda p, a: jump_edge_filter(p, JUMP_EDGE, a),
                              [(p, a) for p, (_, a) in zip(points, frames)]),
+        "self_filter": (lambda p: arm_mask(p, X_WC, Q, intrinsics=intrinsics), [(p,) for p in points]),
         "cube_world": (lambda p, k: build_cube_world(p, k, CUBE_WORLD), list(zip(points, keeps))),
-        "self_filter": (lambda c: remove_arm_cubes(c, X_WC, Q), [(c,) for c in cubes]),
         "nearest_obstacle": (lambda c: nearest_obstacle(c, X_WC, Q), [(c,) for c in free]),
         "module": (lambda d, a: process_frame(d, X_WC, Q, params=params, amplitude=a), frames),
     }
@@ -321,12 +322,13 @@ def print_report(results: dict) -> None:
          f"{growth[stage]['time_ratio']:.2f}x") for stage in STAGES
     ], ("stage", "ns/pixel 176x144", "ns/pixel 640x480", "time ratio"))
     print_table("The frames (the first of each resolution)", [
-        (name, f"{100 * s['valid_pixels']:.1f} %", f"{100 * s['kept_by_jump_edge_filter']:.1f} %", s["cubes"],
+        (name, f"{100 * s['valid_pixels']:.1f} %", f"{100 * s['kept_by_jump_edge_filter']:.1f} %",
+         f"{100 * s['arm_pixels']:.1f} %", s["cubes"],
          s["free_cubes"], s["found"], f"{s['distance_m']:.3f}", f"{s['obstacle_error_m']:.3f}",
          s["reference_same_cubes"])
         for name, s in (("176x144", low["scene"]), ("640x480", high["scene"]))
-    ], ("frame", "valid", "kept", "cubes", "off the arm", "found", "distance m", "|p_WO - sphere centre| m",
-        "reference = ours"))
+    ], ("frame", "valid", "kept", "arm", "cubes (with the arm)", "off the arm", "found", "distance m",
+        "|p_WO - sphere centre| m", "reference = ours"))
     print_table("Table 1: cube-world cycle time vs range of view (176x144, every valid pixel, stride 1)", [
         (row["range_m"], row["points"], row["pyramid_cubes"], row["paper_ms"], ms(row["reference"]),
          ms(row["ours"]), f"{row['reference']['median_us'] / row['ours']['median_us']:.0f}x")

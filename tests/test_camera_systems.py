@@ -23,12 +23,12 @@ from drake_srs.perception import (
     SelfFilterParams,
     Sr4000Params,
     apply_sr4000_errors,
+    arm_mask,
     build_cube_world,
     capsule_clearance,
     depth_to_points,
     jump_edge_filter,
     nearest_obstacle,
-    remove_arm_cubes,
     transform_points,
 )
 from drake_srs.perception.frames import inverse_pose
@@ -156,22 +156,30 @@ def test_cube_world_builder_equals_the_function():
     np.testing.assert_array_equal(cubes.counts, expected.counts)
 
 
-def frame_cubes():
+def frame_masks():
+    """(points, jump-edge keep mask) of the emulated frame."""
     _, amplitude_image, points = emulated()
-    return build_cube_world(points, jump_edge_filter(points, JumpEdgeParams(), amplitude_image.data[:, :, 0]))
+    return points, jump_edge_filter(points, JumpEdgeParams(), amplitude_image.data[:, :, 0])
+
+
+def free_frame_cubes():
+    """The cube-world of the emulated frame without the arm."""
+    points, keep = frame_masks()
+    return build_cube_world(points, keep & ~arm_mask(points, X_WC, Q))
 
 
 def test_self_filter_system_equals_the_function():
-    cubes = frame_cubes()
-    system = SelfFilter(X_WC, params=SelfFilterParams(margin_m=0.04))
-    free = system.GetOutputPort("free_cubes").Eval(context_with(system, cubes=cubes, q=Q))
-    expected = remove_arm_cubes(cubes, X_WC, Q, params=SelfFilterParams(margin_m=0.04))
-    assert len(expected) < len(cubes)  # the arm is in view
-    np.testing.assert_array_equal(free.indices, expected.indices)
+    points, keep = frame_masks()
+    params = SelfFilterParams(margin_m=0.04)
+    system = SelfFilter(X_WC, intrinsics=CAMERA, params=params)
+    kept = system.GetOutputPort("keep_mask").Eval(context_with(system, points_C=points, keep_mask=keep, q=Q))
+    on_arm = arm_mask(points, X_WC, Q, intrinsics=CAMERA, params=params)
+    assert (keep & on_arm).sum() > 100  # the arm is in view
+    np.testing.assert_array_equal(kept, keep & ~on_arm)
 
 
 def test_obstacle_extractor_holds_the_nearest_obstacle_from_its_tick_on():
-    free = remove_arm_cubes(frame_cubes(), X_WC, Q)
+    free = free_frame_cubes()
     extractor = ObstacleExtractor(X_WC, params=ObstacleParams(search_distance_m=0.8), period_s=T_C, offset_s=0.005)
     simulator = Simulator(extractor, context_with(extractor, free_cubes=free, q=Q))
     context = simulator.get_context()
@@ -191,7 +199,7 @@ def test_obstacle_extractor_holds_the_nearest_obstacle_from_its_tick_on():
 
 def test_extractor_shows_the_newest_frame_older_than_the_latency_before_and_after_an_update():
     latency_s = 2 * T_C
-    free = remove_arm_cubes(frame_cubes(), X_WC, Q)
+    free = free_frame_cubes()
     extractor = ObstacleExtractor(X_WC, period_s=T_C, latency_s=latency_s)
     simulator = Simulator(extractor, context_with(extractor, free_cubes=free, q=Q))
     context = simulator.get_context()
@@ -279,15 +287,17 @@ def test_extractor_finds_the_sphere_within_a_cube_with_the_arm_removed(station_a
     distance = evaluate(ports.obstacle_distance, ports.obstacle_extractor, simulator)[0]
     assert distance == pytest.approx(np.linalg.norm(obstacle[:3] - ELBOW))
     capsules = capsules_in_world(PA10, Q)
-    cubes = evaluate(ports.cube_world_builder.GetOutputPort("cubes"), ports.cube_world_builder, simulator)
-    free = evaluate(ports.self_filter.GetOutputPort("free_cubes"), ports.self_filter, simulator)
+    points = evaluate(ports.camera.GetOutputPort("points_C"), ports.camera, simulator)
+    jump_edge_keep = evaluate(ports.jump_edge_filter.GetOutputPort("keep_mask"), ports.jump_edge_filter, simulator)
+    cubes = build_cube_world(points, jump_edge_keep)  # what the module would count without the self filter
+    free = evaluate(ports.cube_world_builder.GetOutputPort("cubes"), ports.cube_world_builder, simulator)
     on_arm = [capsule_clearance(transform_points(X_WC, c.centroids), *capsules) < 0.03 for c in (cubes, free)]
     assert on_arm[0].sum() >= 10 and on_arm[1].sum() == 0  # the arm was seen, and removed
     assert 0 < evaluate(ports.camera_cycle_s, ports.obstacle_extractor, simulator)[0] < 0.5
 
 
 def processing_diagram(ideal_frame):
-    """Sr4000Emulator -> JumpEdgeFilter -> CubeWorldBuilder -> SelfFilter -> ObstacleExtractor
+    """Sr4000Emulator -> JumpEdgeFilter -> SelfFilter -> CubeWorldBuilder -> ObstacleExtractor
     on a fixed ideal frame, in a Simulator."""
     builder = DiagramBuilder()
     emulator = builder.AddSystem(Sr4000Emulator(frame_period_s=T_C))
@@ -298,11 +308,11 @@ def processing_diagram(ideal_frame):
     q = builder.AddSystem(ConstantVectorSource(Q))
     for source, destination, name in [
         (emulator, jump_edge, "points_C"), (emulator, jump_edge, "amplitude_image"),
-        (emulator, cube_world, "points_C"), (jump_edge, cube_world, "keep_mask"),
+        (emulator, self_filter, "points_C"), (jump_edge, self_filter, "keep_mask"),
+        (emulator, cube_world, "points_C"), (self_filter, cube_world, "keep_mask"),
     ]:
         builder.Connect(source.GetOutputPort(name), destination.GetInputPort(name))
-    builder.Connect(cube_world.GetOutputPort("cubes"), self_filter.GetInputPort("cubes"))
-    builder.Connect(self_filter.GetOutputPort("free_cubes"), extractor.GetInputPort("free_cubes"))
+    builder.Connect(cube_world.GetOutputPort("cubes"), extractor.GetInputPort("free_cubes"))
     for system in (self_filter, extractor):
         builder.Connect(q.get_output_port(), system.GetInputPort("q"))
     builder.ExportInput(emulator.GetInputPort("depth_image_ideal"), "depth_image_ideal")

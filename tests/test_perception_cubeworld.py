@@ -14,6 +14,7 @@ from drake_srs.perception import (
     JumpEdgeParams,
     Sr4000Params,
     apply_sr4000_errors,
+    arm_mask,
     build_cube_world,
     depth_to_points,
     grid_points,
@@ -40,12 +41,16 @@ def points_in_pyramid(rng, n, range_m=8.0, camera=CAMERA):
     return np.stack([x, y, z], axis=1)
 
 
+LAB_Q = np.array([0.3, 0.6, 0.0, 1.2, 0.0, 0.5, 0.0])
+LAB_X_WC = look_at([2.2, 0.5, 1.2], [0.0, 0.0, 0.6])
+
+
 def lab_frame(seed=0):
-    """An SR4000-like frame of the arm in a room, with noise and mixed pixels."""
-    q = np.array([0.3, 0.6, 0.0, 1.2, 0.0, 0.5, 0.0])
-    X_WC = look_at([2.2, 0.5, 1.2], [0.0, 0.0, 0.6])
+    """An SR4000-like frame of the arm at LAB_Q in a room seen from LAB_X_WC, with noise and
+    mixed pixels: (points, jump-edge keep mask)."""
     depth = render_depth(
-        CAMERA, X_WC, planes=[([0, 0, 0], [0, 0, 1]), ([-4.0, 0, 0], [1, 0, 0])], capsules=capsules_in_world(PA10, q)
+        CAMERA, LAB_X_WC, planes=[([0, 0, 0], [0, 0, 1]), ([-4.0, 0, 0], [1, 0, 0])],
+        capsules=capsules_in_world(PA10, LAB_Q),
     )
     depth, amplitude = apply_sr4000_errors(depth, CAMERA, Sr4000Params(), np.random.default_rng(seed))
     points = depth_to_points(depth, CAMERA)
@@ -127,10 +132,13 @@ def test_same_cubes_as_the_reference_on_lattice_faces():
 
 def test_same_cubes_as_the_reference_on_an_emulated_frame():
     points, keep = lab_frame()
+    off_arm = keep & ~arm_mask(points, LAB_X_WC, LAB_Q)  # the module's mask: the arm is out too
+    assert off_arm.sum() < keep.sum()
     for params in (CubeWorldParams(), CubeWorldParams(pixel_stride=2, min_points=5)):
-        ours = build_cube_world(points, keep, params)
-        assert len(ours) > 50
-        assert_same_cubes(ours, reference_cube_world(points, keep, params))
+        for mask in (keep, off_arm):
+            ours = build_cube_world(points, mask, params)
+            assert len(ours) > 50
+            assert_same_cubes(ours, reference_cube_world(points, mask, params))
 
 
 def test_same_cubes_as_the_reference_on_a_real_frame():

@@ -45,6 +45,8 @@ def test_finds_a_ball_beside_the_elbow_in_an_emulated_frame(seed):
     assert result.distance_m == pytest.approx(np.linalg.norm(result.p_WO - elbow))
     assert result.distance_m < 0.3
     assert result.points_C.shape == (144, 176, 3) and result.keep.shape == (144, 176)
+    assert result.arm.sum() > 100  # the arm is in view, and its pixels are not kept
+    np.testing.assert_array_equal(result.keep, result.jump_edge_keep & ~result.arm)
     assert len(result.free_cubes) < len(result.cubes)
 
 
@@ -55,6 +57,8 @@ def test_the_arm_is_not_its_own_obstacle():
     no_filter = PerceptionParams(self_filter=SelfFilterParams(enabled=False))
     without = process_frame(depth, X_WC, Q, amplitude=amplitude, params=no_filter)
     assert without.found and without.distance_m < 0.15
+    assert with_filter.arm.any() and not without.arm.any()
+    np.testing.assert_array_equal(without.keep, without.jump_edge_keep)
     p_a, p_b, radii = capsules_in_world(PA10, Q)
     assert capsule_clearance(without.p_WO[None], p_a, p_b, radii)[0] < 0.03
 

@@ -1,5 +1,6 @@
-"""The self filter deletes every cube of the arm at any configuration and keeps an obstacle 10 cm
-from a link; the nearest obstacle is the free cube nearest the elbow, reported in W."""
+"""The self filter drops every pixel of the arm at any configuration, so no cube of the arm is left,
+and keeps an obstacle 10 cm from a link; its per-capsule pixel boxes are exact against testing
+every point; the nearest obstacle is the free cube nearest the elbow, reported in W."""
 
 import numpy as np
 import pytest
@@ -8,25 +9,30 @@ from hypothesis import strategies as st
 
 from drake_srs.kinematics import PA10, capsules_in_world, elbow_position
 from drake_srs.perception import (
+    CameraIntrinsics,
     CubeWorldParams,
     ObstacleParams,
     SelfFilterParams,
+    arm_capsules_in_camera,
+    arm_mask,
     build_cube_world,
     capsule_clearance,
+    depth_to_points,
     nearest_obstacle,
-    remove_arm_cubes,
     transform_points,
 )
 from drake_srs.perception.frames import inverse_pose
-from drake_srs.perception.scenes import look_at
+from drake_srs.perception.scenes import look_at, render_depth
+
+CAMERA = CameraIntrinsics()
 
 X_WC = look_at([2.5, 0.8, 1.4], [0.0, 0.0, 0.7])
 CUBE_SIZE = CubeWorldParams().cube_size_m
 
 
-def capsule_surface_points(p_a, p_b, radii, per_m2, rng, noise_m=0.0):
+def capsule_surface_points(p_a, p_b, radii, per_m2, rng):
     """Points spread over the surfaces of capsules (K segments with radii), about per_m2 of
-    them per square metre, with Gaussian noise."""
+    them per square metre."""
     clouds = []
     for a, b, r in zip(p_a, p_b, radii):
         area = 2 * np.pi * r * np.linalg.norm(b - a) + 4 * np.pi * r**2
@@ -39,21 +45,20 @@ def capsule_surface_points(p_a, p_b, radii, per_m2, rng, noise_m=0.0):
         closest = a + t[:, None] * axis
         outward = sample - closest
         clouds.append(closest + r * outward / np.linalg.norm(outward, axis=1, keepdims=True))
-    points = np.concatenate(clouds)
-    return points + rng.normal(scale=noise_m, size=points.shape)
-
-
-def sphere_surface_points(centre, radius, per_m2, rng):
-    return capsule_surface_points(centre[None], centre[None], np.array([radius]), per_m2, rng)
+    return np.concatenate(clouds)
 
 
 def random_configuration(rng):
     return rng.uniform(PA10.lower, PA10.upper)
 
 
-def arm_points_C(q, rng, noise_m=0.01):
-    p_a, p_b, radii = capsules_in_world(PA10, q)
-    return transform_points(inverse_pose(X_WC), capsule_surface_points(p_a, p_b, radii, 40000, rng, noise_m))
+def noisy_frame_points(q, rng, spheres=(), noise_m=0.01, camera=CAMERA, X_WC=X_WC):
+    """Organised points (H, W, 3) of the arm at q (and spheres, in W) seen from X_WC, with
+    Gaussian depth noise clipped to 4 noise_m: every arm point stays within 4.4 noise_m (rays are
+    at most 1.1 long at z = 1) of the arm's surface."""
+    depth = render_depth(camera, X_WC, spheres=list(spheres), capsules=capsules_in_world(PA10, q))
+    depth = depth + np.clip(rng.normal(scale=noise_m, size=depth.shape), -4 * noise_m, 4 * noise_m).astype(np.float32)
+    return depth_to_points(depth, camera)
 
 
 def test_capsule_clearance_matches_brute_force():
@@ -73,17 +78,64 @@ def test_capsule_clearance_matches_brute_force():
 
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1))
-def test_every_arm_cube_is_removed_at_random_configurations(seed):
+def test_every_arm_point_is_removed_at_random_configurations(seed):
     rng = np.random.default_rng(seed)
     q = random_configuration(rng)
-    cubes = build_cube_world(arm_points_C(q, rng))
-    assert len(cubes) > 20  # the arm is its own obstacle before the filter
-    assert len(remove_arm_cubes(cubes, X_WC, q)) == 0
+    points = noisy_frame_points(q, rng)
+    valid = np.isfinite(points[..., 2])
+    params = CubeWorldParams(min_points=5)
+    assert len(build_cube_world(points, params=params)) > 10  # the arm is its own obstacle before the filter
+    on_arm = arm_mask(points, X_WC, q)
+    assert np.array_equal(on_arm, valid)  # every point of the arm, and nothing where there is no point
+    assert len(build_cube_world(points, ~on_arm, params)) == 0
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), near=st.booleans(), margin_m=st.sampled_from([0.0, 0.05, 0.2]))
+def test_the_pixel_boxes_are_exact_against_testing_every_point(seed, near, margin_m):
+    """Random points (most about the arm's surface, the others anywhere, NaN here and there),
+    random intrinsics and configurations, the camera far from the arm or among its links (some
+    boxes reach behind the camera plane: the whole image)."""
+    rng = np.random.default_rng(seed)
+    q = random_configuration(rng)
+    camera = CameraIntrinsics(int(rng.integers(80, 200)), int(rng.integers(60, 150)), rng.uniform(0.5, 1.5))
+    capsules_W = capsules_in_world(PA10, q)
+    while True:  # a camera outside the links, by 10 cm at least
+        low, high = ([-0.5, -0.5, 0.2], [0.5, 0.5, 1.2]) if near else ([1.5, -1.5, 0.5], [2.5, 1.5, 2.0])
+        position = rng.uniform(low, high)
+        if capsule_clearance(position[None], *capsules_W)[0] > 0.1:
+            break
+    link = rng.integers(len(capsules_W[2]))
+    X_WCamera = look_at(position, (capsules_W[0][link] + capsules_W[1][link]) / 2)  # a link in view
+    arm_depth = render_depth(camera, X_WCamera, capsules=capsules_W)
+    depth = np.where(
+        np.isfinite(arm_depth) & (rng.uniform(size=camera.shape) < 0.7),
+        arm_depth + rng.uniform(-0.3, 0.3, camera.shape),  # about the arm's surface
+        rng.uniform(0.0, 3.0, camera.shape),
+    ).astype(np.float32)
+    depth[rng.uniform(size=camera.shape) < 0.05] = np.nan
+    points = depth_to_points(depth, camera)
+    params = SelfFilterParams(margin_m=margin_m)
+    mask = arm_mask(points, X_WCamera, q, intrinsics=camera, params=params)
+    clearance = capsule_clearance(points.reshape(-1, 3).astype(float), *arm_capsules_in_camera(X_WCamera, q))
+    brute = (clearance <= margin_m).reshape(camera.shape)
+    assert brute.sum() > 0
+    np.testing.assert_array_equal(mask, brute)
+
+
+def test_points_of_another_shape_are_all_tested():
+    rng = np.random.default_rng(2)
+    q = random_configuration(rng)
+    points = noisy_frame_points(q, rng)[::2, ::3]  # not the pixels of the intrinsics
+    clearance = capsule_clearance(points.reshape(-1, 3).astype(float), *arm_capsules_in_camera(X_WC, q))
+    np.testing.assert_array_equal(arm_mask(points, X_WC, q), (clearance <= 0.05).reshape(points.shape[:2]))
+    assert arm_mask(points, X_WC, q).any()
 
 
 def obstacle_beside_a_link(q, rng, gap_m=0.10, radius_m=0.08):
     """A sphere whose surface is gap_m from the forearm's surface and at least gap_m from every
-    other link: its centre is off the forearm's axis midpoint, perpendicular to it."""
+    other link: its centre is off the forearm's axis midpoint, perpendicular to it, on `side`
+    (3,) (a unit vector). Returns (centre, radius, side)."""
     p_a, p_b, radii = capsules_in_world(PA10, q)
     forearm = 5
     axis = p_b[forearm] - p_a[forearm]
@@ -91,8 +143,8 @@ def obstacle_beside_a_link(q, rng, gap_m=0.10, radius_m=0.08):
         side = np.cross(axis, rng.normal(size=3))
         side /= np.linalg.norm(side)
         centre = (p_a[forearm] + p_b[forearm]) / 2 + side * (radii[forearm] + gap_m + radius_m)
-        if capsule_clearance(centre[None], p_a, p_b, radii)[0] >= gap_m + radius_m - 1e-9:
-            return centre, radius_m
+        if capsule_clearance(centre[None], p_a, p_b, radii)[0] >= gap_m + radius_m - 1e-9 and abs(side[2]) < 0.9:
+            return centre, radius_m, side
     pytest.skip("no free side of the forearm at this configuration")
 
 
@@ -101,20 +153,29 @@ def obstacle_beside_a_link(q, rng, gap_m=0.10, radius_m=0.08):
 def test_an_obstacle_10cm_from_a_link_is_kept(seed):
     rng = np.random.default_rng(seed)
     q = random_configuration(rng)
-    centre_W, radius = obstacle_beside_a_link(q, rng)
-    obstacle_C = transform_points(inverse_pose(X_WC), sphere_surface_points(centre_W, radius, 40000, rng))
-    obstacle_C += rng.normal(scale=0.01, size=obstacle_C.shape)
-    cubes = build_cube_world(np.concatenate([arm_points_C(q, rng), obstacle_C]))
-    free = remove_arm_cubes(cubes, X_WC, q)
+    centre_W, radius, side = obstacle_beside_a_link(q, rng)
+    X_WCamera = look_at(centre_W + 1.5 * side, centre_W)  # the obstacle in front of the forearm
+    points = noisy_frame_points(q, rng, spheres=[(centre_W, radius)], X_WC=X_WCamera)
+    p_WPoints = transform_points(X_WCamera, points)
+    clearance_W = capsule_clearance(p_WPoints.reshape(-1, 3), *capsules_in_world(PA10, q)).reshape(CAMERA.shape)
+    on_obstacle = np.abs(np.linalg.norm(p_WPoints - centre_W, axis=-1) - radius) < 0.045
+    assert on_obstacle.sum() > 100
+    arm_alone = np.isfinite(points[..., 2]) & ~on_obstacle
+    assert arm_alone.sum() > 100
+    params = CubeWorldParams(min_points=5)
+    on_arm = arm_mask(points, X_WCamera, q)
+    assert not on_arm[on_obstacle].any()  # the obstacle surface is >= 10 cm - noise from every link
+    assert on_arm[arm_alone].all()
+    assert np.all(clearance_W[on_arm] <= SelfFilterParams().margin_m)
+    free = build_cube_world(points, ~on_arm, params)
     assert len(free) > 0
-    obstacle_cubes = {tuple(i) for i in np.floor(obstacle_C / CUBE_SIZE).astype(int).tolist()}
+    obstacle_cubes = {tuple(i) for i in np.floor(points[on_obstacle] / CUBE_SIZE).astype(int).tolist()}
     assert {tuple(i) for i in free.indices.tolist()} <= obstacle_cubes  # no cube of the arm alone is left
-    # A kept cube holds obstacle points (maybe some of the arm's too): its centroid is inside it.
     within_a_cube = radius + np.sqrt(3) * CUBE_SIZE + 0.03
-    p_WCentroids = transform_points(X_WC, free.centroids)
+    p_WCentroids = transform_points(X_WCamera, free.centroids)
     assert np.all(np.linalg.norm(p_WCentroids - centre_W, axis=1) < within_a_cube)
     above_floor = p_WCentroids[:, 2] >= ObstacleParams().min_height_m
-    found = nearest_obstacle(free, X_WC, q)
+    found = nearest_obstacle(free, X_WCamera, q)
     assert found.found == above_floor.any()
     if found.found:
         assert np.linalg.norm(found.p_WO - centre_W) < within_a_cube
@@ -126,20 +187,25 @@ def test_an_obstacle_10cm_from_a_link_is_kept(seed):
 def test_disabled_self_filter_keeps_the_arm():
     rng = np.random.default_rng(1)
     q = random_configuration(rng)
-    cubes = build_cube_world(arm_points_C(q, rng))
-    assert len(remove_arm_cubes(cubes, X_WC, q, params=SelfFilterParams(enabled=False))) == len(cubes)
+    points = noisy_frame_points(q, rng)
+    assert arm_mask(points, X_WC, q).any()
+    assert not arm_mask(points, X_WC, q, params=SelfFilterParams(enabled=False)).any()
 
 
-def test_margin_sets_how_far_from_the_capsules_a_cube_is_the_arm():
+def test_margin_sets_how_far_from_the_capsules_a_point_is_the_arm():
     q = np.zeros(7)
     p_a, p_b, radii = capsules_in_world(PA10, q)
     forearm_mid = (p_a[5] + p_b[5]) / 2
     X_CW = inverse_pose(X_WC)
     for offset, kept_by_default in ((0.06 + 0.04, False), (0.06 + 0.06, True)):
-        blob_W = forearm_mid + [offset, 0.0, 0.0] + np.zeros((30, 3))
-        cubes = build_cube_world(transform_points(X_CW, blob_W))
-        assert len(remove_arm_cubes(cubes, X_WC, q)) == int(kept_by_default)
-        assert len(remove_arm_cubes(cubes, X_WC, q, params=SelfFilterParams(margin_m=0.0))) == 1
+        point_C = transform_points(X_CW, forearm_mid + [offset, 0.0, 0.0])
+        points = np.full(CAMERA.shape + (3,), np.nan)
+        u = int(round(CAMERA.fx * point_C[0] / point_C[2] + CAMERA.cx))
+        v = int(round(CAMERA.fy * point_C[1] / point_C[2] + CAMERA.cy))
+        points[v, u] = point_C  # at its own pixel, to within half a pixel
+        assert arm_mask(points, X_WC, q)[v, u] == (not kept_by_default)
+        assert not arm_mask(points, X_WC, q, params=SelfFilterParams(margin_m=0.0)).any()
+        assert arm_mask(points, X_WC, q).sum() == int(not kept_by_default)
 
 
 def test_nearest_obstacle_is_the_nearest_cube_within_the_search_distance():
@@ -158,13 +224,15 @@ def test_nearest_obstacle_is_the_nearest_cube_within_the_search_distance():
     assert not empty.found
 
 
-def test_bad_pose_or_configuration_raise():
-    cubes = build_cube_world(np.zeros((0, 3)))
+def test_bad_pose_configuration_or_points_raise():
+    points = np.full(CAMERA.shape + (3,), np.nan)
     with pytest.raises(ValueError, match="NaN"):
-        remove_arm_cubes(cubes, X_WC, np.full(7, np.nan))
+        arm_mask(points, X_WC, np.full(7, np.nan))
     with pytest.raises(ValueError, match="shape"):
-        remove_arm_cubes(cubes, X_WC, np.zeros(6))
+        arm_mask(points, X_WC, np.zeros(6))
+    with pytest.raises(ValueError, match="points_C"):
+        arm_mask(np.zeros((100, 3)), X_WC, np.zeros(7))
     skewed = X_WC.copy()
     skewed[:3, :3] *= 1.1
     with pytest.raises(ValueError, match="rotation"):
-        nearest_obstacle(cubes, skewed, np.zeros(7))
+        nearest_obstacle(build_cube_world(np.zeros((0, 3))), skewed, np.zeros(7))

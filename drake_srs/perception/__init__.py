@@ -1,5 +1,5 @@
 """The camera module's math in pure numpy (no pydrake): the SR4000 error model, the jump-edge
-filter, the cube-world, the self filter and the nearest-obstacle search, and the pipeline that
+filter, the self filter, the cube-world and the nearest-obstacle search, and the pipeline that
 chains them on one frame. reference.py holds a slow, paper-faithful cube-world for tests."""
 
 from drake_srs.perception.camera import CameraIntrinsics, depth_to_points, pixel_rays
@@ -11,9 +11,8 @@ from drake_srs.perception.pipeline import FrameResult, PerceptionParams, process
 from drake_srs.perception.self_filter import (
     SelfFilterParams,
     arm_capsules_in_camera,
+    arm_mask,
     capsule_clearance,
-    cubes_off_capsules,
-    remove_arm_cubes,
 )
 from drake_srs.perception.sr4000 import Sr4000Params, apply_sr4000_errors, fixed_pattern_offsets, noise_sigma
 
@@ -24,7 +23,6 @@ __all__ = [
     "JumpEdgeParams", "jump_edge_filter",
     "Obstacle", "ObstacleParams", "nearest_obstacle", "nearest_to",
     "FrameResult", "PerceptionParams", "process_frame", "process_points",
-    "SelfFilterParams", "arm_capsules_in_camera", "capsule_clearance", "cubes_off_capsules",
-    "remove_arm_cubes",
+    "SelfFilterParams", "arm_capsules_in_camera", "arm_mask", "capsule_clearance",
     "Sr4000Params", "apply_sr4000_errors", "fixed_pattern_offsets", "noise_sigma",
 ]

@@ -51,60 +51,26 @@ class CubeWorldParams:
 @dataclass(frozen=True, eq=False)
 class CubeWorld:
     """Occupied cubes in C, sorted by lattice index: `indices` (M, 3) int, `centres` (M, 3),
-    `centroids` (M, 3) of the points in each cube, `counts` (M,) and the edge `cube_size`;
-    and the points themselves, `points` (P, 3) with `point_cube` (P,) the cube each is in, so
-    that later stages (the self filter) can drop points and recount (`min_points`: NP)."""
+    `centroids` (M, 3) of the points in each cube, `counts` (M,) and the edge `cube_size`."""
 
     indices: np.ndarray
     centres: np.ndarray
     centroids: np.ndarray
     counts: np.ndarray
     cube_size: float
-    points: np.ndarray
-    point_cube: np.ndarray
-    min_points: int
 
     @classmethod
-    def empty(cls, cube_size: float, min_points: int = 1) -> "CubeWorld":
-        return cls(np.empty((0, 3), np.int64), np.empty((0, 3)), np.empty((0, 3)), np.empty(0, np.int64), cube_size,
-                   np.empty((0, 3)), np.empty(0, np.int64), min_points)
-
-    @classmethod
-    def from_points(cls, indices, points, point_cube, cube_size: float, min_points: int) -> "CubeWorld":
-        """The cubes of lattice `indices` (M, 3) holding `points` (P, 3), point p in cube
-        point_cube[p]: counts and centroids counted here."""
-        counts = np.bincount(point_cube, minlength=len(indices))
-        sums = np.stack([np.bincount(point_cube, weights=points[:, k], minlength=len(indices)) for k in range(3)], 1)
-        return cls(indices, (indices + 0.5) * cube_size, sums / np.maximum(counts, 1)[:, None], counts, cube_size,
-                   points, point_cube, min_points)
+    def empty(cls, cube_size: float) -> "CubeWorld":
+        return cls(np.empty((0, 3), np.int64), np.empty((0, 3)), np.empty((0, 3)), np.empty(0, np.int64), cube_size)
 
     def __len__(self) -> int:
         return len(self.counts)
 
     def select(self, mask: np.ndarray) -> "CubeWorld":
-        """The cubes where `mask` (M,) is True, with their points."""
+        """The cubes where `mask` (M,) is True."""
         mask = np.asarray(mask, dtype=bool)
-        on_kept = mask[self.point_cube]
-        renumber = np.cumsum(mask) - 1
-        return CubeWorld(
-            self.indices[mask], self.centres[mask], self.centroids[mask], self.counts[mask], self.cube_size,
-            self.points[on_kept], renumber[self.point_cube[on_kept]], self.min_points,
-        )
-
-    def without_points(self, drop: np.ndarray) -> "CubeWorld":
-        """The cube-world without the points where `drop` (P,) is True: counts and centroids
-        recounted (from the dropped points alone), and the cubes left with fewer than
-        min_points dropped."""
-        dropped = self.point_cube[drop]
-        counts = self.counts - np.bincount(dropped, minlength=len(self))
-        sums = self.centroids * self.counts[:, None] - np.stack(
-            [np.bincount(dropped, weights=self.points[drop, k], minlength=len(self)) for k in range(3)], 1)
-        kept = counts >= self.min_points
-        kept_points = ~drop & kept[self.point_cube]
-        return CubeWorld(
-            self.indices[kept], self.centres[kept], sums[kept] / counts[kept, None], counts[kept], self.cube_size,
-            self.points[kept_points], (np.cumsum(kept) - 1)[self.point_cube[kept_points]], self.min_points,
-        )
+        return CubeWorld(self.indices[mask], self.centres[mask], self.centroids[mask], self.counts[mask],
+                         self.cube_size)
 
 
 def _grid_coordinates(points_C, keep, params: CubeWorldParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -146,7 +112,7 @@ def build_cube_world(points_C, keep=None, params: CubeWorldParams = CubeWorldPar
     coordinates = _grid_coordinates(points_C, keep, params)
     size = float(params.cube_size_m)
     if len(coordinates[0]) < params.min_points:
-        return CubeWorld.empty(size, params.min_points)
+        return CubeWorld.empty(size)
     index = np.empty((3, len(coordinates[0])), np.int64)
     for axis, c in enumerate(coordinates):  # floor(p / SC), in float64 whatever the points' dtype
         scaled = np.divide(c, size, dtype=np.float64)
@@ -177,10 +143,10 @@ def build_cube_world(points_C, keep=None, params: CubeWorldParams = CubeWorldPar
         occupied, counts = cells_seen[dense], counts[dense]
         rank = np.where(dense[inverse], (np.cumsum(dense) - 1)[inverse], len(occupied))
     if len(occupied) == 0:
-        return CubeWorld.empty(size, params.min_points)
-    in_cube = rank < len(occupied)  # points outside occupied cubes carry rank len(occupied)
+        return CubeWorld.empty(size)
     indices = np.stack(
         [occupied // (extent[1] * extent[2]), (occupied // extent[2]) % extent[1], occupied % extent[2]], axis=1
     ) + low
-    points = np.stack([c[in_cube] for c in coordinates], axis=1).astype(np.float64)
-    return CubeWorld.from_points(indices, points, rank[in_cube], size, params.min_points)
+    # Points outside occupied cubes carry rank len(occupied): they sum into one extra bin, dropped.
+    sums = np.stack([np.bincount(rank, weights=c, minlength=len(occupied) + 1)[:-1] for c in coordinates], axis=1)
+    return CubeWorld(indices, (indices + 0.5) * size, sums / counts[:, None], counts, size)

@@ -1,9 +1,10 @@
-"""The camera module's processing of one frame: depth -> points -> jump-edge filter -> cube-world
--> self filter -> nearest obstacle near the elbow, in W."""
+"""The camera module's processing of one frame: depth -> points -> jump-edge filter and self filter
+(pixel masks) -> cube-world of the kept points -> nearest obstacle near the elbow, in W."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -14,7 +15,7 @@ from drake_srs.perception.cubeworld import CubeWorld, CubeWorldParams, build_cub
 from drake_srs.perception.frames import as_configuration, as_pose, inverse_pose, transform_points
 from drake_srs.perception.jump_edge import JumpEdgeParams, jump_edge_filter
 from drake_srs.perception.obstacle import ObstacleParams, nearest_to
-from drake_srs.perception.self_filter import SelfFilterParams, arm_capsules_in_camera, cubes_off_capsules
+from drake_srs.perception.self_filter import SelfFilterParams, arm_mask
 
 
 @dataclass(frozen=True)
@@ -32,16 +33,24 @@ class PerceptionParams:
 class FrameResult:
     """The nearest obstacle (`found`, `p_WO` (3,) NaN when not found, `distance_m` from the
     elbow centre, inf when not found) and the intermediate products, for plots and tests:
-    `points_C` (H, W, 3), `keep` (H, W) from the jump-edge filter, `cubes` (the cube-world) and
-    `free_cubes` (the cube-world without the arm)."""
+    `points_C` (H, W, 3), `jump_edge_keep` (H, W) from the jump-edge filter, `arm` (H, W) the
+    arm's pixels, `keep` = jump_edge_keep and not arm, `free_cubes` (the cube-world of the kept
+    points) and `cubes` (the cube-world with the arm, as the paper's Fig 5a; built on first use,
+    outside the module's cycle)."""
 
     found: bool
     p_WO: np.ndarray
     distance_m: float
     points_C: np.ndarray
+    jump_edge_keep: np.ndarray
+    arm: np.ndarray
     keep: np.ndarray
-    cubes: CubeWorld
     free_cubes: CubeWorld
+    cube_world_params: CubeWorldParams
+
+    @cached_property
+    def cubes(self) -> CubeWorld:
+        return build_cube_world(self.points_C, self.jump_edge_keep, self.cube_world_params)
 
 
 def process_points(
@@ -49,20 +58,23 @@ def process_points(
 ) -> FrameResult:
     """process_frame on organised points (H, W, 3) in C (NaN = invalid), for cameras that report
     points rather than a pinhole depth image, such as the real SR4000 frames (their x, y, z per
-    pixel, converted to Drake's axes)."""
+    pixel, converted to Drake's axes). The self filter tests each capsule only on the pixels of
+    its box projected with params.intrinsics (exact for a pinhole of those intrinsics; points of
+    another shape are all tested)."""
     params = params or PerceptionParams()
     points = np.asarray(points_C)
     if points.ndim != 3 or points.shape[2] != 3 or not np.issubdtype(points.dtype, np.floating):
         raise ValueError(f"points_C must be floating-point (H, W, 3), got {points.dtype} {points.shape}")
     X_WC = as_pose(X_WC)
     q = as_configuration(q)
-    capsules_C = arm_capsules_in_camera(X_WC, q, arm)
     p_CElbow = transform_points(inverse_pose(X_WC), elbow_position(arm, q))
-    keep = jump_edge_filter(points, params.jump_edge, amplitude)
-    cubes = build_cube_world(points, keep, params.cube_world)
-    free = cubes_off_capsules(cubes, capsules_C, params.self_filter)
+    jump_edge_keep = jump_edge_filter(points, params.jump_edge, amplitude)
+    on_arm = arm_mask(points, X_WC, q, arm=arm, intrinsics=params.intrinsics, params=params.self_filter)
+    keep = jump_edge_keep & ~on_arm
+    free = build_cube_world(points, keep, params.cube_world)
     obstacle = nearest_to(free, p_CElbow, X_WC, params.obstacle)
-    return FrameResult(obstacle.found, obstacle.p_WO, obstacle.distance_m, points, keep, cubes, free)
+    return FrameResult(obstacle.found, obstacle.p_WO, obstacle.distance_m, points, jump_edge_keep, on_arm, keep, free,
+                       params.cube_world)
 
 
 def process_frame(

@@ -62,7 +62,7 @@ def reference_cube_world(
         raise ValueError(f"{int(outside.sum())} points lie outside the viewing pyramid of {intrinsics}")
     cube_indices = pyramid_cube_indices(intrinsics, params)
     if len(points) == 0:
-        return CubeWorld.empty(size, params.min_points)
+        return CubeWorld.empty(size)
     tree = cKDTree((cube_indices + 0.5) * size, leafsize=children_searched)
     distance, nearest = tree.query(points, k=2, eps=0.0)
     nearest = nearest[:, 0]
@@ -77,8 +77,6 @@ def reference_cube_world(
     occupied = np.flatnonzero(counts >= params.min_points)
     order = np.lexsort(cube_indices[occupied].T[::-1])  # by x, then y, then z index, as CubeWorld
     occupied = occupied[order]
-    rank = np.full(len(cube_indices), -1)
-    rank[occupied] = np.arange(len(occupied))
-    in_cube = rank[nearest] >= 0
-    return CubeWorld.from_points(cube_indices[occupied], points[in_cube], rank[nearest[in_cube]], size,
-                                 params.min_points)
+    sums = np.stack([np.bincount(nearest, weights=points[:, k], minlength=len(cube_indices)) for k in range(3)], 1)
+    indices = cube_indices[occupied]
+    return CubeWorld(indices, (indices + 0.5) * size, sums[occupied] / counts[occupied, None], counts[occupied], size)

@@ -1,5 +1,6 @@
-"""The self filter (paper Fig 5): delete the cubes that are the arm itself, using the joint angles
-the camera module receives, so the arm is not its own obstacle."""
+"""The self filter (paper Fig 5): drop the pixels that see the arm itself, using the joint angles
+the camera module receives, so the arm is not its own obstacle. It runs on the organised points,
+before the cube-world, so the grid only ever counts points off the arm."""
 
 from __future__ import annotations
 
@@ -9,19 +10,43 @@ import numpy as np
 
 from drake_srs.kinematics.arm import PA10, SrsArm
 from drake_srs.kinematics.fk import capsules_in_world
-from drake_srs.perception.cubeworld import CubeWorld
+from drake_srs.perception.camera import CameraIntrinsics
 from drake_srs.perception.frames import as_configuration, as_pose, inverse_pose, transform_points
+
+_MIN_CORNER_DEPTH_M = 1e-3
+"""A capsule's box with a corner nearer the camera plane than this is tested on the whole image:
+its projection is unbounded (or ill-conditioned) there."""
+_PIXEL_PAD = 1
+"""Pixels added around each projected box: covers the rounding between a pixel's index and the
+projection of its point."""
+_BOX_CORNERS = np.array([[(i >> axis) & 1 for axis in range(3)] for i in range(8)], dtype=bool)
 
 
 @dataclass(frozen=True)
 class SelfFilterParams:
-    """A point is the arm's when it is within radius + margin of a capsule axis; a cube left
-    with fewer than NP points that are not the arm's is the arm's."""
+    """A point is the arm's when it is within radius + margin of a capsule axis."""
 
     enabled: bool = True
     margin_m: float = 0.05
     """Covers range noise and mixed pixels on the arm's outline; an obstacle surface 10 cm from
-    a link keeps its cubes."""
+    a link keeps its points."""
+
+
+def _segment_clearance(x, y, z, a, axis, inverse_length2, radius):
+    """The distance from points (x, y, z) to the surface of the capsule a + [0, 1] axis swept by
+    radius; a, axis are 3-sequences of arrays or scalars that broadcast with x. One formula for
+    arm_mask and capsule_clearances, so that the two agree to the last bit."""
+    rel = (x - a[0], y - a[1], z - a[2])
+    t = (rel[0] * axis[0] + rel[1] * axis[1] + rel[2] * axis[2]) * inverse_length2
+    np.minimum(np.maximum(t, 0.0, out=t), 1.0, out=t)  # t = 0 for a sphere (p_a == p_b)
+    off_axis = [rel[j] - t * axis[j] for j in range(3)]
+    distance2 = off_axis[0] * off_axis[0] + off_axis[1] * off_axis[1] + off_axis[2] * off_axis[2]
+    return np.sqrt(distance2) - radius
+
+
+def _inverse_length2(axis: np.ndarray) -> np.ndarray:
+    length2 = np.einsum("kj,kj->k", axis, axis)
+    return np.divide(1.0, length2, out=np.zeros_like(length2), where=length2 > 0)
 
 
 def capsule_clearances(points: np.ndarray, p_a: np.ndarray, p_b: np.ndarray, radii: np.ndarray) -> np.ndarray:
@@ -29,33 +54,14 @@ def capsule_clearances(points: np.ndarray, p_a: np.ndarray, p_b: np.ndarray, rad
     (segments p_a-p_b (K, 3) swept by radii (K,)); negative inside a capsule."""
     points = np.asarray(points, dtype=float)
     axis = p_b - p_a
-    length2 = np.einsum("kj,kj->k", axis, axis)
-    inverse_length2 = np.divide(1.0, length2, out=np.zeros_like(length2), where=length2 > 0)
     # One (N, K) array per coordinate: cheaper than (N, K, 3) einsums at these sizes.
-    rel = [points[:, j, None] - p_a[None, :, j] for j in range(3)]
-    t = (rel[0] * axis[:, 0] + rel[1] * axis[:, 1] + rel[2] * axis[:, 2]) * inverse_length2
-    np.minimum(np.maximum(t, 0.0, out=t), 1.0, out=t)  # t = 0 for a sphere (p_a == p_b)
-    distance2 = sum(np.square(rel[j] - t * axis[:, j]) for j in range(3))
-    return np.sqrt(distance2) - radii
+    x, y, z = (points[:, j, None] for j in range(3))
+    return _segment_clearance(x, y, z, p_a.T, axis.T, _inverse_length2(axis), radii)
 
 
 def capsule_clearance(points: np.ndarray, p_a: np.ndarray, p_b: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """(N,): the smallest distance from each point (N, 3) to the surface of the K capsules."""
     return capsule_clearances(points, p_a, p_b, radii).min(axis=1)
-
-
-def _pair_clearance(points, capsule, p_a, p_b, radii) -> np.ndarray:
-    """The distance from points[i] (N, 3) to the surface of capsule[i] (N,) alone."""
-    x, y, z = points.T
-    a, axis = p_a[capsule].T, (p_b - p_a)[capsule].T
-    rx, ry, rz = x - a[0], y - a[1], z - a[2]
-    length2 = axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]
-    t = (rx * axis[0] + ry * axis[1] + rz * axis[2]) / np.where(length2 > 0, length2, 1.0)
-    np.minimum(np.maximum(t, 0.0, out=t), 1.0, out=t)
-    rx -= t * axis[0]
-    ry -= t * axis[1]
-    rz -= t * axis[2]
-    return np.sqrt(rx * rx + ry * ry + rz * rz) - radii[capsule]
 
 
 def arm_capsules_in_camera(X_WC, q, arm: SrsArm = PA10):
@@ -65,26 +71,57 @@ def arm_capsules_in_camera(X_WC, q, arm: SrsArm = PA10):
     return transform_points(X_CW, p_a), transform_points(X_CW, p_b), radii
 
 
-def cubes_off_capsules(cubes: CubeWorld, capsules_C, params: SelfFilterParams = SelfFilterParams()) -> CubeWorld:
-    """The cube-world without the points within radius + margin of a capsule (p_a, p_b, radii,
-    in the cubes' frame), recounted: cubes left with fewer than NP points go. A point is tested
-    only against the capsules within margin + half a cube diagonal of its cube's centre: no
-    point of a cube can be nearer a capsule than that."""
-    if not params.enabled or len(cubes) == 0:
-        return cubes
-    reach = params.margin_m + cubes.cube_size * np.sqrt(3.0) / 2
-    near = capsule_clearances(cubes.centres, *capsules_C) <= reach  # (M, K)
-    if not near.any():
-        return cubes
-    point, capsule = np.nonzero(near[cubes.point_cube])
-    close = _pair_clearance(cubes.points[point], capsule, *capsules_C) <= params.margin_m
-    on_arm = np.zeros(len(cubes.points), dtype=bool)
-    on_arm[point[close]] = True
-    return cubes.without_points(on_arm)
+def capsule_pixel_boxes(p_a, p_b, reach, intrinsics: CameraIntrinsics) -> np.ndarray:
+    """(K, 4) int [row_start, row_stop, col_start, col_stop]: for each capsule (in C), the image
+    rectangle that holds the pixel of every point within `reach` (K,) of its segment, clamped to
+    the image. The segment's axis-aligned box inflated by reach is convex and, when all its
+    corners are in front of the camera, projects inside the bounding rectangle of its corners'
+    projections; otherwise the rectangle is the whole image."""
+    low = np.minimum(p_a, p_b) - reach[:, None]
+    high = np.maximum(p_a, p_b) + reach[:, None]
+    corners = np.where(_BOX_CORNERS[None], high[:, None], low[:, None])  # (K, 8, 3)
+    x, y, z = np.moveaxis(corners, -1, 0)
+    in_front = (z > _MIN_CORNER_DEPTH_M).all(axis=1)
+    depth = np.where(z > _MIN_CORNER_DEPTH_M, z, 1.0)
+    u = intrinsics.fx * x / depth + intrinsics.cx  # column
+    v = intrinsics.fy * y / depth + intrinsics.cy  # row
+    height, width = intrinsics.shape
+    boxes = np.stack([
+        np.floor(v.min(axis=1)) - _PIXEL_PAD, np.ceil(v.max(axis=1)) + _PIXEL_PAD + 1,
+        np.floor(u.min(axis=1)) - _PIXEL_PAD, np.ceil(u.max(axis=1)) + _PIXEL_PAD + 1,
+    ], axis=1)
+    boxes[~in_front] = [0, height, 0, width]
+    return np.clip(boxes, 0, [height, height, width, width]).astype(np.int64)
 
 
-def remove_arm_cubes(
-    cubes: CubeWorld, X_WC, q, *, arm: SrsArm = PA10, params: SelfFilterParams = SelfFilterParams()
-) -> CubeWorld:
-    """The cubes of `cubes` (in C, camera at X_WC) that are not the arm at configuration q."""
-    return cubes_off_capsules(cubes, arm_capsules_in_camera(X_WC, q, arm), params)
+def arm_mask(
+    points_C, X_WC, q, *, arm: SrsArm = PA10, intrinsics: CameraIntrinsics = CameraIntrinsics(),
+    params: SelfFilterParams = SelfFilterParams(),
+) -> np.ndarray:
+    """(H, W) bool: the pixels whose point (organised points (H, W, 3) in C, camera at X_WC) is
+    within radius + margin of a capsule of the arm at q; NaN points never are. Each capsule is
+    tested only on the pixels of its projected box (capsule_pixel_boxes), which is exact for
+    points of a pinhole camera with these intrinsics; points of another shape are all tested
+    against every capsule. All False when the filter is disabled. Validates X_WC and q."""
+    points = np.asarray(points_C)
+    if points.ndim != 3 or points.shape[2] != 3:
+        raise ValueError(f"points_C must be (H, W, 3), got shape {points.shape}")
+    p_a, p_b, radii = arm_capsules_in_camera(X_WC, q, arm)
+    mask = np.zeros(points.shape[:2], dtype=bool)
+    if not params.enabled:
+        return mask
+    reach = radii + params.margin_m
+    if points.shape[:2] == intrinsics.shape:
+        boxes = capsule_pixel_boxes(p_a, p_b, reach, intrinsics)
+    else:
+        boxes = np.tile([0, points.shape[0], 0, points.shape[1]], (len(radii), 1))
+    axis = p_b - p_a
+    inverse_length2 = _inverse_length2(axis)
+    for k, (row_start, row_stop, col_start, col_stop) in enumerate(boxes.tolist()):
+        if row_start >= row_stop or col_start >= col_stop:
+            continue  # the capsule is out of view
+        window = points[row_start:row_stop, col_start:col_stop]
+        clearance = _segment_clearance(
+            window[..., 0], window[..., 1], window[..., 2], p_a[k], axis[k], inverse_length2[k], radii[k])
+        mask[row_start:row_stop, col_start:col_stop] |= clearance <= params.margin_m
+    return mask

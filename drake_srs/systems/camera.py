@@ -1,5 +1,5 @@
-"""The camera module as Drake systems: TofCamera -> JumpEdgeFilter -> CubeWorldBuilder ->
-SelfFilter -> ObstacleExtractor. Thin adapters of drake_srs.perception: ports and one event
+"""The camera module as Drake systems: TofCamera -> JumpEdgeFilter -> SelfFilter ->
+CubeWorldBuilder -> ObstacleExtractor. Thin adapters of drake_srs.perception: ports and one event
 here, the math there.
 
 One held boundary per camera tick T_c (DESIGN.md, "How the two rates must work in Drake"):
@@ -60,12 +60,12 @@ from drake_srs.perception import (
     SelfFilterParams,
     Sr4000Params,
     apply_sr4000_errors,
+    arm_mask,
     as_pose,
     build_cube_world,
     depth_to_points,
     jump_edge_filter,
     nearest_obstacle,
-    remove_arm_cubes,
 )
 from drake_srs.systems.robot import OBSTACLE_SIZE
 
@@ -236,11 +236,41 @@ class JumpEdgeFilter(LeafSystem):
         value.set_value(jump_edge_filter(self._points_port.Eval(context), self._params, amplitude))
 
 
+class SelfFilter(LeafSystem):
+    """Drops the arm's own pixels at the joint positions q from the keep mask
+    (perception.arm_mask), before the cube-world; no state.
+
+    X_WC: the camera pose in W (RigidTransform or 4x4). arm: the S-R-S arm whose capsules are
+    removed. intrinsics: the camera's, to project each capsule's box into the image.
+    params: SelfFilterParams. Inputs: points_C ((H, W, 3) in C), keep_mask ((H, W) bool, the
+    jump-edge filter's), q (7,) rad. Output: keep_mask ((H, W) bool: kept and not the arm).
+    """
+
+    def __init__(
+        self, X_WC, *, arm: SrsArm = PA10, intrinsics: CameraIntrinsics = CameraIntrinsics(),
+        params: SelfFilterParams = SelfFilterParams(),
+    ):
+        super().__init__()
+        self.set_name("self_filter")
+        self._X_WC, self._arm, self._intrinsics, self._params = _pose_matrix(X_WC), arm, intrinsics, params
+        self._points_port = self.DeclareAbstractInputPort("points_C", _object_value(np.empty((0, 0, 3))))
+        self._keep_port = self.DeclareAbstractInputPort("keep_mask", _object_value(np.empty((0, 0), bool)))
+        self._q_port = self.DeclareVectorInputPort("q", 7)
+        self.DeclareAbstractOutputPort(
+            "keep_mask", lambda: _object_value(np.empty((0, 0), bool)), self._calc_keep,
+            {self.all_input_ports_ticket()})
+
+    def _calc_keep(self, context, value):
+        on_arm = arm_mask(self._points_port.Eval(context), self._X_WC, self._q_port.Eval(context), arm=self._arm,
+                          intrinsics=self._intrinsics, params=self._params)
+        value.set_value(self._keep_port.Eval(context) & ~on_arm)
+
+
 class CubeWorldBuilder(LeafSystem):
     """The cube-world of the kept points (perception.build_cube_world); no state.
 
-    params: CubeWorldParams. Inputs: points_C ((H, W, 3) in C), keep_mask ((H, W) bool).
-    Output: cubes (CubeWorld in C).
+    params: CubeWorldParams. Inputs: points_C ((H, W, 3) in C), keep_mask ((H, W) bool; in the
+    module, the self filter's: the arm is already out). Output: cubes (CubeWorld in C).
     """
 
     def __init__(self, params: CubeWorldParams = CubeWorldParams()):
@@ -257,30 +287,6 @@ class CubeWorldBuilder(LeafSystem):
         value.set_value(build_cube_world(self._points_port.Eval(context), self._keep_port.Eval(context), self._params))
 
 
-class SelfFilter(LeafSystem):
-    """Removes the arm's own cubes at the joint positions q (perception.remove_arm_cubes); no
-    state.
-
-    X_WC: the camera pose in W (RigidTransform or 4x4). arm: the S-R-S arm whose capsules are
-    removed. params: SelfFilterParams. Inputs: cubes (CubeWorld in C), q (7,) rad.
-    Output: free_cubes (CubeWorld in C).
-    """
-
-    def __init__(self, X_WC, *, arm: SrsArm = PA10, params: SelfFilterParams = SelfFilterParams()):
-        super().__init__()
-        self.set_name("self_filter")
-        self._X_WC, self._arm, self._params = _pose_matrix(X_WC), arm, params
-        self._cubes_port = self.DeclareAbstractInputPort("cubes", _object_value(CubeWorld.empty(0.1)))
-        self._q_port = self.DeclareVectorInputPort("q", 7)
-        self.DeclareAbstractOutputPort(
-            "free_cubes", lambda: _object_value(CubeWorld.empty(0.1)), self._calc_free_cubes,
-            {self.all_input_ports_ticket()})
-
-    def _calc_free_cubes(self, context, value):
-        cubes, q = self._cubes_port.Eval(context), self._q_port.Eval(context)
-        value.set_value(remove_arm_cubes(cubes, self._X_WC, q, arm=self._arm, params=self._params))
-
-
 class ObstacleExtractor(LeafSystem):
     """The camera module's held boundary: once per camera tick, the free cube nearest the elbow
     (perception.nearest_obstacle), held with its frame time and shown after the latency.
@@ -289,8 +295,9 @@ class ObstacleExtractor(LeafSystem):
     params: ObstacleParams (the search distance). period_s, offset_s: the camera tick T_c (s)
     and the time of the first frame. latency_s: L >= 0, the extra delay from a frame to its
     result on obstacle_W (the paper's camera PC); see the module docstring.
-    Inputs: free_cubes (CubeWorld in C), q (7,) rad; both read only in the periodic update,
-    which pulls the whole camera chain (render, error model, filters) once.
+    Inputs: free_cubes (CubeWorld in C, already without the arm), q (7,) rad; both read only
+    in the periodic update, which pulls the whole camera chain (render, error model, filters)
+    once.
     Outputs (from the state and the time, no direct feedthrough):
       obstacle_W (5,) [x, y, z, valid, frame_time]: the nearest obstacle in W of the newest frame
         taken at t_k with t_k + L < t; valid = 1.0 when one was found within the search
@@ -376,8 +383,8 @@ def add_camera_module(
     seed: int = 0, arm: SrsArm = PA10, renderer_name: str = DEFAULT_RENDERER, reflectivity=1.0,
     q_source: OutputPort | None = None,
 ) -> CameraModulePorts:
-    """Adds the camera module (TofCamera at X_WC -> JumpEdgeFilter -> CubeWorldBuilder ->
-    SelfFilter -> ObstacleExtractor), connects SceneGraph's query output to the camera and,
+    """Adds the camera module (TofCamera at X_WC -> JumpEdgeFilter -> SelfFilter ->
+    CubeWorldBuilder -> ObstacleExtractor), connects SceneGraph's query output to the camera and,
     when given, q_source (a (7,) output: the arm's joint positions) to both q inputs.
     The renderer `renderer_name` must already be in scene_graph (add_renderer). Arguments are
     those of the systems: the camera's intrinsics and the stages' parameters come from params,
@@ -392,17 +399,19 @@ def add_camera_module(
     ))
     jump_edge = builder.AddSystem(JumpEdgeFilter(params.jump_edge))
     cube_world = builder.AddSystem(CubeWorldBuilder(params.cube_world))
-    self_filter = builder.AddSystem(SelfFilter(X_WC, arm=arm, params=params.self_filter))
+    self_filter = builder.AddSystem(
+        SelfFilter(X_WC, arm=arm, intrinsics=params.intrinsics, params=params.self_filter))
     extractor = builder.AddSystem(ObstacleExtractor(
         X_WC, arm=arm, params=params.obstacle, period_s=period_s, offset_s=offset_s, latency_s=latency_s,
     ))
     builder.Connect(scene_graph.get_query_output_port(), camera.GetInputPort("query_object"))
     builder.Connect(camera.GetOutputPort("points_C"), jump_edge.GetInputPort("points_C"))
     builder.Connect(camera.GetOutputPort("amplitude_image"), jump_edge.GetInputPort("amplitude_image"))
+    builder.Connect(camera.GetOutputPort("points_C"), self_filter.GetInputPort("points_C"))
+    builder.Connect(jump_edge.GetOutputPort("keep_mask"), self_filter.GetInputPort("keep_mask"))
     builder.Connect(camera.GetOutputPort("points_C"), cube_world.GetInputPort("points_C"))
-    builder.Connect(jump_edge.GetOutputPort("keep_mask"), cube_world.GetInputPort("keep_mask"))
-    builder.Connect(cube_world.GetOutputPort("cubes"), self_filter.GetInputPort("cubes"))
-    builder.Connect(self_filter.GetOutputPort("free_cubes"), extractor.GetInputPort("free_cubes"))
+    builder.Connect(self_filter.GetOutputPort("keep_mask"), cube_world.GetInputPort("keep_mask"))
+    builder.Connect(cube_world.GetOutputPort("cubes"), extractor.GetInputPort("free_cubes"))
     q_inputs = (self_filter.GetInputPort("q"), extractor.GetInputPort("q"))
     if q_source is not None:
         for q_input in q_inputs:
