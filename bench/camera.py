@@ -205,54 +205,39 @@ def cube_world_rows(points, key: str, settings) -> list[dict]:
     return rows
 
 
-def drake_depth_camera(intrinsics: CameraIntrinsics):
-    """A diagram with the PA-10, the room and the obstacle sphere in a MultibodyPlant and
-    SceneGraph with RenderEngineVtk, and an RgbdSensor at X_WC; returns the diagram's context, the
-    plant's context, the sensor's context, its depth_image_32F port and the plant."""
-    from pydrake.geometry import (
-        ClippingRange,
-        DepthRange,
-        DepthRenderCamera,
-        MakeRenderEngineVtk,
-        RenderCameraCore,
-        RenderEngineVtkParams,
-        Sphere,
-    )
-    from pydrake.math import RigidTransform
-    from pydrake.multibody.parsing import Parser
+def tof_camera_diagram():
+    """The PA-10, the room and the obstacle sphere in a MultibodyPlant and SceneGraph, and the
+    shipped TofCamera (RgbdSensor with RenderEngineVtk, then the SR4000 emulator) at X_WC;
+    returns the diagram's context, the plant's context, the camera's context, the camera and
+    the plant."""
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
     from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
     from drake_srs.station import add_pa10, add_room
+    from drake_srs.systems import ObstacleMotion, TofCamera, add_renderer
 
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
-    parser = Parser(plant)
-    add_pa10(plant, parser)
-    add_room(plant, parser)
-    plant.RegisterVisualGeometry(
-        plant.world_body(), RigidTransform(P_WObstacle), Sphere(OBSTACLE_RADIUS_M), "obstacle", [0.85, 0.55, 0.40, 1.0]
-    )
+    add_pa10(plant)
+    add_room(plant)
     plant.Finalize()
-    scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(RenderEngineVtkParams()))
-    info = CameraInfo(intrinsics.width, intrinsics.height, intrinsics.fov_y)
-    camera = DepthRenderCamera(
-        RenderCameraCore("vtk", info, ClippingRange(0.1, 20.0), RigidTransform()),
-        DepthRange(0.1, SR4000_ERRORS.unambiguous_range_m),
-    )
-    sensor = builder.AddSystem(RgbdSensor(scene_graph.world_frame_id(), RigidTransform(X_WC), camera, False))
-    builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+    obstacle = builder.AddSystem(ObstacleMotion(scene_graph, [0.0, 1.0], [P_WObstacle] * 2, OBSTACLE_RADIUS_M))
+    builder.Connect(obstacle.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(obstacle.source_id))
+    add_renderer(scene_graph)
+    camera = builder.AddSystem(TofCamera(X_WC, intrinsics=SR4000, sr4000=SR4000_ERRORS, seed=SEED,
+                                         reflectivity=REFLECTIVITY))
+    builder.Connect(scene_graph.get_query_output_port(), camera.GetInputPort("query_object"))
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
-    return (context, plant.GetMyMutableContextFromRoot(context), sensor.GetMyContextFromRoot(context),
-            sensor.depth_image_32F_output_port(), plant)
+    return context, plant.GetMyMutableContextFromRoot(context), camera.GetMyContextFromRoot(context), camera, plant
 
 
-def time_emulated_frame(rng) -> dict:
-    """Render (RgbdSensor depth, RenderEngineVtk) and the SR4000 error model at 176×144, with the
-    time and the arm's joints changing every call so the render is never a cache hit."""
-    context, plant_context, sensor_context, depth_port, plant = drake_depth_camera(SR4000)
+def time_emulated_frame() -> dict:
+    """The TofCamera at 176×144: its render (depth_image_ideal) and then its SR4000 emulator
+    (depth_image, the render cached), with the time and the arm's joints changing every call so
+    the render is never a cache hit."""
+    context, plant_context, camera_context, camera, plant = tof_camera_diagram()
+    ideal_port, depth_port = camera.GetOutputPort("depth_image_ideal"), camera.GetOutputPort("depth_image")
     render, errors, distinct, previous = [], [], 0, None
     for i in range(RENDER_RUNS + 1):  # the first call sets up VTK's pipeline: not timed
         context.SetTime(i * 0.02)
@@ -260,19 +245,19 @@ def time_emulated_frame(rng) -> dict:
         q[0] += 0.2 * math.sin(i)  # never the same twice in a row
         plant.SetPositions(plant_context, q)
         start = time.perf_counter()
-        depth = depth_port.Eval(sensor_context).data[:, :, 0]
+        ideal = ideal_port.Eval(camera_context).data
         rendered = time.perf_counter()
-        measured, amplitude = apply_sr4000_errors(depth, SR4000, SR4000_ERRORS, rng, REFLECTIVITY)
+        depth_port.Eval(camera_context)
         done = time.perf_counter()
         if i:
             render.append(rendered - start)
             errors.append(done - rendered)
-            distinct += not np.array_equal(depth, previous)
-        previous = depth.copy()
+            distinct += not np.array_equal(ideal, previous)
+        previous = ideal.copy()
     render, errors = np.array(render), np.array(errors)
     plant.SetPositions(plant_context, Q)
-    depth = depth_port.Eval(sensor_context).data[:, :, 0]
-    measured, amplitude = apply_sr4000_errors(depth, SR4000, SR4000_ERRORS, rng, REFLECTIVITY)
+    measured = depth_port.Eval(camera_context).data[:, :, 0]
+    amplitude = camera.GetOutputPort("amplitude_image").Eval(camera_context).data[:, :, 0]
     result = process_frame(measured, X_WC, Q, amplitude=amplitude)
     return {
         "runs": RENDER_RUNS,
@@ -369,7 +354,7 @@ def run(out_dir: str) -> dict:
         table_1 = cube_world_rows(low_points, "range_m", ranges)
         table_2 = cube_world_rows(low_points, "stride", flat)
         table_2_square = cube_world_rows(low_points, "stride", square)
-        emulated = time_emulated_frame(rng)
+        emulated = time_emulated_frame()
         seconds = time.perf_counter() - start
 
     growth = {"pixel_ratio": high["pixels"] / low["pixels"]}
