@@ -8,7 +8,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from typing import NamedTuple
 
 import numpy as np
@@ -18,13 +17,10 @@ from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, LogVectorOutput, VectorLogSink
 
-from drake_srs.control import AvoidanceParams, PoseTrajectory
+from drake_srs.control import PoseTrajectory
+from drake_srs.perception import Sr4000Params
 from drake_srs.kinematics import PA10, Config, solve_ik
-from drake_srs.perception import CameraIntrinsics, PerceptionParams, Sr4000Params
-from drake_srs.perception.cubeworld import CubeWorldParams
-from drake_srs.perception.obstacle import ObstacleParams
 from drake_srs.perception.scenes import look_at
-from drake_srs.perception.self_filter import SelfFilterParams
 from drake_srs.scenario import Scenario, ScenarioError
 from drake_srs.station import LINK_BODIES, add_pa10, add_room
 from drake_srs.systems import (
@@ -56,21 +52,6 @@ class Built(NamedTuple):
     log: VectorLogSink
     q_initial: np.ndarray
     visualizer: object = None
-
-
-def perception_params(scenario: Scenario) -> PerceptionParams:
-    camera, knobs = scenario.camera, scenario.perception
-    return PerceptionParams(
-        intrinsics=CameraIntrinsics(camera.width, camera.height, np.radians(camera.fov_y_deg)),
-        cube_world=CubeWorldParams(cube_size_m=knobs.cube_size_m, min_points=knobs.min_points,
-                                   range_of_view_m=knobs.range_of_view_m, pixel_stride=knobs.pixel_stride),
-        self_filter=SelfFilterParams(margin_m=knobs.self_filter_margin_m),
-        obstacle=ObstacleParams(search_distance_m=knobs.search_distance_m),
-    )
-
-
-def avoidance_params(scenario: Scenario) -> AvoidanceParams:
-    return dataclasses.replace(AvoidanceParams(), **dataclasses.asdict(scenario.controller))
 
 
 def initial_configuration(scenario: Scenario) -> np.ndarray:
@@ -120,14 +101,14 @@ def build_diagram(scenario: Scenario, meshcat=None) -> Built:
     add_renderer(scene_graph)
     camera = add_camera_module(
         builder, scene_graph, look_at(scenario.camera.position_m, scenario.camera.look_at_m),
-        params=perception_params(scenario),
+        params=scenario.perception_params(),
         sr4000=Sr4000Params() if scenario.perception.sr4000_errors else Sr4000Params.ideal(),
         period_s=rates.camera_period_s, offset_s=rates.camera_offset_s, latency_s=rates.camera_latency_s,
         seed=scenario.seed, q_source=q_measured)
 
     trajectory = builder.AddSystem(TrajectoryGenerator(scenario.task.waypoints, scenario.task.psi_nominal_rad))
     controller = builder.AddSystem(ArmAngleController(
-        PA10, config, avoidance_params(scenario), rates.robot_period_s, psi_initial_rad=scenario.task.psi_nominal_rad))
+        PA10, config, scenario.avoidance_params(), rates.robot_period_s, psi_initial_rad=scenario.task.psi_nominal_rad))
     ik = builder.AddSystem(AnalyticIk(PA10, config, rates.robot_period_s, q_initial=q_initial))
     for system in (controller, ik):
         builder.Connect(trajectory.GetOutputPort("X_WE_desired"), system.GetInputPort("X_WE_desired"))

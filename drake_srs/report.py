@@ -14,6 +14,7 @@ from drake_srs.kinematics import PA10
 from drake_srs.systems.monitor import COLUMNS
 
 COLUMN = {name: i for i, name in enumerate(COLUMNS)}
+"""The index of each monitor column in the log's rows."""
 
 
 def _stats(values: np.ndarray, scale: float) -> dict:
@@ -36,7 +37,7 @@ def distinct_runs(values: np.ndarray) -> np.ndarray:
 def metrics(scenario, times: np.ndarray, data: np.ndarray, wall_s: float, peak_memory_mb: float) -> dict:
     """The run's figures (DESIGN.md's keys): ground-truth clearances, flange error, joint
     limits, cycle times, realtime factor."""
-    column = {name: data[i] for i, name in enumerate(COLUMNS)}
+    column = dict(zip(COLUMNS, data))
     margins = data[[COLUMN[f"limit_margin_{j}_rad"] for j in PA10.joint_names]]
     min_clearance = float(np.nanmin(column["min_clearance_m"]))
     return {
@@ -78,7 +79,7 @@ def write_plots(path: Path, times: np.ndarray, data: np.ndarray, title: str) -> 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    column = {name: data[i] for i, name in enumerate(COLUMNS)}
+    column = dict(zip(COLUMNS, data))
     figure, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
     axes[0].plot(times, column["min_clearance_m"], label="any link")
     axes[0].plot(times, column["elbow_clearance_m"], label="elbow (E1)")

@@ -7,15 +7,22 @@ through the same loader.
 
 
 import dataclasses
+import math
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
+from drake_srs.control import AvoidanceParams, PoseTrajectory
 from drake_srs.control.trajectory import Waypoint
 from drake_srs.models import MODELS_DIR
+from drake_srs.perception import CameraIntrinsics, PerceptionParams
+from drake_srs.perception.cubeworld import CubeWorldParams
+from drake_srs.perception.obstacle import ObstacleParams
+from drake_srs.perception.self_filter import SelfFilterParams
 
 SCENARIOS_DIR = MODELS_DIR.parent / "diagrams"
 DEFAULT_FILE = SCENARIOS_DIR / "paper.scenarios.yaml"
@@ -129,8 +136,32 @@ class Scenario:
     perception: Perception = field(default_factory=Perception)
     name: str = ""
 
+    def perception_params(self) -> PerceptionParams:
+        """The camera module's parameters: the camera's image and this scenario's knobs."""
+        camera, knobs = self.camera, self.perception
+        return PerceptionParams(
+            intrinsics=CameraIntrinsics(camera.width, camera.height, math.radians(camera.fov_y_deg)),
+            cube_world=CubeWorldParams(cube_size_m=knobs.cube_size_m, min_points=knobs.min_points,
+                                       range_of_view_m=knobs.range_of_view_m, pixel_stride=knobs.pixel_stride),
+            self_filter=SelfFilterParams(margin_m=knobs.self_filter_margin_m),
+            obstacle=ObstacleParams(search_distance_m=knobs.search_distance_m),
+        )
+
+    def avoidance_params(self) -> AvoidanceParams:
+        """The spring-damper's parameters: AvoidanceParams with this scenario's knobs."""
+        return dataclasses.replace(AvoidanceParams(), **dataclasses.asdict(self.controller))
+
     def validate(self, where: str) -> "Scenario":
-        """Checks values the types cannot: positive times and sizes, known names."""
+        """Checks values the types cannot: the parameter objects the scenario makes check
+        their own (their ValueError names the field), and what only the scenario has here."""
+        for section, make in (("camera/perception", self.perception_params), ("controller", self.avoidance_params),
+                              ("task.waypoints", lambda: PoseTrajectory(self.task.waypoints))):
+            try:
+                make()
+            except (ValueError, TypeError) as error:
+                raise ScenarioError(f"{where}: '{section}': {error}") from None
+        obstacle_times = [w.time_s for w in self.obstacle.waypoints]
+        obstacle_points = [w.position_m for w in self.obstacle.waypoints]
         checks = [
             (self.duration_s > 0, "duration_s", "must be > 0"),
             (self.rates.robot_period_s > 0, "rates.robot_period_s", "must be > 0"),
@@ -138,29 +169,19 @@ class Scenario:
              "must be >= rates.robot_period_s"),
             (self.rates.camera_latency_s >= 0, "rates.camera_latency_s", "must be >= 0"),
             (self.rates.monitor_period_s > 0, "rates.monitor_period_s", "must be > 0"),
-            (len(self.task.waypoints) >= 1, "task.waypoints", "needs at least one waypoint"),
             (len(self.task.config) == 3 and all(s in (1, -1) for s in self.task.config),
              "task.config", "must be three signs, each 1 or -1"),
             (self.obstacle.shape in ("sphere", "capsule"), "obstacle.shape", "must be 'sphere' or 'capsule'"),
             (self.obstacle.radius_m > 0, "obstacle.radius_m", "must be > 0"),
+            (self.obstacle.shape == "sphere" or self.obstacle.length_m > 0, "obstacle.length_m",
+             "must be > 0 for a capsule"),
             (len(self.obstacle.waypoints) >= 1, "obstacle.waypoints", "needs at least one waypoint"),
-            (self.camera.width > 0 and self.camera.height > 0, "camera.width/height", "must be > 0"),
-            (0 < self.camera.fov_y_deg < 180, "camera.fov_y_deg", "must be in (0, 180)"),
-            (self.perception.cube_size_m > 0, "perception.cube_size_m", "must be > 0"),
-            (self.perception.min_points >= 1, "perception.min_points", "must be >= 1"),
-            (self.perception.pixel_stride >= 1, "perception.pixel_stride", "must be >= 1"),
-            (self.controller.d_st > 0, "controller.d_st", "must be > 0"),
+            (all(a < b for a, b in zip(obstacle_times, obstacle_times[1:])), "obstacle.waypoints",
+             "times must increase"),
+            (all(len(p) == 3 for p in obstacle_points) and np.all(np.isfinite(obstacle_times))
+             and np.all(np.isfinite(np.array(obstacle_points, dtype=float))), "obstacle.waypoints",
+             "need finite times and positions of 3 entries"),
         ]
-        obstacle_times = [w.time_s for w in self.obstacle.waypoints]
-        checks.append((all(a < b for a, b in zip(obstacle_times, obstacle_times[1:])), "obstacle.waypoints",
-                       "times must increase"))
-        for waypoints, key in ((self.task.waypoints, "task.waypoints"), (self.obstacle.waypoints, "obstacle.waypoints")):
-            times = [w.time_s for w in waypoints]
-            checks.append((times == sorted(times), key, "times must not decrease"))
-            checks += [(len(w.position_m) == 3, f"{key}[{i}].position_m", "must have 3 entries")
-                       for i, w in enumerate(waypoints)]
-        checks += [(len(w.rpy_rad) == 3, f"task.waypoints[{i}].rpy_rad", "must have 3 entries")
-                   for i, w in enumerate(self.task.waypoints)]
         for ok, key, problem in checks:
             if not ok:
                 raise ScenarioError(f"{where}: '{key}' {problem}")

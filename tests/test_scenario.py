@@ -45,6 +45,10 @@ def test_a_scenario_file_by_path(tmp_path):
         ("obstacle.shape=cube", "'obstacle.shape' must be 'sphere' or 'capsule'"),
         ("duration_s=-1", "'duration_s' must be > 0"),
         ("task.config=[1, 0, 1]", "'task.config' must be three signs"),
+        ("controller.K_i=0", "'controller': AvoidanceParams.K_i must be > 0"),
+        ("perception.cube_size_m=-0.1", "'camera/perception': cube_size_m must be > 0"),
+        ("obstacle.waypoints=[{time_s: 0.0, position_m: [.nan, 0.0, 0.5]}]", "need finite times and positions"),
+        ("obstacle.shape=capsule", "'obstacle.length_m' must be > 0 for a capsule"),
         ("rates.camera_period_s=0.0001", "'rates.camera_period_s' must be >= rates.robot_period_s"),
         ("avoidance", "expected key=value"),
     ],
@@ -82,10 +86,8 @@ def test_the_controller_section_mirrors_avoidance_params():
 
 
 def test_the_perception_section_reaches_the_camera_module():
-    from drake_srs.diagram import perception_params
-
     scenario = load_scenario("fig7_from_right", ["perception.cube_size_m=0.05", "perception.pixel_stride=2",
                                                  "perception.search_distance_m=0.7", "camera.width=320"])
-    params = perception_params(scenario)
+    params = scenario.perception_params()
     assert params.cube_world.cube_size_m == 0.05 and params.cube_world.pixel_stride == 2
     assert params.obstacle.search_distance_m == 0.7 and params.intrinsics.width == 320

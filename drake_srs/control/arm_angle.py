@@ -38,7 +38,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from drake_srs.kinematics import PA10, Config, RedundancyCircle, SrsArm, redundancy_circle
+from drake_srs.kinematics import PA10, RedundancyCircle, SrsArm, redundancy_circle
 
 TWO_PI = 2.0 * math.pi
 

@@ -29,6 +29,10 @@ LIMIT_TOLERANCE = 1e-7
 """rad: a joint this close outside its limit counts as within it (it is not clipped, so the
 pose stays exact). It is above the ~1e-8 rad to which joints are defined near full stretch."""
 ORTHONORMAL_TOLERANCE = 1e-6
+INTERVAL_TOLERANCE = 0.5 * LIMIT_TOLERANCE
+"""rad: the limits' widening in the interval analysis (its cuts and its tests of each arc): half
+of solve_ik's, so the intervals take in a joint that touches its limit where its departure
+from it is second order, yet their ends still solve."""
 SINGULAR_SIN = 1e-7
 """Within this |sin θ2| (|sin θ6|) of the shoulder (wrist) singularity the two branches of
 θ2 (θ6) meet; near full stretch sin θ2 carries noise of ~1e-8."""
@@ -181,6 +185,17 @@ def _reference(arm: SrsArm, x_sw, length, c4, s4, xp):
     return u, ref
 
 
+def _elbow(arm: SrsArm, r2, p, elbow_sign, xp):
+    """From the flange's z axis r2 and position p: the shoulder-to-wrist vector x_sw, its
+    length, cos θ4 and sin θ4 (law of cosines, sin with the elbow's sign), and whether the wrist
+    centre is within the arm's reach (to 1e-12 in cos θ4)."""
+    x_sw = (p[0] - arm.d_wf * r2[0], p[1] - arm.d_wf * r2[1], p[2] - arm.d_wf * r2[2] - arm.d_bs)
+    length_sq = _dot(x_sw, x_sw)
+    cos4 = (length_sq - arm.d_se**2 - arm.d_ew**2) / (2.0 * arm.d_se * arm.d_ew)
+    c4 = xp.clip(cos4, -1.0, 1.0)
+    return x_sw, xp.sqrt(length_sq) + 1e-300, c4, elbow_sign * xp.sqrt(1.0 - c4 * c4), abs(cos4) <= 1.0 + 1e-12
+
+
 def _pose_coefficients(arm: SrsArm, r0, r1, r2, p, elbow_sign, xp) -> PoseCoefficients:
     """Shimizu's A, B, C for one pose (or many): R_03(ψ) = A_s sin ψ + B_s cos ψ + C_s with
     A_s = [u×] R_03^o, B_s = -[u×]² R_03^o, C_s = u uᵀ R_03^o, and R_47 = R_34ᵀ R_03ᵀ R_07,
@@ -189,15 +204,9 @@ def _pose_coefficients(arm: SrsArm, r0, r1, r2, p, elbow_sign, xp) -> PoseCoeffi
     A pose is unreachable when the wrist centre is farther than d_se + d_ew or nearer than
     |d_se - d_ew| from the shoulder, or when the elbow angle it needs is outside E1's limits.
     """
-    x_sw = (p[0] - arm.d_wf * r2[0], p[1] - arm.d_wf * r2[1], p[2] - arm.d_wf * r2[2] - arm.d_bs)
-    length_sq = _dot(x_sw, x_sw)
-    length = xp.sqrt(length_sq) + 1e-300
-    cos4 = (length_sq - arm.d_se**2 - arm.d_ew**2) / (2.0 * arm.d_se * arm.d_ew)
-    reachable = abs(cos4) <= 1.0 + 1e-12
-    c4 = xp.clip(cos4, -1.0, 1.0)
+    x_sw, length, c4, s4, in_reach = _elbow(arm, r2, p, elbow_sign, xp)
     theta4 = elbow_sign * xp.acos(c4)
-    s4 = elbow_sign * xp.sqrt(1.0 - c4 * c4)
-    reachable = reachable & (theta4 >= arm.lower[3] - LIMIT_TOLERANCE) & (theta4 <= arm.upper[3] + LIMIT_TOLERANCE)
+    reachable = in_reach & (theta4 >= arm.lower[3] - LIMIT_TOLERANCE) & (theta4 <= arm.upper[3] + LIMIT_TOLERANCE)
     u, ref = _reference(arm, x_sw, length, c4, s4, xp)
 
     w = [_cross(u, q) for q in ref]  # columns of A_s = [u×] R_03^o
@@ -275,14 +284,14 @@ def _joint_values(arm: SrsArm, coeffs: PoseCoefficients, psi, config: Config, xp
     return np.stack([a[0], b[0], c[0], theta4, a[1], b[1], c[1]], axis=-1)
 
 
-def _into_limits(theta, lo, hi, near, xp):
+def _into_limits(theta, lo, hi, near, xp, tolerance=LIMIT_TOLERANCE):
     """Elementwise: the value θ + 2πk inside [lo, hi] (the turn nearest `near` if given, else θ
     itself where it is inside, else one turn inward), and whether it is within the limits
-    (to LIMIT_TOLERANCE)."""
+    (to `tolerance`)."""
     if near is not None:
         theta = theta + TWO_PI * xp.round((near - theta) / TWO_PI)
-    theta = theta + TWO_PI * (theta < lo - LIMIT_TOLERANCE) - TWO_PI * (theta > hi + LIMIT_TOLERANCE)
-    return theta, (theta >= lo - LIMIT_TOLERANCE) & (theta <= hi + LIMIT_TOLERANCE)
+    theta = theta + TWO_PI * (theta < lo - tolerance) - TWO_PI * (theta > hi + tolerance)
+    return theta, (theta >= lo - tolerance) & (theta <= hi + tolerance)
 
 
 def _check_rotation(r0, r1, r2, xp) -> None:
@@ -332,7 +341,7 @@ def _one_pose_coefficients(arm: SrsArm, pose: bytes, elbow_sign: int) -> PoseCoe
 
 def pose_coefficients(arm: SrsArm, X_WE, elbow_sign=1) -> PoseCoefficients:
     """The pose-only part of the IK for poses X_WE (..., 4, 4) (arrays over the leading
-    dimensions), to evaluate at many arm angles with joint_values."""
+    dimensions), shared by every arm angle solve_ik_batch evaluates."""
     return _pose_coefficients(arm, *_pose(X_WE, _ArrayMath), elbow_sign, _ArrayMath)
 
 
@@ -429,9 +438,8 @@ def _limit_equations(arm: SrsArm, config: Config):
     a tangent-type joint meets a limit L (or L ± π) where n·cos L - d·sin L = 0 (joints whose
     range is a full turn never leave it); a cosine-type joint meets one where its cosine
     equals a bound of the range the limits allow on this configuration. The limits are widened
-    by half of LIMIT_TOLERANCE: like solve_ik, the intervals take in a joint that touches its
-    limit where its departure from it is second order, yet their ends still solve."""
-    widen = 0.5 * LIMIT_TOLERANCE
+    by INTERVAL_TOLERANCE."""
+    widen = INTERVAL_TOLERANCE
     rows = [(num, den, sign, limit) for joint, num, den, sign in TANGENT_JOINTS
             if arm.upper[joint] - arm.lower[joint] < TWO_PI
             for limit in (arm.q_lower[joint] - widen, arm.q_upper[joint] + widen)]
@@ -523,7 +531,7 @@ def _feasible_arcs(arm: SrsArm, coeffs: PoseCoefficients, config: Config):
     if np.ndim(theta4) > 0:  # N poses: one row of midpoints per pose
         entries, theta4, reachable = entries[..., None], theta4[:, None], reachable[:, None]
     theta = _joint_values(arm, PoseCoefficients(entries, theta4, reachable), middle, config, _ArrayMath)
-    _, within = _into_limits(theta, arm.lower, arm.upper, None, _ArrayMath)
+    _, within = _into_limits(theta, arm.lower, arm.upper, None, _ArrayMath, INTERVAL_TOLERANCE)
     return angles, singular, within.all(axis=-1) & reachable, count
 
 
@@ -600,13 +608,10 @@ def _circle_frame(arm: SrsArm, pose: bytes, elbow_sign: int):
     if len(pose) != 16 * 8:
         raise ValueError("redundancy_circle takes one pose (4, 4)")
     r0, r1, r2, p = _pose(np.frombuffer(pose, dtype=float).reshape(4, 4), _ScalarMath)
-    x_sw = (p[0] - arm.d_wf * r2[0], p[1] - arm.d_wf * r2[1], p[2] - arm.d_wf * r2[2] - arm.d_bs)
-    length = math.sqrt(_dot(x_sw, x_sw))
-    cos4 = (length * length - arm.d_se**2 - arm.d_ew**2) / (2.0 * arm.d_se * arm.d_ew)
-    if length == 0.0 or abs(cos4) > 1.0:
+    x_sw, length, c4, s4, in_reach = _elbow(arm, r2, p, elbow_sign, _ScalarMath)
+    if not in_reach:
         return None
-    sin4 = elbow_sign * math.sqrt(max(0.0, 1.0 - cos4 * cos4))
-    u, ref = _reference(arm, x_sw, length, cos4, sin4, _ScalarMath)
+    u, ref = _reference(arm, x_sw, length, c4, s4, _ScalarMath)
     upper = tuple(-arm.d_se * c for c in ref[1])  # shoulder → reference elbow: R_03^o (0, -d_se, 0)
     along = _dot(upper, u)
     v = tuple(upper[k] - along * u[k] for k in range(3))

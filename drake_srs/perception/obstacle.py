@@ -22,6 +22,10 @@ class ObstacleParams:
     """Only cubes whose centroid is at least this high in W count: the floor the arm stands on
     is not an obstacle (-inf counts everything)."""
 
+    def __post_init__(self):
+        if not self.search_distance_m > 0:
+            raise ValueError(f"search_distance_m must be > 0, got {self.search_distance_m}")
+
 
 @dataclass(frozen=True, eq=False)
 class Obstacle:
@@ -57,7 +61,7 @@ def nearest_to(
 def nearest_obstacle(
     cubes: CubeWorld, X_WC, q, *, arm: SrsArm = PA10, params: ObstacleParams = ObstacleParams()
 ) -> Obstacle:
-    """The cube of `cubes` (in C, camera at X_WC; the arm's own cubes already removed) whose
+    """The cube of `cubes` (in C, camera at X_WC; built from the points off the arm) whose
     centroid is nearest the elbow at q, if within the search distance."""
     X_WC = as_pose(X_WC)
     p_CElbow = transform_points(inverse_pose(X_WC), elbow_position(arm, as_configuration(q)))

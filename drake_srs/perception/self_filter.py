@@ -31,6 +31,10 @@ class SelfFilterParams:
     """Covers range noise and mixed pixels on the arm's outline; an obstacle surface 10 cm from
     a link keeps its points."""
 
+    def __post_init__(self):
+        if not self.margin_m >= 0:
+            raise ValueError(f"self filter margin_m must be >= 0, got {self.margin_m}")
+
 
 def _segment_clearance(x, y, z, a, axis, inverse_length2, radius):
     """The distance from points (x, y, z) to the surface of the capsule a + [0, 1] axis swept by

@@ -10,7 +10,6 @@ from pydrake.geometry import (
     FramePoseVector,
     GeometryFrame,
     GeometryInstance,
-    IllustrationProperties,
     MakePhongIllustrationProperties,
     PerceptionProperties,
     ProximityProperties,
@@ -40,8 +39,10 @@ class ObstacleMotion(LeafSystem):
         self.set_name("obstacle_motion")
         times = np.asarray(times, dtype=float)
         positions = np.asarray(positions, dtype=float).reshape(-1, 3)
-        if len(times) != len(positions) or np.any(np.diff(times) <= 0):
+        if len(times) == 0 or len(times) != len(positions) or np.any(np.diff(times) <= 0):
             raise ValueError("obstacle waypoints need one time per position, strictly increasing")
+        if not (np.all(np.isfinite(times)) and np.all(np.isfinite(positions))):
+            raise ValueError("obstacle waypoints must be finite")
         knots = np.concatenate([[times[0] - 1.0], times, [times[-1] + 1.0]])  # held beyond the ends
         self._path = PiecewisePolynomial.FirstOrderHold(knots, np.vstack([positions[:1], positions, positions[-1:]]).T)
         self.source_id = scene_graph.RegisterSource("obstacle")
