@@ -17,14 +17,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import time
-from contextlib import contextmanager
 from dataclasses import replace
 
 import numpy as np
 
-from common import print_table, stats_us, time_calls, write_json
+from common import one_core, print_table, stats_us, time_calls, write_json
 from drake_srs.kinematics import PA10, capsules_in_world, elbow_position
 from drake_srs.perception import (
     CameraIntrinsics,
@@ -87,17 +85,6 @@ PAPER_MODULE_MS = 1200
 STAGES = ("depth_to_points", "jump_edge_filter", "self_filter", "cube_world", "nearest_obstacle", "module",
           "reference_cube_world", "reference_module")
 TARGETS = {"module_176_ms": 2.0, "speedup": 100.0, "module_640_ms": 20.0, "emulated_frame_ms": 10.0}
-
-
-@contextmanager
-def one_core():
-    """Pins this thread (and the threads it starts, such as VTK's) to one CPU, then restores."""
-    before = os.sched_getaffinity(0)
-    os.sched_setaffinity(0, {min(before)})
-    try:
-        yield min(before)
-    finally:
-        os.sched_setaffinity(0, before)
 
 
 def ms(stats: dict) -> str:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import platform
 import time
 from pathlib import Path
@@ -55,3 +57,15 @@ def write_json(out_dir: str | Path, name: str, results: dict) -> Path:
     path.write_text(json.dumps({"machine": machine(), **results}, indent=2))
     print(f"\nwrote {path}")
     return path
+
+
+@contextlib.contextmanager
+def one_core():
+    """Pins this thread (and the threads it starts, such as VTK's) to one CPU, the lowest of
+    those allowed, and yields it; restores the affinity afterwards."""
+    before = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {min(before)})
+    try:
+        yield min(before)
+    finally:
+        os.sched_setaffinity(0, before)

@@ -25,6 +25,7 @@ from drake_srs.kinematics import (
     feasible_arm_angles_batch,
     forward_kinematics,
     in_intervals,
+    rotation_error,
     solve_ik,
     solve_ik_batch,
 )
@@ -37,9 +38,7 @@ SEED = 0
 def pose_errors(X_target, q) -> tuple[float, float]:
     """Position (m) and orientation (rad) error of the flange at q against X_target."""
     X = forward_kinematics(PA10, q)
-    R = X_target[:3, :3].T @ X[:3, :3]
-    skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    return float(np.linalg.norm(X[:3, 3] - X_target[:3, 3])), math.atan2(np.linalg.norm(skew) / 2, (np.trace(R) - 1) / 2)
+    return float(np.linalg.norm(X[:3, 3] - X_target[:3, 3])), rotation_error(X_target[:3, :3], X[:3, :3])
 
 
 def nearest_feasible(intervals, psi):

@@ -33,12 +33,11 @@ import subprocess
 import sys
 import tempfile
 import time
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
-from common import print_table, stats_us, write_json
+from common import one_core, print_table, stats_us, write_json
 from drake_srs.control import (
     AvoidanceParams,
     IkStatus,
@@ -85,17 +84,6 @@ TARGET_REALTIME = 2.0
 TARGET_MEMORY_MB = 1536.0
 PROFILE_TOP = 15
 RESULT_MARK = "ROBOT_BENCH_RESULT "
-
-
-@contextmanager
-def one_core():
-    """Pinned to one core (the lowest of those allowed), restored afterwards."""
-    before = os.sched_getaffinity(0)
-    os.sched_setaffinity(0, {min(before)})
-    try:
-        yield
-    finally:
-        os.sched_setaffinity(0, before)
 
 
 # --- 1. reaction time -------------------------------------------------------------------------

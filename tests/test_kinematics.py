@@ -19,6 +19,7 @@ from drake_srs.kinematics import (
     feasible_arm_angles_batch,
     forward_kinematics,
     in_intervals,
+    rotation_error,
     shoulder_position,
     solve_ik,
     solve_ik_batch,
@@ -85,6 +86,15 @@ def test_fk_matches_the_dh_table():
             ct, st_, ca, sa = np.cos(theta), np.sin(theta), np.cos(a), np.sin(a)
             T = T @ np.array([[ct, -st_ * ca, st_ * sa, 0], [st_, ct * ca, -ct * sa, 0], [0, sa, ca, di], [0, 0, 0, 1]])
         np.testing.assert_allclose(forward_kinematics(PA10, q), T, atol=1e-12)
+
+
+def test_rotation_error_is_the_angle_between_rotations():
+    rng = np.random.default_rng(5)
+    for q in random_q(rng, 20):
+        R = forward_kinematics(PA10, q)[:3, :3]
+        angle = rng.uniform(1e-9, 3.0)
+        turn = forward_kinematics(PA10, np.array([angle, 0, 0, 0, 0, 0, 0]))[:3, :3]  # Rz(angle)
+        assert rotation_error(R, R @ turn) == pytest.approx(angle, rel=1e-9, abs=1e-15)
 
 
 def test_fk_is_batched():

@@ -7,6 +7,7 @@ from drake_srs.kinematics.fk import (
     elbow_position,
     forward_kinematics,
     link_poses,
+    rotation_error,
     shoulder_position,
     wrist_position,
 )
@@ -30,5 +31,5 @@ __all__ = [
     "ALL_CONFIGS", "LINK_NAMES", "PA10", "Capsule", "Config", "PoseCoefficients", "RedundancyCircle", "SrsArm",
     "arm_angle", "capsules_in_world", "config_of", "elbow_position", "feasible_arm_angles",
     "feasible_arm_angles_batch", "forward_kinematics", "in_intervals", "link_poses",
-    "pose_coefficients", "redundancy_circle", "shoulder_position", "solve_ik", "solve_ik_batch", "wrist_position",
+    "pose_coefficients", "redundancy_circle", "rotation_error", "shoulder_position", "solve_ik", "solve_ik_batch", "wrist_position",
 ]

@@ -85,3 +85,10 @@ def capsules_in_world(arm: SrsArm, q) -> tuple[np.ndarray, np.ndarray, np.ndarra
     p_a = p + np.einsum("...kij,kj->...ki", R, np.array([c.p_a for c in arm.capsules]))
     p_b = p + np.einsum("...kij,kj->...ki", R, np.array([c.p_b for c in arm.capsules]))
     return p_a, p_b, np.array([c.radius for c in arm.capsules])
+
+
+def rotation_error(R_desired: np.ndarray, R: np.ndarray) -> float:
+    """The angle (rad) of R_desiredᵀ R, accurate near zero (acos of the trace is not)."""
+    E = R_desired.T @ R
+    skew = np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
+    return float(np.arctan2(np.linalg.norm(skew) / 2, (np.trace(E) - 1) / 2))

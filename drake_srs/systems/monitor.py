@@ -8,7 +8,7 @@ from pydrake.geometry import QueryObject
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
-from drake_srs.kinematics import LINK_NAMES, PA10, SrsArm, arm_angle, forward_kinematics
+from drake_srs.kinematics import LINK_NAMES, PA10, SrsArm, arm_angle, forward_kinematics, rotation_error
 
 COLUMNS = (
     *(f"clearance_{link}_m" for link in LINK_NAMES),
@@ -29,13 +29,6 @@ COLUMNS = (
 )
 """The monitor's output, in order (the columns of timeseries.csv after time_s)."""
 ELBOW_LINK = LINK_NAMES.index("E1")
-
-
-def rotation_error(R_desired: np.ndarray, R: np.ndarray) -> float:
-    """The angle (rad) of R_desiredᵀ R, accurate near zero."""
-    E = R_desired.T @ R
-    skew = np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
-    return float(np.arctan2(np.linalg.norm(skew) / 2, (np.trace(E) - 1) / 2))
 
 
 class Monitor(LeafSystem):
