@@ -4,7 +4,7 @@ every point; the nearest obstacle is the free cube nearest the elbow, reported i
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import given, reject, settings
 from hypothesis import strategies as st
 
 from drake_srs.kinematics import PA10, capsules_in_world, elbow_position
@@ -145,7 +145,7 @@ def obstacle_beside_a_link(q, rng, gap_m=0.10, radius_m=0.08):
         centre = (p_a[forearm] + p_b[forearm]) / 2 + side * (radii[forearm] + gap_m + radius_m)
         if capsule_clearance(centre[None], p_a, p_b, radii)[0] >= gap_m + radius_m - 1e-9 and abs(side[2]) < 0.9:
             return centre, radius_m, side
-    pytest.skip("no free side of the forearm at this configuration")
+    reject()  # no free side of the forearm at this configuration: hypothesis draws another
 
 
 @settings(max_examples=25, deadline=None)
