@@ -25,7 +25,8 @@ def _simulate(args) -> int:
     overrides = list(args.set) + (["avoidance=false"] if args.no_avoidance else [])
     scenario = load_scenario(args.scenario, overrides)
     out = Path(args.out or f"out/{scenario.name}{'' if scenario.avoidance else '_no_avoidance'}")
-    figures = simulate(scenario, out, replay=not args.no_replay, progress=None if args.quiet else sys.stderr)
+    figures = simulate(scenario, out, replay=not args.no_replay, progress=None if args.quiet else sys.stderr,
+                       camera_worker=not args.camera_in_process)
     print(json.dumps({key: figures[key] for key in SUMMARY_KEYS}, indent=2))
     print(f"wrote {', '.join(figures['files'])}")
     return 0
@@ -35,9 +36,13 @@ def _graph(args) -> int:
     from drake_srs.diagram import build_diagram
     from drake_srs.report import write_system_graph
 
-    path = write_system_graph(build_diagram(load_scenario(args.scenario)).diagram, Path(args.out))
-    print(f"wrote {path}" + ("" if path.suffix == Path(args.out).suffix else
-                             f" (Graphviz's dot is missing: `apt-get install graphviz`, then `dot -T{Path(args.out).suffix[1:]} {path} -o {args.out}`)"))
+    out = Path(args.out)
+    built = build_diagram(load_scenario(args.scenario), camera_worker=False)
+    for diagram, path in ((built.diagram, out), (built.camera_frames.scene.diagram, out.with_stem("camera_scene"))):
+        written = write_system_graph(diagram, path)
+        print(f"wrote {written}" + ("" if written.suffix == path.suffix else
+                                    f" (Graphviz's dot is missing: `apt-get install graphviz`, then "
+                                    f"`dot -T{path.suffix[1:]} {written} -o {path}`)"))
     return 0
 
 
@@ -70,10 +75,14 @@ def parser() -> argparse.ArgumentParser:
                           help="override a scenario key, e.g. --set rates.camera_period_s=0.1 (repeatable)")
     simulate.add_argument("--no-replay", action="store_true", help="skip the Meshcat recording (replay.html)")
     simulate.add_argument("--quiet", action="store_true", help="no progress bar")
+    simulate.add_argument("--camera-in-process", action="store_true",
+                          help="compute the camera frames in this process, not in a worker (slower, same results)")
     simulate.set_defaults(run=_simulate)
 
-    graph = commands.add_parser("graph", help="the system graph of a scenario's diagram (SVG, PNG or DOT)")
-    graph.add_argument("--out", default="diagrams/system.svg", help="file: .svg, .png or .dot")
+    graph = commands.add_parser(
+        "graph", help="the system graphs of a scenario's diagram and of the camera module's scene (SVG, PNG or DOT)")
+    graph.add_argument("--out", default="diagrams/system.svg",
+                       help="file: .svg, .png or .dot; the camera scene's goes beside it as camera_scene.<suffix>")
     graph.add_argument("--scenario", default=DEFAULT_SCENARIO)
     graph.set_defaults(run=_graph)
 

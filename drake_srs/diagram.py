@@ -1,6 +1,7 @@
 """The whole system as one Drake Diagram, built from a Scenario. This module only wires.
 
-    SceneGraph (PA-10, room, obstacle) ─► camera module (every T_c) ─► obstacle_W (held)
+    SceneGraph (PA-10, room, obstacle) ─► camera module (every T_c, on its own copy of the
+        scene: in a worker process, or here) ─► obstacle_W (held)
     trajectory ─► arm-angle controller ─► analytic IK (every T_r) ─► q, q̇ desired (held)
     ─► MultibodyPlant PA-10 (discrete at T_r, PD on the actuators, gravity off for the arm)
     monitor (ground truth) ─► log
@@ -11,12 +12,13 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, MeshcatVisualizer, Role
+from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, MeshcatVisualizer, Role, SceneGraph
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, LogVectorOutput, VectorLogSink
 
+from drake_srs.camera_worker import CameraScene, InProcessFrames, WorkerFrames
 from drake_srs.control import PoseTrajectory
 from drake_srs.perception import Sr4000Params
 from drake_srs.kinematics import PA10, Config, solve_ik
@@ -26,6 +28,7 @@ from drake_srs.station import LINK_BODIES, add_pa10, add_room
 from drake_srs.systems import (
     AnalyticIk,
     ArmAngleController,
+    CameraModule,
     ObstacleMotion,
     TrajectoryGenerator,
     add_camera_module,
@@ -44,14 +47,66 @@ NO_OBSTACLE = (np.nan, np.nan, np.nan, 0.0, np.nan)
 
 class Built(NamedTuple):
     """The diagram and the parts a caller reads: the plant, the arm's model instance, the log
-    of the monitor, the initial joint positions, the Meshcat visualizer (or None)."""
+    of the monitor, the initial joint positions, the camera module's frame source (close() it
+    when done: it may be a worker process) and the Meshcat visualizer (or None)."""
 
     diagram: Diagram
     plant: MultibodyPlant
     arm: object
     log: VectorLogSink
     q_initial: np.ndarray
+    camera_frames: object
     visualizer: object = None
+
+
+class World(NamedTuple):
+    """What add_world added."""
+
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    arm: object
+    obstacle: ObstacleMotion
+
+
+def add_world(builder: DiagramBuilder, scenario: Scenario) -> World:
+    """The scene of `scenario` in one SceneGraph: the PA-10 (discrete at T_r, gravity off for the
+    arm: the servo holds it), the room and the moving obstacle, which is kept out of the plant's
+    contact (the monitor's pairwise distance query ignores filters, so it still measures every
+    link). Both the simulation and the camera module's copy of the scene are built by this."""
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=scenario.rates.robot_period_s)
+    arm = add_pa10(plant)
+    add_room(plant)
+    plant.set_gravity_enabled(arm, False)
+    plant.Finalize()
+    obstacle = scenario.obstacle
+    motion = builder.AddSystem(ObstacleMotion(
+        scene_graph, [w.time_s for w in obstacle.waypoints], [w.position_m for w in obstacle.waypoints],
+        obstacle.radius_m, obstacle.length_m if obstacle.shape == "capsule" else 0.0))
+    builder.Connect(motion.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(motion.source_id))
+    others = [g for g in scene_graph.model_inspector().GetAllGeometryIds(Role.kProximity) if g != motion.geometry_id]
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeBetween(GeometrySet(motion.geometry_id), GeometrySet(others)))
+    return World(plant, scene_graph, arm, motion)
+
+
+def build_camera_scene(scenario: Scenario) -> CameraScene:
+    """The camera module's own diagram: add_world's scene, a renderer and the camera chain
+    (add_camera_module) reading the plant's joint positions."""
+    builder = DiagramBuilder()
+    world = add_world(builder, scenario)
+    joints = builder.AddSystem(Demultiplexer([7, 7]))
+    builder.Connect(world.plant.get_state_output_port(world.arm), joints.get_input_port())
+    add_renderer(world.scene_graph)
+    rates = scenario.rates
+    camera = add_camera_module(
+        builder, world.scene_graph, look_at(scenario.camera.position_m, scenario.camera.look_at_m),
+        params=scenario.perception_params(),
+        sr4000=Sr4000Params() if scenario.perception.sr4000_errors else Sr4000Params.ideal(),
+        period_s=rates.camera_period_s, offset_s=rates.camera_offset_s, seed=scenario.seed,
+        q_source=joints.get_output_port(0))
+    diagram = builder.Build()
+    diagram.set_name("camera_scene")
+    return CameraScene(diagram, world.plant, world.arm, camera.obstacle_extractor)
 
 
 def initial_configuration(scenario: Scenario) -> np.ndarray:
@@ -64,17 +119,17 @@ def initial_configuration(scenario: Scenario) -> np.ndarray:
     return q
 
 
-def build_diagram(scenario: Scenario, meshcat=None) -> Built:
+def build_diagram(scenario: Scenario, meshcat=None, camera_worker: bool = True) -> Built:
     """The diagram of `scenario` (its `avoidance` flag decides whether the camera's obstacle
-    reaches the controller; the camera module runs either way), drawn in `meshcat` if given."""
+    reaches the controller; the camera module runs either way), drawn in `meshcat` if given.
+    camera_worker: compute the camera frames in a worker process (on the other core, while the
+    simulation goes on), else in this process; the results are the same."""
     rates, config = scenario.rates, Config(*scenario.task.config)
     q_initial = initial_configuration(scenario)
+    frames = WorkerFrames(scenario) if camera_worker else InProcessFrames(build_camera_scene(scenario))
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=rates.robot_period_s)
-    arm = add_pa10(plant)
-    add_room(plant)
-    plant.set_gravity_enabled(arm, False)  # the servo holds the arm: a held command holds the pose
-    plant.Finalize()
+    world = add_world(builder, scenario)
+    plant, arm = world.plant, world.arm
     plant.SetDefaultPositions(arm, q_initial)
     context = plant.CreateDefaultContext()
     inertia = np.diag(plant.CalcMassMatrix(context))[[plant.get_joint(j).velocity_start() for j in plant.GetJointIndices(arm) if plant.get_joint(j).num_velocities()]]
@@ -82,29 +137,14 @@ def build_diagram(scenario: Scenario, meshcat=None) -> Built:
         omega = SERVO_BANDWIDTH_RAD_S
         plant.get_joint_actuator(index).set_controller_gains(PdControllerGains(p=omega**2 * m_ii, d=2 * omega * m_ii))
 
-    obstacle = scenario.obstacle
-    motion = builder.AddSystem(ObstacleMotion(
-        scene_graph, [w.time_s for w in obstacle.waypoints], [w.position_m for w in obstacle.waypoints],
-        obstacle.radius_m, obstacle.length_m if obstacle.shape == "capsule" else 0.0))
-    builder.Connect(motion.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(motion.source_id))
-    # The obstacle is not the plant's: keep it out of the plant's contact (the monitor's
-    # pairwise distance query ignores filters, so it still measures every link).
-    others = [g for g in scene_graph.model_inspector().GetAllGeometryIds(Role.kProximity) if g != motion.geometry_id]
-    scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeBetween(GeometrySet(motion.geometry_id), GeometrySet(others)))
-
     joints = builder.AddSystem(Demultiplexer([7, 7]))
     joints.set_name("joint_positions")
     builder.Connect(plant.get_state_output_port(arm), joints.get_input_port())
     q_measured = joints.get_output_port(0)
 
-    add_renderer(scene_graph)
-    camera = add_camera_module(
-        builder, scene_graph, look_at(scenario.camera.position_m, scenario.camera.look_at_m),
-        params=scenario.perception_params(),
-        sr4000=Sr4000Params() if scenario.perception.sr4000_errors else Sr4000Params.ideal(),
-        period_s=rates.camera_period_s, offset_s=rates.camera_offset_s, latency_s=rates.camera_latency_s,
-        seed=scenario.seed, q_source=q_measured)
+    camera = builder.AddSystem(CameraModule(
+        frames, period_s=rates.camera_period_s, offset_s=rates.camera_offset_s, latency_s=rates.camera_latency_s))
+    builder.Connect(q_measured, camera.GetInputPort("q"))
 
     trajectory = builder.AddSystem(TrajectoryGenerator(scenario.task.waypoints, scenario.task.psi_nominal_rad))
     controller = builder.AddSystem(ArmAngleController(
@@ -114,7 +154,7 @@ def build_diagram(scenario: Scenario, meshcat=None) -> Built:
         builder.Connect(trajectory.GetOutputPort("X_WE_desired"), system.GetInputPort("X_WE_desired"))
     builder.Connect(trajectory.GetOutputPort("psi_nominal"), controller.GetInputPort("psi_nominal"))
     if scenario.avoidance:
-        obstacle_seen = camera.obstacle_W
+        obstacle_seen = camera.GetOutputPort("obstacle_W")
     else:
         blind = builder.AddSystem(ConstantVectorSource(np.array(NO_OBSTACLE)))
         blind.set_name("avoidance_off")
@@ -125,8 +165,8 @@ def build_diagram(scenario: Scenario, meshcat=None) -> Built:
     builder.Connect(ik.GetOutputPort("state_command"), plant.get_desired_state_input_port(arm))
 
     links = [plant.GetCollisionGeometriesForBody(plant.GetBodyByName(body, arm))[0] for body in LINK_BODIES]
-    monitor = builder.AddSystem(Monitor(motion.geometry_id, links))
-    builder.Connect(scene_graph.get_query_output_port(), monitor.GetInputPort("query_object"))
+    monitor = builder.AddSystem(Monitor(world.obstacle.geometry_id, links))
+    builder.Connect(world.scene_graph.get_query_output_port(), monitor.GetInputPort("query_object"))
     builder.Connect(q_measured, monitor.GetInputPort("q"))
     builder.Connect(trajectory.GetOutputPort("X_WE_desired"), monitor.GetInputPort("X_WE_desired"))
     for name, port in (("psi_command", controller.GetOutputPort("psi_command")),
@@ -134,14 +174,16 @@ def build_diagram(scenario: Scenario, meshcat=None) -> Built:
                        ("ik_status", ik.GetOutputPort("ik_status")),
                        ("controller_compute_s", controller.GetOutputPort("compute_s")),
                        ("ik_compute_s", ik.GetOutputPort("compute_s")),
-                       ("camera_cycle_s", camera.camera_cycle_s)):
+                       ("camera_cycle_s", camera.GetOutputPort("camera_cycle_s"))):
         builder.Connect(port, monitor.GetInputPort(name))
-    builder.Connect(motion.GetOutputPort("p_WO"), monitor.GetInputPort("p_WO_true"))
+    builder.Connect(world.obstacle.GetOutputPort("p_WO"), monitor.GetInputPort("p_WO_true"))
     builder.Connect(obstacle_seen, monitor.GetInputPort("obstacle_W"))
     log = LogVectorOutput(monitor.get_output_port(), builder, rates.monitor_period_s)
     log.set_name("monitor_log")
-    visualizer = None if meshcat is None else MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+    visualizer = None if meshcat is None else MeshcatVisualizer.AddToBuilder(builder, world.scene_graph, meshcat)
 
     diagram = builder.Build()
     diagram.set_name(f"drake_srs_{scenario.name or 'scenario'}")
-    return Built(diagram, plant, arm, log, q_initial, visualizer)
+    if camera_worker:
+        frames.wait_ready()
+    return Built(diagram, plant, arm, log, q_initial, frames, visualizer)

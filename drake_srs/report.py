@@ -108,6 +108,7 @@ def write_system_graph(diagram, path: Path) -> Path:
     """The diagram's system graph as SVG or PNG (by path's suffix) through Graphviz's dot, or
     as .dot where dot is missing or asked for (`dot -Tsvg system.dot -o system.svg` later)."""
     dot_text = diagram.GetGraphvizString(max_depth=2)
+    path.parent.mkdir(parents=True, exist_ok=True)
     suffix = path.suffix.lower()
     dot = shutil.which("dot")
     if suffix == ".dot" or dot is None:

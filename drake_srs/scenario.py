@@ -40,10 +40,12 @@ class Rates:
     robot_period_s: float = 0.001
     """T_r: the robot module (controller, IK) and the plant's discrete step."""
     camera_period_s: float = 0.020
-    """T_c: one SR4000 frame (50 fps)."""
+    """T_c: one SR4000 frame (50 fps), and one cycle of the camera module, which processes a
+    frame while the next one is taken: the frame of t_k reaches the robot module at t_k + T_c
+    (+ camera_latency_s)."""
     camera_latency_s: float = 0.0
-    """Extra delay from a frame to its obstacle reaching the robot module (the paper's slow
-    camera PC: 89-1200 ms a cycle)."""
+    """Transport delay on top of the camera cycle (the paper's camera PC, 50 ms in
+    fig7_slow_camera)."""
     camera_offset_s: float = 0.0
     """Time of the first camera frame."""
     monitor_period_s: float = 0.005

@@ -22,34 +22,40 @@ def _progress(fraction: float, wall_s: float, stream) -> None:
     stream.flush()
 
 
-def simulate(scenario: Scenario, out_dir: str | Path, *, replay: bool = True, progress=sys.stderr) -> dict:
+def simulate(
+    scenario: Scenario, out_dir: str | Path, *, replay: bool = True, progress=sys.stderr, camera_worker: bool = True,
+) -> dict:
     """Simulates the scenario, writes metrics.json, timeseries.csv, plots.png, system.svg (or
     .dot) and, with replay, replay.html (a Meshcat recording) into out_dir; returns the
-    metrics. progress: a stream for the progress bar, or None."""
+    metrics. progress: a stream for the progress bar, or None. camera_worker: the camera frames
+    in a worker process (see build_diagram; the results are the same either way)."""
     meshcat = None
     if replay:
         from pydrake.geometry import StartMeshcat
 
         meshcat = StartMeshcat()
-    built = build_diagram(scenario, meshcat=meshcat)
-    simulator = Simulator(built.diagram)
-    simulator.Initialize()
-    if meshcat is not None:
-        built.visualizer.StartRecording()
-    start = time.perf_counter()
-    steps = max(1, int(round(scenario.duration_s / 0.05)))
-    for k in range(1, steps + 1):
-        simulator.AdvanceTo(scenario.duration_s * k / steps)
-        if progress is not None:
-            _progress(k / steps, time.perf_counter() - start, progress)
-    wall_s = time.perf_counter() - start
+    built = build_diagram(scenario, meshcat=meshcat, camera_worker=camera_worker)
+    try:
+        simulator = Simulator(built.diagram)
+        simulator.Initialize()
+        if meshcat is not None:
+            built.visualizer.StartRecording()
+        start = time.perf_counter()
+        steps = max(1, int(round(scenario.duration_s / 0.05)))
+        for k in range(1, steps + 1):
+            simulator.AdvanceTo(scenario.duration_s * k / steps)
+            if progress is not None:
+                _progress(k / steps, time.perf_counter() - start, progress)
+        wall_s = time.perf_counter() - start
+    finally:
+        built.camera_frames.close()
     if progress is not None:
         progress.write("\n")
     if meshcat is not None:
         built.visualizer.StopRecording()
         built.visualizer.PublishRecording()
     log = built.log.FindLog(simulator.get_context())
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0 + built.camera_frames.peak_memory_mb()
     figures = metrics(scenario, log.sample_times(), log.data(), wall_s, peak_mb)
     files = write_outputs(Path(out_dir), scenario, log.sample_times(), log.data(), figures, built.diagram, meshcat)
     figures["files"] = [str(f) for f in files]

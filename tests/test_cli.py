@@ -16,9 +16,12 @@ from drake_srs.cli import main
 from drake_srs.scenario import DEFAULT_FILE
 
 SCENARIOS = ("fig7_from_right", "fig8_from_left", "line_with_crossing_forearm", "fig7_slow_camera")
-SYSTEMS = ("plant", "scene_graph", "tof_camera", "trajectory_generator", "arm_angle_controller",
+SYSTEMS = ("plant", "scene_graph", "camera_module", "trajectory_generator", "arm_angle_controller",
            "analytic_ik", "monitor")
 """Systems the default diagram's graph must name."""
+CAMERA_SYSTEMS = ("plant", "scene_graph", "tof_camera", "jump_edge_filter", "self_filter", "cube_world_builder",
+                  "obstacle_extractor")
+"""Systems the camera scene's graph must name."""
 SHORT = ["--set", "duration_s=0.2", "--no-replay", "--quiet"]
 
 
@@ -109,7 +112,10 @@ def test_graph_writes_a_dot_file_naming_the_systems(capsys, tmp_path):
     assert text.lstrip().startswith("digraph")
     missing = [name for name in SYSTEMS if name not in text]
     assert not missing, f"the graph does not name {missing}"
-    assert str(path) in out
+    camera = (tmp_path / "camera_scene.dot").read_text()
+    missing = [name for name in CAMERA_SYSTEMS if name not in camera]
+    assert not missing, f"the camera scene's graph does not name {missing}"
+    assert str(path) in out and str(tmp_path / "camera_scene.dot") in out
 
 
 @pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz's dot is not installed")

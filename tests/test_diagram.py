@@ -70,11 +70,11 @@ class Run(NamedTuple):
         return f"Run({self.scenario.name}, avoidance={self.scenario.avoidance}, out={self.out})"
 
 
-def run(tmp_path_factory, name: str, overrides=()) -> Run:
+def run(tmp_path_factory, name: str, overrides=(), camera_worker: bool = True) -> Run:
     scenario = load_scenario(name, list(overrides))
     label = "_".join([name, *(o.replace("=", "-").replace(".", "_") for o in overrides)])
     out = tmp_path_factory.mktemp(label)
-    figures = simulate(scenario, out, replay=False, progress=None)
+    figures = simulate(scenario, out, replay=False, progress=None, camera_worker=camera_worker)
     table = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1, ndmin=2)
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
     return Run(scenario, figures, out, {key: table[:, i] for i, key in enumerate(header)})
@@ -90,11 +90,11 @@ def full_runs(tmp_path_factory) -> dict:
 @pytest.fixture(scope="module")
 def short_runs(tmp_path_factory) -> dict:
     """Short runs: the slow camera (0.5 s) and three 0.3 s runs for determinism (seed 0 twice,
-    seed 1 once)."""
+    the second with the camera frames computed in this process, and seed 1 once)."""
     return {
         "slow_camera": run(tmp_path_factory, "fig7_slow_camera", ["duration_s=0.5"]),
         "seed0_a": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=0"]),
-        "seed0_b": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=0"]),
+        "seed0_b": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=0"], camera_worker=False),
         "seed1": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=1"]),
     }
 
@@ -319,22 +319,26 @@ def test_slow_camera_updates_every_100_ms(short_runs, full_runs):
     assert 23 <= positions <= 27, f"fig7_from_right: {positions} seen positions in 0.5 s (expected about 25)"
 
 
-def test_slow_camera_latency_delays_the_first_obstacle(short_runs, full_runs):
-    # With 50 ms of transport latency the first frame (t = 0) reaches the robot at 50 ms.
+def test_first_frame_reaches_the_robot_one_camera_cycle_plus_the_latency_after_it_was_taken(short_runs, full_runs):
+    # The frame of t = 0 is processed during its cycle: it is seen after T_c + L (the monitor
+    # samples every 5 ms): 20 ms by default, 100 + 50 ms on the slow camera.
     def first_seen(result):
         return result.column("time_s")[np.argmax(result.column("seen") > 0.5)]
 
-    slow = short_runs["slow_camera"]
-    assert (slow.column("seen") > 0.5).any()
-    assert first_seen(slow) == pytest.approx(slow.scenario.rates.camera_latency_s, abs=0.011)
-    assert first_seen(full_runs["fig7_from_right", True]) < 0.011
+    for result in (short_runs["slow_camera"], full_runs["fig7_from_right", True]):
+        rates = result.scenario.rates
+        assert (result.column("seen") > 0.5).any()
+        delay = rates.camera_period_s + rates.camera_latency_s
+        assert delay < first_seen(result) <= delay + rates.monitor_period_s + 1e-9, result.scenario.name
 
 
-def test_same_seed_gives_the_same_numbers(short_runs):
-    a, b = short_runs["seed0_a"], short_runs["seed0_b"]
+def test_same_seed_gives_the_same_numbers_wherever_the_camera_frames_are_computed(short_runs):
+    a, b = short_runs["seed0_a"], short_runs["seed0_b"]  # worker process, this process
     for column in SEEN:
         assert np.isfinite(a.column(column)).any(), column
-        assert np.array_equal(a.column(column), b.column(column), equal_nan=True), column
+    for column in COLUMNS:
+        if column not in ("robot_cycle_s", "camera_cycle_s"):  # wall-clock measurements
+            assert np.array_equal(a.column(column), b.column(column), equal_nan=True), column
 
 
 def test_another_seed_changes_the_sensor_noise(short_runs):

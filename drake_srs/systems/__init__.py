@@ -2,6 +2,7 @@
 
 from drake_srs.systems.robot import AnalyticIk, ArmAngleController, TrajectoryGenerator
 from drake_srs.systems.camera import (
+    CameraModule,
     CubeWorldBuilder,
     JumpEdgeFilter,
     ObstacleExtractor,

@@ -323,10 +323,9 @@ class ObstacleExtractor(LeafSystem):
             raise ValueError(f"ObstacleExtractor.latency_s must be >= 0, got {latency_s}")
         self._X_WC, self._arm, self._params = _pose_matrix(X_WC), arm, params
         self._latency = float(latency_s)
-        self._slots = math.floor(latency_s / period_s + 1e-6) + 2
         self._cubes_port = self.DeclareAbstractInputPort("free_cubes", _object_value(CubeWorld.empty(0.1)))
         self._q_port = self.DeclareVectorInputPort("q", 7)
-        self._frames = self.DeclareDiscreteState(np.tile(_NO_FRAME, self._slots))
+        self._frames = self.DeclareDiscreteState(np.tile(_NO_FRAME, _frame_slots(latency_s, period_s)))
         self._cycle = self.DeclareDiscreteState(np.array([np.nan]))
         shown = {self.time_ticket(), self.discrete_state_ticket(self._frames)}
         self.DeclareVectorOutputPort("obstacle_W", OBSTACLE_SIZE, self._calc_obstacle, shown)
@@ -334,31 +333,101 @@ class ObstacleExtractor(LeafSystem):
         self.DeclareStateOutputPort("camera_cycle_s", self._cycle)
         self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), float(offset_s), self._take_frame)
 
-    def _visible_frame(self, context) -> np.ndarray:
-        """The newest held frame [frame_time, x, y, z, valid, distance] with frame_time + L < t,
-        or _NO_FRAME."""
-        frames = context.get_discrete_state(self._frames).value().reshape(self._slots, len(_NO_FRAME))
-        now = context.get_time()
-        for frame in frames:  # newest first; empty slots (NaN time) compare False
-            if now - (frame[0] + self._latency) > _SAME_INSTANT_S:
-                return frame
-        return _NO_FRAME
-
-    def _calc_obstacle(self, context, output):
-        output.SetFromVector(self._visible_frame(context)[_OBSTACLE_W_FROM_FRAME])
-
-    def _calc_distance(self, context, output):
-        output.SetAtIndex(0, self._visible_frame(context)[5])
-
-    def _take_frame(self, context, discrete_state):
+    def measure(self, context) -> tuple[list[float], float]:
+        """The frame at the context's time: ([frame_time, x, y, z, valid, distance], the wall-clock
+        seconds it took). It pulls the whole camera chain (render, error model, filters)."""
         start = time.perf_counter()
         cubes = self._cubes_port.Eval(context)
         obstacle = nearest_obstacle(cubes, self._X_WC, self._q_port.Eval(context), arm=self._arm, params=self._params)
         elapsed = time.perf_counter() - start
-        newest = [context.get_time(), *obstacle.p_WO, float(obstacle.found), obstacle.distance_m]
-        held = context.get_discrete_state(self._frames).value()[: -len(_NO_FRAME)]
-        discrete_state.get_mutable_vector(self._frames).SetFromVector(np.concatenate([newest, held]))
+        return [context.get_time(), *obstacle.p_WO, float(obstacle.found), obstacle.distance_m], elapsed
+
+    def _calc_obstacle(self, context, output):
+        output.SetFromVector(_visible_frame(context, self._frames, self._latency)[_OBSTACLE_W_FROM_FRAME])
+
+    def _calc_distance(self, context, output):
+        output.SetAtIndex(0, _visible_frame(context, self._frames, self._latency)[5])
+
+    def _take_frame(self, context, discrete_state):
+        newest, elapsed = self.measure(context)
+        _push_frame(context, discrete_state, self._frames, newest)
         discrete_state.get_mutable_vector(self._cycle).SetAtIndex(0, elapsed)
+        return EventStatus.Succeeded()
+
+
+def _frame_slots(latency_s: float, period_s: float) -> int:
+    """Held frames enough for the one shown at any time: floor(delay / T_c) + 2."""
+    return math.floor(latency_s / period_s + 1e-6) + 2
+
+
+def _visible_frame(context, frames_index, delay_s: float) -> np.ndarray:
+    """The newest held frame [frame_time, x, y, z, valid, distance] with frame_time + delay < t,
+    or _NO_FRAME."""
+    frames = context.get_discrete_state(frames_index).value().reshape(-1, len(_NO_FRAME))
+    now = context.get_time()
+    for frame in frames:  # newest first; empty slots (NaN time) compare False
+        if now - (frame[0] + delay_s) > _SAME_INSTANT_S:
+            return frame
+    return _NO_FRAME
+
+
+def _push_frame(context, discrete_state, frames_index, newest) -> None:
+    """Holds `newest` first, dropping the oldest held frame."""
+    held = context.get_discrete_state(frames_index).value()[: -len(_NO_FRAME)]
+    discrete_state.get_mutable_vector(frames_index).SetFromVector(np.concatenate([newest, held]))
+
+
+class CameraModule(LeafSystem):
+    """The camera module as one held boundary, pipelined like a camera module on its own
+    computer: the frame taken at t_k (with the joint positions q_k of that instant) is processed
+    during its cycle, collected at t_{k+1} and shown on obstacle_W for t > t_k + T_c + L.
+
+    frames: what computes a frame (drake_srs.camera_worker's InProcessFrames or WorkerFrames:
+    the camera chain on the module's own copy of the scene), with submit(t, q) to start the
+    frame at (t, q) and result(t, q) -> ([frame_time, x, y, z, valid, distance], wall seconds).
+    A frame is a function of (t, q) alone, so where it is computed does not change the outputs.
+    period_s, offset_s: the camera tick T_c (s) and the time of the first frame.
+    latency_s: L >= 0, transport delay on top of the cycle (the paper's slow camera PC).
+    Input: q (7,) rad, read at each tick. Outputs: obstacle_W, obstacle_distance and
+    camera_cycle_s, as ObstacleExtractor's (camera_cycle_s: the wall seconds of the newest
+    collected frame, wherever it ran).
+    Discrete state: frames (as ObstacleExtractor's), pending (8,) [t_k (NaN: none), q_k] the
+    frame in process, camera_cycle_s (1,).
+    """
+
+    def __init__(self, frames, *, period_s: float = 0.020, offset_s: float = 0.0, latency_s: float = 0.0):
+        super().__init__()
+        self.set_name("camera_module")
+        if not period_s > 0:
+            raise ValueError(f"CameraModule.period_s must be > 0, got {period_s}")
+        if not latency_s >= 0:
+            raise ValueError(f"CameraModule.latency_s must be >= 0, got {latency_s}")
+        self.frame_source, self._delay = frames, float(period_s) + float(latency_s)
+        self._q_port = self.DeclareVectorInputPort("q", 7)
+        self._frames = self.DeclareDiscreteState(np.tile(_NO_FRAME, _frame_slots(latency_s, period_s)))
+        self._pending = self.DeclareDiscreteState(np.full(8, np.nan))
+        self._cycle = self.DeclareDiscreteState(np.array([np.nan]))
+        shown = {self.time_ticket(), self.discrete_state_ticket(self._frames)}
+        self.DeclareVectorOutputPort("obstacle_W", OBSTACLE_SIZE, self._calc_obstacle, shown)
+        self.DeclareVectorOutputPort("obstacle_distance", 1, self._calc_distance, shown)
+        self.DeclareStateOutputPort("camera_cycle_s", self._cycle)
+        self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), float(offset_s), self._tick)
+
+    def _calc_obstacle(self, context, output):
+        output.SetFromVector(_visible_frame(context, self._frames, self._delay)[_OBSTACLE_W_FROM_FRAME])
+
+    def _calc_distance(self, context, output):
+        output.SetAtIndex(0, _visible_frame(context, self._frames, self._delay)[5])
+
+    def _tick(self, context, discrete_state):
+        pending = context.get_discrete_state(self._pending).value()
+        if not math.isnan(pending[0]):
+            newest, elapsed = self.frame_source.result(float(pending[0]), pending[1:])
+            _push_frame(context, discrete_state, self._frames, newest)
+            discrete_state.get_mutable_vector(self._cycle).SetAtIndex(0, elapsed)
+        q = self._q_port.Eval(context)
+        self.frame_source.submit(context.get_time(), q)
+        discrete_state.get_mutable_vector(self._pending).SetFromVector(np.concatenate([[context.get_time()], q]))
         return EventStatus.Succeeded()
 
 
