@@ -3,6 +3,8 @@ it and the monitor can measure its distance to every link."""
 
 from __future__ import annotations
 
+import bisect
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import (
@@ -20,14 +22,13 @@ from pydrake.geometry import (
 from pydrake.geometry import RenderLabel
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
-from pydrake.trajectories import PiecewisePolynomial
 
 OBSTACLE_COLOR = Rgba(0.85, 0.55, 0.40, 1.0)
 
 
 class ObstacleMotion(LeafSystem):
     """Moves a sphere (a hand) or a capsule (a forearm, its axis vertical) through waypoints,
-    piecewise linearly in time. It owns the obstacle's geometry in SceneGraph (proximity,
+    piecewise linearly in time (held before the first waypoint and after the last). It owns the obstacle's geometry in SceneGraph (proximity,
     perception and illustration roles) and drives its pose.
 
     Output ports: `geometry_pose` (FramePoseVector, to SceneGraph's source pose port) and
@@ -43,8 +44,7 @@ class ObstacleMotion(LeafSystem):
             raise ValueError("obstacle waypoints need one time per position, strictly increasing")
         if not (np.all(np.isfinite(times)) and np.all(np.isfinite(positions))):
             raise ValueError("obstacle waypoints must be finite")
-        knots = np.concatenate([[times[0] - 1.0], times, [times[-1] + 1.0]])  # held beyond the ends
-        self._path = PiecewisePolynomial.FirstOrderHold(knots, np.vstack([positions[:1], positions, positions[-1:]]).T)
+        self._times, self._positions = times.tolist(), positions.tolist()
         self.source_id = scene_graph.RegisterSource("obstacle")
         self.frame_id = scene_graph.RegisterFrame(self.source_id, GeometryFrame("obstacle"))
         shape = Capsule(radius_m, length_m) if length_m > 0 else Sphere(radius_m)
@@ -57,18 +57,21 @@ class ObstacleMotion(LeafSystem):
         instance.set_illustration_properties(MakePhongIllustrationProperties(OBSTACLE_COLOR.rgba))
         self.geometry_id = scene_graph.RegisterGeometry(self.source_id, self.frame_id, instance)
         self.DeclareAbstractOutputPort(
-            "geometry_pose", lambda: AbstractValue.Make(FramePoseVector()), self._calc_pose)
-        self.DeclareVectorOutputPort("p_WO", 3, self._calc_position)
+            "geometry_pose", lambda: AbstractValue.Make(FramePoseVector()), self._calc_pose, {self.time_ticket()})
+        self.DeclareVectorOutputPort("p_WO", 3, self._calc_position, {self.time_ticket()})
 
-    def position_at(self, t: float) -> np.ndarray:
-        """The obstacle's centre in W at time t (held beyond the waypoints)."""
-        t = min(max(t, self._path.start_time()), self._path.end_time())
-        return self._path.value(t).ravel()
+    def position_at(self, t: float) -> list[float]:
+        """The obstacle's centre in W at time t (held beyond the waypoints). Plain floats: SceneGraph
+        asks for the pose at every plant step."""
+        times, positions = self._times, self._positions
+        k = bisect.bisect_right(times, t)
+        if k == 0 or k == len(times):
+            return list(positions[0 if k == 0 else -1])
+        s = (t - times[k - 1]) / (times[k] - times[k - 1])
+        return [a + s * (b - a) for a, b in zip(positions[k - 1], positions[k])]
 
     def _calc_pose(self, context, output):
-        poses = FramePoseVector()
-        poses.set_value(self.frame_id, RigidTransform(self.position_at(context.get_time())))
-        output.set_value(poses)
+        output.get_mutable_value().set_value(self.frame_id, RigidTransform(self.position_at(context.get_time())))
 
     def _calc_position(self, context, output):
         output.SetFromVector(self.position_at(context.get_time()))
