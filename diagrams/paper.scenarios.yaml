@@ -49,7 +49,7 @@ fig8_from_left:
 line_with_crossing_forearm:
   description: >-
     The flange moves 40 cm along a line (minimum-jerk timing) while a forearm (capsule,
-    r = 5 cm, 30 cm long) crosses the elbow's workspace from the right.
+    r = 5 cm, 30 cm long) comes from the right across the line the elbow travels.
   duration_s: 5.0
   task:
     waypoints:
@@ -63,7 +63,7 @@ line_with_crossing_forearm:
     waypoints:
       - {time_s: 0.0, position_m: [0.25, -0.8, 0.75]}
       - {time_s: 1.0, position_m: [0.25, -0.8, 0.75]}
-      - {time_s: 3.0, position_m: [0.25, -0.12, 0.75]}
+      - {time_s: 3.0, position_m: [0.25, 0.0, 0.75]}
       - {time_s: 5.0, position_m: [0.25, -0.8, 0.75]}
   camera:
     position_m: [1.6, -1.6, 1.3]

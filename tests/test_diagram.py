@@ -41,7 +41,10 @@ FEASIBILITY_STRIDE = 5
 """Check the feasible set on every 5th monitor sample (every 25 ms)."""
 
 PAPER = ("fig7_from_right", "fig8_from_left")
-FULL_RUNS = [(name, avoidance) for name in PAPER for avoidance in (True, False)]
+"""The flange holds its pose while a hand comes at the elbow."""
+CROSSING = (*PAPER, "line_with_crossing_forearm")
+"""Those and the flange moving along a line while a forearm crosses the elbow's path."""
+FULL_RUNS = [(name, avoidance) for name in CROSSING for avoidance in (True, False)]
 AVOIDANCE_SIDE = {"fig7_from_right": +1.0, "fig8_from_left": -1.0}
 """Which way the elbow's y must go: Fig 7's obstacle comes from -y, Fig 8's from +y."""
 METRICS_KEYS = (
@@ -107,7 +110,7 @@ def elbow_y(result: Run) -> np.ndarray:
 # --- with avoidance: no contact, the flange holds, the elbow moves away ----------------------
 
 
-@pytest.mark.parametrize("name", PAPER)
+@pytest.mark.parametrize("name", CROSSING)
 def test_avoidance_keeps_the_arm_clear(full_runs, name):
     m = full_runs[name, True].metrics
     assert m["collision"] is False, m
@@ -115,7 +118,7 @@ def test_avoidance_keeps_the_arm_clear(full_runs, name):
     assert m["min_elbow_clearance_m"] > 0.0, m["min_elbow_clearance_m"]
 
 
-@pytest.mark.parametrize("name", PAPER)
+@pytest.mark.parametrize("name", CROSSING)
 def test_avoidance_holds_the_flange_pose(full_runs, name):
     m = full_runs[name, True].metrics
     assert m["ee_position_error_max_m"] <= EE_POSITION_ERROR_BOUND_M, (
@@ -154,7 +157,7 @@ def test_avoidance_returns_to_nominal_once_the_obstacle_has_gone(full_runs, name
 # --- without avoidance: the same scenarios collide ------------------------------------------
 
 
-@pytest.mark.parametrize("name", PAPER)
+@pytest.mark.parametrize("name", CROSSING)
 def test_without_avoidance_the_obstacle_hits_the_arm(full_runs, name):
     m = full_runs[name, False].metrics
     assert m["avoidance"] is False
