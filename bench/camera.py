@@ -1,5 +1,5 @@
-"""Benchmark of the camera module: each perception stage and the whole module per frame, at the
-SR4000's 176×144 and at 640×480 (same fov_y), side by side with the paper-faithful reference
+"""Benchmark of the camera module: each perception stage (and the SR4000 error model that makes
+its frames) and the whole module per frame, at the SR4000's 176×144 and at 640×480 (same fov_y), side by side with the paper-faithful reference
 cube-world (kd-tree over the viewing pyramid) in the same run; one emulated camera frame (Drake's
 RenderEngineVtk depth camera plus the SR4000 error model); and the paper's Tables 1 and 2.
 
@@ -82,8 +82,10 @@ PAPER_TABLE_2_MS = {1: 1200, 2: 580, 5: 270, 10: 150, 20: 89}
 """Cycle time of the cube-world against the pixel stride n at 8 m."""
 PAPER_PYRAMID_CUBES = 102_554
 PAPER_MODULE_MS = 1200
-STAGES = ("depth_to_points", "jump_edge_filter", "self_filter", "cube_world", "nearest_obstacle", "module",
-          "reference_cube_world", "reference_module")
+STAGES = ("sr4000_errors", "depth_to_points", "jump_edge_filter", "self_filter", "cube_world", "nearest_obstacle",
+          "module", "reference_cube_world", "reference_module")
+"""sr4000_errors is the camera emulator's stage (ideal depth -> measured depth and amplitude), not
+part of the module: module is process_frame on the measured frame."""
 TARGETS = {"module_176_ms": 2.0, "speedup": 100.0, "module_640_ms": 20.0, "emulated_frame_ms": 10.0}
 
 
@@ -95,13 +97,17 @@ def p99_ms(stats: dict) -> str:
     return f"{stats['p99_us'] / 1e3:.3f}"
 
 
-def lab_frames(intrinsics: CameraIntrinsics, rng: np.random.Generator) -> list[tuple[np.ndarray, np.ndarray]]:
-    """N_FRAMES (depth, amplitude) of the lab scene: one ideal ray-cast frame, measured N_FRAMES
-    times by the SR4000 error model, as a camera stream of a still scene."""
-    ideal = render_depth(
+def lab_ideal(intrinsics: CameraIntrinsics) -> np.ndarray:
+    """The ideal ray-cast z-depth of the lab scene."""
+    return render_depth(
         intrinsics, X_WC, planes=ROOM_PLANES, spheres=[(P_WObstacle, OBSTACLE_RADIUS_M)],
         capsules=capsules_in_world(PA10, Q),
     )
+
+
+def lab_frames(ideal: np.ndarray, intrinsics: CameraIntrinsics, rng: np.random.Generator) -> list:
+    """N_FRAMES (depth, amplitude) of the lab scene: its ideal frame measured N_FRAMES times by
+    the SR4000 error model, as a camera stream of a still scene."""
     return [apply_sr4000_errors(ideal, intrinsics, SR4000_ERRORS, rng, REFLECTIVITY) for _ in range(N_FRAMES)]
 
 
@@ -137,14 +143,18 @@ def frame_summary(frames, intrinsics, params) -> dict:
 def time_resolution(name: str, intrinsics: CameraIntrinsics, rng) -> tuple[dict, list]:
     """Median and p99 of each stage, the whole module, the reference cube-world and the reference
     module on N_FRAMES frames; also returns the frames' points for the tables."""
-    frames = lab_frames(intrinsics, rng)
+    ideal = lab_ideal(intrinsics)
+    frames = lab_frames(ideal, intrinsics, rng)
     params = PerceptionParams(intrinsics=intrinsics, jump_edge=JUMP_EDGE, cube_world=CUBE_WORLD)
     points = [depth_to_points(depth, intrinsics) for depth, _ in frames]
     jump_edge_keeps = [jump_edge_filter(p, JUMP_EDGE, amplitude) for p, (_, amplitude) in zip(points, frames)]
     keeps = [k & ~arm_mask(p, X_WC, Q, intrinsics=intrinsics) for p, k in zip(points, jump_edge_keeps)]
     free = [build_cube_world(p, k, CUBE_WORLD) for p, k in zip(points, keeps)]
     repeats = REPEATS[name]
+    generators = [(np.random.default_rng([SEED, k]),) for k in range(N_FRAMES)]  # not rng: keep the frames
     stages = {
+        "sr4000_errors": (lambda g: apply_sr4000_errors(ideal, intrinsics, SR4000_ERRORS, g, REFLECTIVITY),
+                          generators),
         "depth_to_points": (lambda d: depth_to_points(d, intrinsics), [(d,) for d, _ in frames]),
         "jump_edge_filter": (lambda p, a: jump_edge_filter(p, JUMP_EDGE, a),
                              [(p, a) for p, (_, a) in zip(points, frames)]),

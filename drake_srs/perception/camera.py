@@ -95,10 +95,11 @@ def depth_to_points(depth_m, intrinsics: CameraIntrinsics = CameraIntrinsics()) 
     contiguous), which is what the filters downstream read fastest."""
     depth = validate_depth(depth_m, intrinsics)
     dtype = np.float64 if depth.dtype == np.float64 else np.float32
-    z = np.where((depth > 0) & (depth < np.inf), depth, np.nan).astype(dtype, copy=False)
-    rays = pixel_rays(intrinsics)
     planes = np.empty((3,) + depth.shape, dtype)
+    z = planes[2]
+    z[...] = depth
+    z[~((depth > 0) & (depth < np.inf))] = np.nan  # few pixels: cheaper than a full np.where
+    rays = pixel_rays(intrinsics)
     np.multiply(z, rays[..., 0], out=planes[0])
     np.multiply(z, rays[..., 1], out=planes[1])
-    planes[2] = z
-    return np.moveaxis(planes, 0, 2)
+    return planes.transpose(1, 2, 0)

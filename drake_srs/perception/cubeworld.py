@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 _DENSE_CELLS_MAX = 1 << 22
-"""Largest bounding box (in cells) counted with one np.bincount (32 MB of counts); beyond it
-np.unique counts the distinct cells instead."""
+"""Largest bounding box (in cells) counted and summed with np.bincount over its cells (32 MB per
+bincount); beyond it np.unique counts the distinct cells instead."""
 
 
 @dataclass(frozen=True)
@@ -73,9 +73,9 @@ class CubeWorld:
                          self.cube_size)
 
 
-def _grid_coordinates(points_C, keep, params: CubeWorldParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """x, y, z (N,), contiguous, of the input's dtype: the coordinates of the points that enter
-    the grid."""
+def _grid_coordinates(points_C, keep, params: CubeWorldParams) -> np.ndarray:
+    """(3, N) x, y, z of the input's dtype: the coordinates of the points that enter the grid,
+    in row-major pixel order."""
     points = np.asarray(points_C)
     if points.shape[-1:] != (3,) or points.ndim not in (2, 3):
         raise ValueError(f"points_C must be (H, W, 3) or (N, 3), got shape {points.shape}")
@@ -91,62 +91,52 @@ def _grid_coordinates(points_C, keep, params: CubeWorldParams) -> tuple[np.ndarr
         else:
             points = points[::n, ::n]
             keep = None if keep is None else keep[::n, ::n]
-    x, y, z = np.moveaxis(points, -1, 0)  # views: contiguous planes for depth_to_points' points
+    planes = points.transpose(-1, *range(points.ndim - 1))  # (3, ...) views, contiguous for depth_to_points
+    x, y, z = planes
     with np.errstate(invalid="ignore"):
         use = (z > 0) & (z < params.range_of_view_m) & np.isfinite(x) & np.isfinite(y)
     if keep is not None:
         use &= keep
-    used = np.flatnonzero(use)
-    return tuple(np.take(coordinate, used) for coordinate in (x, y, z))
+    return np.take(planes.reshape(3, -1), np.flatnonzero(use), axis=1)
 
 
 def grid_points(points_C, keep=None, params: CubeWorldParams = CubeWorldParams()) -> np.ndarray:
     """(N, 3) float64: the points that enter the grid, in row-major pixel order. Organised points
     (H, W, 3) with a keep mask (H, W) go through the pixel stride; an unorganised (N, 3) array is
     taken as it is. Non-finite points and points outside 0 < z < range are dropped."""
-    return np.stack(_grid_coordinates(points_C, keep, params), axis=1).astype(np.float64)
+    return np.ascontiguousarray(_grid_coordinates(points_C, keep, params).T, dtype=np.float64)
 
 
 def build_cube_world(points_C, keep=None, params: CubeWorldParams = CubeWorldParams()) -> CubeWorld:
     """The occupied cubes (>= NP points) of the points that pass `keep` (see grid_points)."""
-    coordinates = _grid_coordinates(points_C, keep, params)
+    coordinates = _grid_coordinates(points_C, keep, params).astype(np.float64, copy=False)
     size = float(params.cube_size_m)
-    if len(coordinates[0]) < params.min_points:
+    if coordinates.shape[1] < params.min_points:
         return CubeWorld.empty(size)
-    index = np.empty((3, len(coordinates[0])), np.int64)
-    for axis, c in enumerate(coordinates):  # floor(p / SC), in float64 whatever the points' dtype
-        scaled = np.divide(c, size, dtype=np.float64)
-        index[axis] = np.floor(scaled, out=scaled)
+    index = np.floor(coordinates / size).astype(np.int64)  # floor(p / SC), in float64
     low = index.min(axis=1)
     extent = index.max(axis=1) - low + 1
-    linear = index[0] - low[0]  # ((i - i0) * ny + (j - j0)) * nz + (k - k0), in place
-    linear *= extent[1]
-    linear += index[1] - low[1]
+    index -= low[:, None]
+    linear = index[0] * extent[1]  # ((i - i0) * ny + (j - j0)) * nz + (k - k0), in place
+    linear += index[1]
     linear *= extent[2]
-    linear += index[2] - low[2]
+    linear += index[2]
     cells = int(np.prod(extent))
     if cells <= _DENSE_CELLS_MAX:  # count over the bounding box of the points
+        bins, bin_count = linear, cells
         counts = np.bincount(linear, minlength=cells)
-        occupied = np.flatnonzero(counts >= params.min_points)
-        if cells <= 4 * len(linear):  # a small box: a full lookup table is cheapest
-            rank_of_cell = np.full(cells, len(occupied), np.int64)
-            rank_of_cell[occupied] = np.arange(len(occupied))
-            rank = rank_of_cell[linear]
-        else:  # a large box: skip filling the table, it is read only where occupied
-            rank_of_cell = np.empty(cells, np.int64)
-            rank_of_cell[occupied] = np.arange(len(occupied))
-            rank = np.where(counts[linear] >= params.min_points, rank_of_cell[linear], len(occupied))
-        counts = counts[occupied]
+        occupied = dense = np.flatnonzero(counts >= params.min_points)
     else:  # a box too large to count densely (far outliers): count the distinct cells
-        cells_seen, inverse, counts = np.unique(linear, return_inverse=True, return_counts=True)
-        dense = counts >= params.min_points
-        occupied, counts = cells_seen[dense], counts[dense]
-        rank = np.where(dense[inverse], (np.cumsum(dense) - 1)[inverse], len(occupied))
+        cells_seen, bins, counts = np.unique(linear, return_inverse=True, return_counts=True)
+        bin_count = len(cells_seen)
+        dense = np.flatnonzero(counts >= params.min_points)
+        occupied = cells_seen[dense]
     if len(occupied) == 0:
         return CubeWorld.empty(size)
+    counts = counts[dense]
     indices = np.stack(
         [occupied // (extent[1] * extent[2]), (occupied // extent[2]) % extent[1], occupied % extent[2]], axis=1
     ) + low
-    # Points outside occupied cubes carry rank len(occupied): they sum into one extra bin, dropped.
-    sums = np.stack([np.bincount(rank, weights=c, minlength=len(occupied) + 1)[:-1] for c in coordinates], axis=1)
+    # Summed per bin (cell) in point order: each cube's sum is the same as with a bin per cube.
+    sums = np.stack([np.bincount(bins, weights=c, minlength=bin_count)[dense] for c in coordinates], axis=1)
     return CubeWorld(indices, (indices + 0.5) * size, sums / counts[:, None], counts, size)

@@ -45,7 +45,7 @@ class JumpEdgeParams:
     max_neighbour_dz_m: float = 0.15
     """Z_th of eq 5."""
     angle_test: bool = False
-    """Also run the angle test of May et al. (adds ~65% to the filter's time)."""
+    """Also run the angle test of May et al. (about doubles the filter's time)."""
     max_edge_angle_rad: float = math.radians(85.0)
     """xi_th: the largest accepted angle between a neighbour vector and the plane normal to the
     ray, which on a smooth surface is the incidence angle; 85 deg keeps noise-free planes seen
@@ -66,8 +66,9 @@ def jump_edge_filter(points_C, params: JumpEdgeParams = JumpEdgeParams(), amplit
     # Work on flat float32 planes of width W + 1: the extra NaN column makes every neighbour pair
     # that would wrap around a row invalid, so each neighbour direction is one contiguous shift.
     row = width + 1
-    planes = np.full((3, height, row), np.nan, np.float32)
-    planes[:, :, :width] = np.moveaxis(points, 2, 0)
+    planes = np.empty((3, height, row), np.float32)
+    planes[:, :, :width] = points.transpose(2, 0, 1)
+    planes[:, :, width] = np.nan
     x, y, z = planes.reshape(3, -1)
     keep = np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
     if amplitude is not None:
@@ -80,18 +81,38 @@ def jump_edge_filter(points_C, params: JumpEdgeParams = JumpEdgeParams(), amplit
     test_distance = bool(np.isfinite(params.max_mean_neighbour_distance_m))
     test_dz = bool(np.isfinite(params.max_neighbour_dz_m))
     if params.enabled and (test_distance or test_dz or params.angle_test):
-        x[~keep] = z[~keep] = np.nan  # gated and invalid pixels are no one's neighbour
-        keep &= _neighbour_tests(x, y, z, row, params, test_distance, test_dz)
+        dropped = np.flatnonzero(~keep)
+        x[dropped] = z[dropped] = np.nan  # gated and invalid pixels are no one's neighbour
+        keep &= _neighbour_tests(x, y, z, keep, row, params, test_distance, test_dz)
     return np.ascontiguousarray(keep.reshape(height, row)[:, :width])
 
 
-def _neighbour_tests(x, y, z, row, params: JumpEdgeParams, test_distance: bool, test_dz: bool) -> np.ndarray:
-    """The pass mask of the neighbour tests on flat planes of row length `row`. Each unordered
-    neighbour pair (right, down, down-right, down-left) is visited once and credited to both."""
+def _kept_neighbours(keep: np.ndarray, row: int) -> np.ndarray:
+    """(size,) uint8: how many of each pixel's 8 neighbours are kept, on a flat mask of row
+    length `row` whose last column is never kept: a 3x3 box sum minus the pixel itself."""
+    kept = keep.view(np.uint8)
+    across = kept.copy()
+    across[1:] += kept[:-1]
+    across[:-1] += kept[1:]
+    counts = across.copy()
+    counts[row:] += across[:-row]
+    counts[:-row] += across[row:]
+    counts -= kept
+    return counts
+
+
+def _neighbour_tests(x, y, z, keep, row, params: JumpEdgeParams, test_distance: bool, test_dz: bool) -> np.ndarray:
+    """The pass mask of the neighbour tests on flat planes of row length `row`, where x and z
+    are NaN wherever `keep` is False. Each unordered neighbour pair (right, down, down-right,
+    down-left) is visited once and credited to both; a pair with a NaN end is no pair. The dz
+    test needs no maximum: a pixel fails it when any of its pairs' |dz| exceeds Z_th."""
     size = x.size
-    distance_sum = np.zeros(size, np.float32)
-    neighbours = np.zeros(size, np.uint8)
-    largest_dz = np.zeros(size, np.float32)
+    neighbours = _kept_neighbours(keep, row)
+    if test_distance:
+        distance_sum = np.zeros(size, np.float32)
+    if test_dz:
+        dz_threshold = np.float32(params.max_neighbour_dz_m)
+        steep_dz = np.zeros(size, bool)
     if params.angle_test:
         ray_norm = np.sqrt(x * x + y * y + z * z)
         sin_threshold = np.float32(math.sin(params.max_edge_angle_rad))
@@ -101,13 +122,11 @@ def _neighbour_tests(x, y, z, row, params: JumpEdgeParams, test_distance: bool, 
         ex = x[b] - x[a]
         ey = y[b] - y[a]
         ez = z[b] - z[a]
-        length = ex * ex
-        length += ey * ey
-        length += ez * ez
-        np.sqrt(length, out=length)
-        valid = length == length  # False where either end is NaN
-        neighbours[a] += valid
-        neighbours[b] += valid
+        if test_distance or params.angle_test:
+            length = ex * ex
+            length += ey * ey
+            length += ez * ez
+            np.sqrt(length, out=length)
         if params.angle_test:
             limit = sin_threshold * length
             steep[a] |= np.abs(ex * x[a] + ey * y[a] + ez * z[a]) > limit * ray_norm[a]
@@ -117,14 +136,14 @@ def _neighbour_tests(x, y, z, row, params: JumpEdgeParams, test_distance: bool, 
             distance_sum[a] += length
             distance_sum[b] += length
         if test_dz:
-            np.abs(ez, out=ez)
-            np.fmax(largest_dz[a], ez, out=largest_dz[a])
-            np.fmax(largest_dz[b], ez, out=largest_dz[b])
+            too_deep = np.abs(ez, out=ez) > dz_threshold  # False where NaN
+            steep_dz[a] |= too_deep
+            steep_dz[b] |= too_deep
     passed = neighbours > 0
     if test_distance:
         passed &= distance_sum <= np.float32(params.max_mean_neighbour_distance_m) * neighbours
     if test_dz:
-        passed &= largest_dz <= np.float32(params.max_neighbour_dz_m)
+        passed &= ~steep_dz
     if params.angle_test:
         passed &= ~steep
     return passed

@@ -39,13 +39,23 @@ class SelfFilterParams:
 def _segment_clearance(x, y, z, a, axis, inverse_length2, radius):
     """The distance from points (x, y, z) to the surface of the capsule a + [0, 1] axis swept by
     radius; a, axis are 3-sequences of arrays or scalars that broadcast with x. One formula for
-    arm_mask and capsule_clearances, so that the two agree to the last bit."""
-    rel = (x - a[0], y - a[1], z - a[2])
-    t = (rel[0] * axis[0] + rel[1] * axis[1] + rel[2] * axis[2]) * inverse_length2
+    arm_mask and capsule_clearances, so that the two agree to the last bit. In place on its own
+    temporaries: arm_mask calls it on small boxes, where every array made costs."""
+    rel = [x - a[0], y - a[1], z - a[2]]
+    t = rel[0] * axis[0]
+    term = rel[1] * axis[1]
+    t += term
+    t += np.multiply(rel[2], axis[2], out=term)
+    t *= inverse_length2
     np.minimum(np.maximum(t, 0.0, out=t), 1.0, out=t)  # t = 0 for a sphere (p_a == p_b)
-    off_axis = [rel[j] - t * axis[j] for j in range(3)]
-    distance2 = off_axis[0] * off_axis[0] + off_axis[1] * off_axis[1] + off_axis[2] * off_axis[2]
-    return np.sqrt(distance2) - radius
+    for j in range(3):
+        rel[j] -= np.multiply(t, axis[j], out=term)  # now the component off the axis
+    distance2 = np.multiply(rel[0], rel[0], out=rel[0])
+    distance2 += np.multiply(rel[1], rel[1], out=rel[1])
+    distance2 += np.multiply(rel[2], rel[2], out=rel[2])
+    clearance = np.sqrt(distance2, out=distance2)
+    clearance -= radius
+    return clearance
 
 
 def _inverse_length2(axis: np.ndarray) -> np.ndarray:
@@ -83,18 +93,17 @@ def capsule_pixel_boxes(p_a, p_b, reach, intrinsics: CameraIntrinsics) -> np.nda
     projections; otherwise the rectangle is the whole image."""
     low = np.minimum(p_a, p_b) - reach[:, None]
     high = np.maximum(p_a, p_b) + reach[:, None]
-    corners = np.where(_BOX_CORNERS[None], high[:, None], low[:, None])  # (K, 8, 3)
-    x, y, z = np.moveaxis(corners, -1, 0)
-    in_front = (z > _MIN_CORNER_DEPTH_M).all(axis=1)
-    depth = np.where(z > _MIN_CORNER_DEPTH_M, z, 1.0)
-    u = intrinsics.fx * x / depth + intrinsics.cx  # column
-    v = intrinsics.fy * y / depth + intrinsics.cy  # row
+    corners = np.where(_BOX_CORNERS.T[:, None], high.T[:, :, None], low.T[:, :, None])  # (3, K, 8)
+    ahead = corners[2] > _MIN_CORNER_DEPTH_M
+    depth = np.where(ahead, corners[2], 1.0)
+    focal = np.array([intrinsics.fy, intrinsics.fx])[:, None, None]
+    centre = np.array([intrinsics.cy, intrinsics.cx])[:, None, None]
+    pixels = focal * corners[1::-1] / depth + centre  # (2, K, 8): the row (from y), the column (from x)
     height, width = intrinsics.shape
-    boxes = np.stack([
-        np.floor(v.min(axis=1)) - _PIXEL_PAD, np.ceil(v.max(axis=1)) + _PIXEL_PAD + 1,
-        np.floor(u.min(axis=1)) - _PIXEL_PAD, np.ceil(u.max(axis=1)) + _PIXEL_PAD + 1,
-    ], axis=1)
-    boxes[~in_front] = [0, height, 0, width]
+    boxes = np.empty((len(reach), 4))
+    boxes[:, 0::2] = (np.floor(pixels.min(axis=2)) - _PIXEL_PAD).T
+    boxes[:, 1::2] = (np.ceil(pixels.max(axis=2)) + (_PIXEL_PAD + 1)).T
+    boxes[~ahead.all(axis=1)] = [0, height, 0, width]
     return np.clip(boxes, 0, [height, height, width, width]).astype(np.int64)
 
 

@@ -143,21 +143,34 @@ def _smooth_side_difference(z: np.ndarray, axis: int) -> np.ndarray:
     """dz per pixel step along `axis` (0 = v, 1 = u): the central difference where the surface
     is smooth (the two one-sided differences agree within a factor of 3), otherwise the
     one-sided difference of smaller magnitude, so that it is never taken across a depth edge.
-    NaN without a valid neighbour."""
-    step = np.diff(z, axis=axis)
-    shape = list(z.shape)
-    shape[axis] += 1
-    padded = np.full(shape, np.nan, z.dtype)
-    inner = [slice(None)] * 2
-    inner[axis] = slice(1, -1)
-    padded[tuple(inner)] = step
-    ahead, behind = [slice(None)] * 2, [slice(None)] * 2
-    ahead[axis], behind[axis] = slice(1, None), slice(None, -1)
-    forward, backward = padded[tuple(ahead)], padded[tuple(behind)]
-    abs_forward, abs_backward = np.abs(forward), np.abs(backward)
-    one_sided = np.where((abs_backward < abs_forward) | np.isnan(abs_forward), backward, forward)
-    smooth = np.abs(forward - backward) <= np.float32(0.5) * (abs_forward + abs_backward)
-    return np.where(smooth, np.float32(0.5) * (forward + backward), one_sided)
+    NaN without a valid neighbour.
+
+    Computed on the flat image: step[k] = z[k] - z[k - shift], NaN where pixel k - shift is
+    off the image (or, along u, on the previous row), so pixel k's backward difference is step[k]
+    and its forward one step[k + shift]. The smooth test |f - b| <= (|f| + |b|) / 2 is made as
+    |f - b| <= |f + b| / 2, with the central difference: the two agree in floating point
+    whenever f and b cannot overflow, as for depths >= 0 (with f and b of one sign, |f| + |b|
+    rounds as |f + b|; otherwise both tests fail, unless f = b = 0). The ideal depth is smooth
+    almost everywhere, so the one-sided choice is only made on the few pixels that are not."""
+    height, width = z.shape
+    size = z.size
+    shift = width if axis == 0 else 1
+    flat = z.reshape(-1)
+    step = np.empty(size + shift, z.dtype)
+    step[:shift] = step[size:] = np.nan
+    np.subtract(flat[shift:], flat[:-shift], out=step[shift:size])
+    if axis == 1:
+        step[::width] = np.nan  # a row's first pixel has no left neighbour
+    forward, backward = step[shift:], step[:size]
+    central = np.add(forward, backward)
+    central *= np.float32(0.5)
+    spread = np.subtract(forward, backward)
+    np.abs(spread, out=spread)
+    smooth = spread <= np.abs(central)  # False where a side is NaN
+    rough = np.flatnonzero(~smooth)
+    f, b = forward[rough], backward[rough]
+    central[rough] = np.where((np.abs(b) < np.abs(f)) | np.isnan(f), b, f)
+    return central.reshape(height, width)
 
 
 def incidence_cosine(z: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
@@ -165,59 +178,84 @@ def incidence_cosine(z: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
     z-depth image alone. For a pinhole with f = fx = fy, the surface p = z (x~, y~, 1) has the
     normal n ~ (-f z_u, -f z_v, f (x~ z_u + y~ z_v) + z) with n . (x~, y~, 1) = z, so
     cos = z / (|n| |ray|), with z_u and z_v the pixel differences of _smooth_side_difference.
-    1 where no normal can be estimated (an isolated pixel)."""
+    1 where no normal can be estimated (an isolated pixel). Computed in place in the buffers of
+    z_u and z_v."""
     rays, ray_length = _ray_geometry(intrinsics)
     f = np.float32(intrinsics.fx)
     z_u = _smooth_side_difference(z, 1)
     z_v = _smooth_side_difference(z, 0)
-    n_z = f * (rays[0] * z_u + rays[1] * z_v) + z
-    norm = np.sqrt(f * f * (z_u * z_u + z_v * z_v) + n_z * n_z)
+    n_z = rays[0] * z_u
+    n_z += rays[1] * z_v
+    n_z *= f
+    n_z += z
+    norm = np.multiply(z_u, z_u, out=z_u)
+    norm += np.multiply(z_v, z_v, out=z_v)
+    norm *= f * f
+    norm += np.multiply(n_z, n_z, out=n_z)
+    np.sqrt(norm, out=norm)
+    norm *= ray_length
     with np.errstate(invalid="ignore", divide="ignore"):
-        cosine = z / (norm * ray_length)
-    return np.where(cosine <= 1, cosine, np.float32(1))  # NaN (no normal) and rounding above 1 -> 1
+        cosine = np.divide(z, norm, out=norm)
+    return np.fmin(cosine, np.float32(1), out=cosine)  # NaN (no normal) and rounding above 1 -> 1
 
 
-_FOUR_NEIGHBOURS = ((-1, 0), (1, 0), (0, -1), (0, 1))
-"""Up, down, left, right: k ^ 1 is the opposite of k."""
+def _range_jumps(distance: np.ndarray, shift: int) -> np.ndarray:
+    """|distance[k] - distance[k - shift]| on the flat image, of length size + shift, NaN where
+    pixel k - shift is off the image (along u, shift 1, also across a row's start): pixel k's
+    jump to its neighbour at -shift is jumps[k], to its neighbour at +shift jumps[k + shift]."""
+    size, width = distance.size, distance.shape[1]
+    flat = distance.reshape(-1)
+    jumps = np.empty(size + shift, distance.dtype)
+    jumps[:shift] = jumps[size:] = np.nan
+    np.abs(np.subtract(flat[shift:], flat[:-shift], out=jumps[shift:size]), out=jumps[shift:size])
+    if shift == 1:
+        jumps[::width] = np.nan
+    return jumps
 
 
-def _mix_edge_pixels(distance, signal, params: Sr4000Params, rng: np.random.Generator):
-    """Mixed pixels at depth discontinuities. A pixel is on an edge when the range jump to a
-    4-neighbour exceeds the jump to the opposite neighbour by more than the threshold (a steep
-    but continuous surface, whose jumps grow smoothly, is no edge). It is covered by its own
-    surface for a fraction w ~ U(0.5, 1) (the edge lies between the two pixel centres) and by
-    the neighbour's surface for 1 - w, and measures the phase and magnitude of the sum of the
-    two returns. Returns the new distance and signal amplitude."""
-    height, width = distance.shape
-    padded = np.full((height + 2, width + 2), np.nan, distance.dtype)
-    padded[1:-1, 1:-1] = distance
-    jumps = [
-        np.abs(padded[1 + dr : 1 + dr + height, 1 + dc : 1 + dc + width] - distance) for dr, dc in _FOUR_NEIGHBOURS
-    ]
-    largest = np.full_like(distance, params.mixed_edge_threshold_m)
-    direction = np.full(distance.shape, -1, np.intp)
+def _mix_edge_pixels(distance, signal, params: Sr4000Params, rng: np.random.Generator) -> None:
+    """Mixed pixels at depth discontinuities, in place on distance and signal. A pixel is on an
+    edge when the range jump to a 4-neighbour exceeds the jump to the opposite neighbour by more
+    than the threshold (a steep but continuous surface, whose jumps grow smoothly, is no edge).
+    It is covered by its own surface for a fraction w ~ U(0.5, 1) (the edge lies between the two
+    pixel centres) and by the neighbour's surface for 1 - w, and measures the phase and
+    magnitude of the sum of the two returns.
+
+    The excess never exceeds the jump, so only the few pixels with a jump above the threshold
+    are candidates; the excess test runs on those alone."""
+    width = distance.shape[1]
+    threshold = np.float32(params.mixed_edge_threshold_m)
+    size = distance.size
+    jumps_v, jumps_u = _range_jumps(distance, width), _range_jumps(distance, 1)
+    large_v, large_u = jumps_v > threshold, jumps_u > threshold  # False where NaN
+    candidate = large_v[:size] | large_v[width:]
+    candidate |= large_u[:size]
+    candidate |= large_u[1:]
+    pixels = np.flatnonzero(candidate)
+    # Up, down, left, right: k ^ 1 is the opposite of k.
+    jumps = (jumps_v[pixels], jumps_v[pixels + width], jumps_u[pixels], jumps_u[pixels + 1])
+    largest = np.full(pixels.size, threshold)
+    direction = np.full(pixels.size, -1, np.intp)
     for k, jump in enumerate(jumps):
         excess = jump - np.fmax(jumps[k ^ 1], np.float32(0))  # no opposite neighbour: excess = jump
         larger = excess > largest  # False where this neighbour is NaN
-        largest = np.where(larger, excess, largest)
-        np.copyto(direction, k, where=larger)
-    edge = np.flatnonzero(direction >= 0)
+        np.fmax(largest, excess, out=largest)
+        direction[larger] = k
+    on_edge = direction >= 0
+    edge, direction = pixels[on_edge], direction[on_edge]
     if edge.size == 0:
-        return distance, signal
-    rows, cols = np.divmod(edge, width)
-    offsets = np.array(_FOUR_NEIGHBOURS)[direction.ravel()[edge]]
-    rows_other, cols_other = rows + offsets[:, 0], cols + offsets[:, 1]
-    d_own, a_own = distance[rows, cols].astype(float), signal[rows, cols].astype(float)
-    d_other, a_other = distance[rows_other, cols_other].astype(float), signal[rows_other, cols_other].astype(float)
+        return
+    other = edge + np.array([-width, width, -1, 1])[direction]
+    flat_distance, flat_signal = distance.reshape(-1), signal.reshape(-1)
+    d_own, a_own = flat_distance[edge].astype(float), flat_signal[edge].astype(float)
+    d_other, a_other = flat_distance[other].astype(float), flat_signal[other].astype(float)
     w = rng.uniform(0.5, 1.0, edge.size)
     phase_per_metre = 2.0 * math.pi / params.unambiguous_range_m
     # The sum of the two returns, its phase taken relative to the pixel's own surface so that
     # wrapping is left to the phase_wrap stage.
     mixed = w * a_own + (1.0 - w) * a_other * np.exp(1j * phase_per_metre * (d_other - d_own))
-    distance, signal = distance.copy(), signal.copy()
-    distance[rows, cols] = d_own + np.angle(mixed) / phase_per_metre
-    signal[rows, cols] = np.abs(mixed)
-    return distance, signal
+    flat_distance[edge] = d_own + np.angle(mixed) / phase_per_metre
+    flat_signal[edge] = np.abs(mixed)
 
 
 def apply_sr4000_errors(
@@ -233,6 +271,9 @@ def apply_sr4000_errors(
     `reflectivity` is a scalar or an (H, W) image in [0, 1]. Every random draw comes from `rng`
     (seed it for reproducible frames); the fixed pattern comes from params.fixed_pattern_seed.
     Invalid output pixels are NaN; their amplitude is still reported (0 where nothing returns).
+
+    Each stage works in place on full-frame float32 buffers; the pixels without a return (few,
+    usually) are set by index rather than with a full-frame np.where.
     """
     depth = validate_depth(depth_ideal, intrinsics, "depth_ideal")
     if not isinstance(rng, np.random.Generator):
@@ -242,35 +283,49 @@ def apply_sr4000_errors(
         raise ValueError(f"reflectivity must be a scalar or of shape {depth.shape}, got {reflectivity.shape}")
     out_dtype = np.float64 if depth.dtype == np.float64 else np.float32
     _, ray_length = _ray_geometry(intrinsics)
-    returns = (depth > 0) & (depth < np.inf)
-    z = np.where(returns, depth, np.nan).astype(np.float32, copy=False)
+    no_return = np.flatnonzero(~((depth > 0) & (depth < np.inf)))  # NaN in z, so NaN to the end
+    z = depth.astype(np.float32, order="C")
+    z.reshape(-1)[no_return] = np.nan
     distance = z * ray_length  # radial, along the ray
 
-    cosine = incidence_cosine(z, intrinsics)
+    signal = incidence_cosine(z, intrinsics)
+    signal *= np.float32(params.amplitude_white_at_1m) * reflectivity
     with np.errstate(invalid="ignore"):
-        signal = (np.float32(params.amplitude_white_at_1m) * reflectivity) * cosine / (distance * distance)
-    signal = np.where(returns, signal, np.float32(0))
+        signal /= np.multiply(distance, distance, out=z)  # z is not needed any more
+    signal.reshape(-1)[no_return] = 0
 
     if params.mixed_pixels:
-        distance, signal = _mix_edge_pixels(distance, signal, params, rng)
-    measured = distance
+        _mix_edge_pixels(distance, signal, params, rng)
+    measured = distance  # from here on, in place
     if params.wiggling_amplitude_m != 0:
         period = params.wiggling_period_m or params.unambiguous_range_m / 4.0
-        phase = np.float32(2.0 * math.pi / period) * distance + np.float32(params.wiggling_phase_rad)
-        measured = measured + np.float32(params.wiggling_amplitude_m) * np.sin(phase)
+        phase = np.float32(2.0 * math.pi / period) * distance
+        phase += np.float32(params.wiggling_phase_rad)
+        wiggle = np.sin(phase, out=phase)
+        wiggle *= np.float32(params.wiggling_amplitude_m)
+        measured += wiggle
     if params.fixed_pattern_sigma_m != 0:
-        measured = measured + fixed_pattern_offsets(params, depth.shape)
+        measured += fixed_pattern_offsets(params, depth.shape)
     if params.noise_sigma_ref_m != 0:
-        sigma = noise_sigma(params, signal).astype(np.float32)
-        measured = measured + sigma * rng.standard_normal(depth.shape, dtype=np.float32)
+        sigma = noise_sigma(params, signal).astype(np.float32, copy=False)
+        noise = rng.standard_normal(depth.shape, dtype=np.float32)
+        noise *= sigma
+        measured += noise
     if params.phase_wrap:
-        measured = np.mod(measured, np.float32(params.unambiguous_range_m))
+        # np.mod leaves 0 < d < c/2f as it is: apply it only to the other pixels (NaN stays).
+        range_m = np.float32(params.unambiguous_range_m)
+        wrap = np.flatnonzero((measured <= 0) | (measured >= range_m))
+        flat = measured.reshape(-1)
+        flat[wrap] = np.mod(flat[wrap], range_m)
 
     with np.errstate(invalid="ignore"):
-        valid = returns & (measured > 0) & (signal >= params.min_signal_amplitude)
+        valid = (measured > 0) & (signal >= params.min_signal_amplitude)  # False where no return
     if params.amplitude_distance_compensated:
-        amplitude = np.where(returns, signal * measured * measured, np.float32(0))
+        amplitude = signal * measured
+        amplitude *= measured
+        amplitude.reshape(-1)[no_return] = 0
     else:
         amplitude = signal
-    depth_out = np.where(valid, measured / ray_length, np.float32(np.nan))
+    depth_out = np.divide(measured, ray_length, out=measured)
+    depth_out[~valid] = np.nan
     return depth_out.astype(out_dtype, copy=False), amplitude.astype(out_dtype, copy=False)
