@@ -103,7 +103,7 @@ def run(out_dir: str) -> dict:
     def ik_at(X, psi, config):
         return solve_ik(PA10, X, psi, config)
 
-    # A new pose each call (solve_ik remembers the last 1024 poses' coefficients, so repeats
+    # A new pose each call (solve_ik remembers the last 1024 poses' geometry, so repeats
     # of the 200 would time the cache): 5 000 more random poses. Then the robot module's use:
     # one held pose at a new arm angle each call.
     q_fresh = rng.uniform(PA10.lower, PA10.upper, (5000, 7))

@@ -38,6 +38,7 @@ from drake_srs.kinematics import (
     PA10,
     arm_angle,
     config_of,
+    elbow_on_circle,
     elbow_position,
     feasible_arm_angles,
     forward_kinematics,
@@ -132,12 +133,14 @@ def test_redundancy_circle_is_where_the_ik_puts_the_elbow(q):
     assume(q_next is not None)
     derivative = (elbow_position(PA10, q_next) - elbow_position(PA10, q)) / step
     np.testing.assert_allclose(circle.tangent, derivative, atol=1e-5)
+    assert elbow_on_circle(PA10, X, psi, config) == (tuple(circle.p_elbow), tuple(circle.tangent), circle.radius)
 
 
 def test_unreachable_pose_has_no_circle():
     X = np.eye(4)
     X[:3, 3] = [2.0, 0.0, 0.3]
     assert redundancy_circle(PA10, X, 0.0) is None
+    assert elbow_on_circle(PA10, X, 0.0) is None
 
 
 def test_sign_rule_on_synthetic_geometry():

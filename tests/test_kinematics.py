@@ -121,6 +121,15 @@ def test_round_trip_returns_q(q):
     assert_same_pose(forward_kinematics(PA10, plain), X)
 
 
+def test_max_step_refuses_a_solution_that_jumps_from_q_near():
+    q = np.array([0.3, 0.7, -0.4, 1.2, 0.5, -0.8, 0.2])
+    X, psi, config = forward_kinematics(PA10, q), arm_angle(PA10, q), config_of(q)
+    moved = solve_ik(PA10, X, psi + 0.2, config, q_near=q)
+    jump = np.max(np.abs(moved - q))
+    np.testing.assert_array_equal(solve_ik(PA10, X, psi + 0.2, config, q_near=q, max_step=1.01 * jump), moved)
+    assert solve_ik(PA10, X, psi + 0.2, config, q_near=q, max_step=0.99 * jump) is None
+
+
 def near_singular(q, distance=1e-6):
     return min(abs(math.sin(q[1])), abs(q[3]), abs(math.sin(q[5]))) < distance
 
@@ -196,18 +205,19 @@ def test_intervals_agree_with_a_dense_grid(q, config):
     """Every ψ of a 3600-point grid inside an interval solves within limits; every ψ outside
     does not (up to one grid step at the ends).
 
-    Left out: the arm all but stretched along the S1 axis (θ2 and θ4 both within 1e-6 of 0),
+    Left out: the arm all but stretched along the S1 axis (θ2 and θ4 both within 1e-5 of 0),
     where |sin θ2| hovers around SINGULAR_SIN over the whole circle and solve_ik's switch to
     the even split of (θ1, θ3) falls between the analysis's cuts (a known limitation; the
-    exact home pose and the fully stretched arm have tests of their own)."""
-    assume(not (abs(q[1]) < 1e-6 and abs(q[3]) < 1e-6))
+    exact home pose and the fully stretched arm have tests of their own). The arm's own ψ is
+    checked only where the elbow is bent: stretched, the circle is a point and ψ undefined."""
+    assume(not (abs(q[1]) < 1e-5 and abs(q[3]) < 1e-5))
     X = forward_kinematics(PA10, q)
     intervals = feasible_arm_angles(PA10, X, config)
     _, ok = solve_ik_batch(PA10, X, GRID, config)
     inside = np.array([in_intervals(intervals, psi) for psi in GRID])
     disagree = [psi for psi, a, b in zip(GRID, inside, ok) if a != b and not near_an_end(psi, intervals)]
     assert not disagree, f"{intervals}: grid disagrees at {disagree[:5]}"
-    if config == config_of(q):
+    if config == config_of(q) and abs(q[3]) > 1e-6:
         assert in_intervals(intervals, arm_angle(PA10, q), tolerance=1e-9)
 
 

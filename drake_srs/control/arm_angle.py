@@ -38,7 +38,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from drake_srs.kinematics import PA10, RedundancyCircle, SrsArm, redundancy_circle
+from drake_srs.kinematics import PA10, RedundancyCircle, SrsArm, elbow_on_circle, redundancy_circle
 
 TWO_PI = 2.0 * math.pi
 
@@ -209,20 +209,19 @@ def arm_angle_step(
     psi_current = state.current_psi(applied)
     phi_current = state.phi_rad if applied else wrap_angle(psi_current - inputs.psi_nominal_rad)
     refused_way = 0.0 if applied else wrap_angle(state.psi_command_rad - state.psi_applied_rad)
-    circle = redundancy_circle(arm, inputs.X_WE, psi_current, config)
+    circle = elbow_on_circle(arm, inputs.X_WE, psi_current, config)
     if circle is None:
         return ArmAngleResult(ArmAngleState(state.integral_m_s, phi_current, psi_current, psi_current),
                               psi_current, math.nan, False)
-    radius = max(circle.radius, params.min_radius_m)
+    p_elbow, tangent, radius = circle
+    radius = max(radius, params.min_radius_m)
     if inputs.obstacle_valid:
-        c_f = intrusion(inputs.p_obstacle_W, circle.p_elbow, params.d_st, params.d_r)
+        c_f = intrusion(inputs.p_obstacle_W, p_elbow, params.d_st, params.d_r)
     else:
         c_f = math.nan
     d_integral = 0.0
     if c_f > 0.0:
-        direction = avoidance_direction(
-            inputs.p_obstacle_W, circle.p_elbow, circle.tangent, preferred=-1 if phi_current < 0 else 1
-        )
+        direction = avoidance_direction(inputs.p_obstacle_W, p_elbow, tangent, preferred=-1 if phi_current < 0 else 1)
         d_integral = direction * nonlinear_gain(c_f, params.d0) * c_f * dt
         phi_eq9 = (direction * params.K_p * c_f + params.K_i * (state.integral_m_s + d_integral)) / radius
         lag = 1.0 - math.exp(-dt / params.response_time_constant_s)

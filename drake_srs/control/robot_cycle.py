@@ -49,12 +49,12 @@ def ik_step(
 ) -> IkResult:
     """q reaching flange pose X_WE (4, 4) at arm angle psi on `config`, on the branch of
     q_previous (7,); where there is none, or it would jump, q_previous is held."""
-    q = solve_ik(arm, X_WE, psi, config, q_near=q_previous)
-    if q is None:
-        return IkResult(np.asarray(q_previous, dtype=float), IkStatus.NO_SOLUTION)
-    if np.max(np.abs(q - q_previous)) > max_joint_step_rad:
-        return IkResult(np.asarray(q_previous, dtype=float), IkStatus.JOINT_JUMP)
-    return IkResult(q, IkStatus.OK)
+    q_previous = np.asarray(q_previous, dtype=float)
+    q = solve_ik(arm, X_WE, psi, config, q_near=q_previous, max_step=max_joint_step_rad)
+    if q is not None:
+        return IkResult(q, IkStatus.OK)
+    jump = solve_ik(arm, X_WE, psi, config, q_near=q_previous) is not None  # refused for the jump alone
+    return IkResult(q_previous, IkStatus.JOINT_JUMP if jump else IkStatus.NO_SOLUTION)
 
 
 def interval_holding(intervals, psi: float) -> tuple[float, float] | None:
@@ -87,8 +87,8 @@ def current_interval(
     """The cache, recomputed (feasible_arm_angles, and the interval holding psi) when an entry
     of X_WE is more than `tolerance` from the pose it was computed at."""
     X_WE = np.asarray(X_WE, dtype=float)
-    if np.max(np.abs(X_WE - cache.X_WE)) <= tolerance:
-        return cache
+    if all(abs(a - b) <= tolerance for a, b in zip(X_WE.ravel().tolist(), cache.X_WE.ravel().tolist())):
+        return cache  # (on floats: numpy's calls cost more than the test; NaN, never computed, fails it)
     return FeasibleIntervalCache(X_WE.copy(), interval_holding(feasible_arm_angles(arm, X_WE, config), psi))
 
 

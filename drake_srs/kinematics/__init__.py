@@ -18,6 +18,7 @@ from drake_srs.kinematics.ik import (
     RedundancyCircle,
     arm_angle,
     config_of,
+    elbow_on_circle,
     feasible_arm_angles,
     feasible_arm_angles_batch,
     in_intervals,
@@ -29,7 +30,7 @@ from drake_srs.kinematics.ik import (
 
 __all__ = [
     "ALL_CONFIGS", "LINK_NAMES", "PA10", "Capsule", "Config", "PoseCoefficients", "RedundancyCircle", "SrsArm",
-    "arm_angle", "capsules_in_world", "config_of", "elbow_position", "feasible_arm_angles",
-    "feasible_arm_angles_batch", "forward_kinematics", "in_intervals", "link_poses",
-    "pose_coefficients", "redundancy_circle", "rotation_error", "shoulder_position", "solve_ik", "solve_ik_batch", "wrist_position",
+    "arm_angle", "capsules_in_world", "config_of", "elbow_on_circle", "elbow_position", "feasible_arm_angles",
+    "feasible_arm_angles_batch", "forward_kinematics", "in_intervals", "link_poses", "pose_coefficients",
+    "redundancy_circle", "rotation_error", "shoulder_position", "solve_ik", "solve_ik_batch", "wrist_position",
 ]

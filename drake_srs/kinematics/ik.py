@@ -5,7 +5,10 @@ arm angle ψ:  R_03(ψ) = A_s sin ψ + B_s cos ψ + C_s  and  R_47(ψ) = A_w sin
 Every joint is then a closed-form function of ψ: θ2, θ6 of cosine type, θ1, θ3, θ5, θ7 of
 tangent type, θ4 fixed by the pose. The feasible arm angles follow in closed form from the ψ
 at which each joint meets a limit (roots of a·sin ψ + b·cos ψ + c = 0) and from the singular
-arm angles (θ2 or θ6 = 0), the circle being cut there and each arc tested once.
+arm angles (θ2 or θ6 = 0), the circle being cut there and each arc tested once. One pose at
+one arm angle (solve_ik, the robot module's tick) evaluates the entries it needs straight from
+the pose's geometry (_Geometry), which is computed on Python floats once per pose and
+remembered: the arm-angle controller and the IK of a tick share it.
 
 Internally the shoulder and wrist rotations are those of the standard DH table (pa10.md):
 R_03 = Rz θ1 Rx(-π/2) Rz θ2 Rx(π/2) Rz θ3 Rx(-π/2), R_34 = Rz θ4 Rx(π/2),
@@ -16,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import math
+import struct
 from itertools import product
 from typing import NamedTuple
 
@@ -59,11 +63,30 @@ def config_of(q) -> Config:
     return Config(*(1 if q[k] >= 0 else -1 for k in (1, 3, 5)))
 
 
+_CONFIGS = {config: config for config in ALL_CONFIGS}
+
+
 def _as_config(config) -> Config:
+    try:
+        return _CONFIGS[config]  # the common case, a valid Config or tuple, without a check
+    except (KeyError, TypeError):
+        pass
     config = Config(*config)
     if any(s not in (1, -1) for s in config):
         raise ValueError(f"a configuration is three signs, each +1 or -1, got {tuple(config)}")
     return config
+
+
+def _one_configuration(q) -> list[float]:
+    """q (7,) as a list of floats, checked as as_joint_array checks it (without its numpy
+    calls, which cost more than the IK's loop over the seven joints)."""
+    q = np.asarray(q, dtype=float)
+    if q.shape != (7,):
+        raise ValueError(f"one configuration of joint positions must have shape (7,), got {q.shape}")
+    values = q.tolist()
+    if not all(map(math.isfinite, values)):
+        raise ValueError("joint positions contain NaN or inf")
+    return values
 
 
 def _as_angles(psi) -> np.ndarray:
@@ -89,29 +112,15 @@ def _shoulder_rotation(t1, t2, t3) -> np.ndarray:
     return R
 
 
-def _elbow_rotation(t4) -> np.ndarray:
-    """R_34 = Rz θ4 Rx(π/2)."""
-    c4, s4 = np.cos(t4), np.sin(t4)
-    R = np.zeros(np.shape(t4) + (3, 3))
-    R[..., 0, 0], R[..., 0, 2] = c4, s4
-    R[..., 1, 0], R[..., 1, 2] = s4, -c4
-    R[..., 2, 1] = 1.0
-    return R
-
-
 class _ScalarMath:
     """The math the IK needs, on Python floats: one pose and one arm angle, fast in CPython."""
 
-    sqrt, hypot, sin, cos, atan2 = (staticmethod(f) for f in (math.sqrt, math.hypot, math.sin, math.cos, math.atan2))
-    round = staticmethod(round)
+    sqrt, hypot, sin, cos, acos, atan2 = map(staticmethod, (math.sqrt, math.hypot, math.sin, math.cos, math.acos,
+                                                            math.atan2))
 
     @staticmethod
-    def acos(x):
-        return math.acos(min(1.0, max(-1.0, x)))
-
-    @staticmethod
-    def clip(x, lo, hi):
-        return min(hi, max(lo, x))
+    def clip(x, lo, hi):  # min(hi, max(lo, x)), without the builtins' cost
+        return lo if not x >= lo else hi if x > hi else x
 
     @staticmethod
     def select(condition, a, b):
@@ -122,27 +131,27 @@ class _ArrayMath:
     """The same math on numpy arrays: many poses or many arm angles at once (ufuncs only, as
     their wrappers cost more than the arithmetic on the small arrays of one pose)."""
 
-    sqrt, hypot, sin, cos, atan2, round, select = np.sqrt, np.hypot, np.sin, np.cos, np.arctan2, np.rint, np.where
+    sqrt, hypot, sin, cos, acos, atan2, select = np.sqrt, np.hypot, np.sin, np.cos, np.arccos, np.arctan2, np.where
 
     @staticmethod
     def clip(x, lo, hi):
         return np.minimum(np.maximum(x, lo), hi)
-
-    @staticmethod
-    def acos(x):
-        return np.arccos(np.minimum(np.maximum(x, -1.0), 1.0))
 
 
 def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def _cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+def _dots(x, r0, r1, r2):
+    """(x·r0, x·r1, x·r2), in one call."""
+    x0, x1, x2 = x
+    return (x0 * r0[0] + x1 * r0[1] + x2 * r0[2], x0 * r1[0] + x1 * r1[1] + x2 * r1[2],
+            x0 * r2[0] + x1 * r2[1] + x2 * r2[2])
 
 
 class PoseCoefficients(NamedTuple):
-    """The part of the IK that depends on the pose only, shared by every arm angle.
+    """The part of the IK that depends on the pose only, shared by every arm angle: what the
+    batched IK and the feasible arm angles work from.
 
     entries: fourteen (a, b, c), each the entry a·sin ψ + b·cos ψ + c of R_03(ψ) (S) or
     R_47(ψ) (W), shoulder and wrist side by side (see ENTRIES); a (14, 3, ...) array for many
@@ -168,84 +177,109 @@ ENTRIES = (
 PoseCoefficients.entries (row by row: shoulder, then wrist)."""
 
 
-def _reference(arm: SrsArm, x_sw, length, c4, s4, xp):
-    """The unit shoulder-to-wrist vector u and the columns of the reference shoulder rotation
-    R_03^o (θ3 = 0): there the arm plane is vertical, the wrist has azimuth θ1 and inclination
-    β from the S1 axis, and the upper arm is inclined α less: θ2 = β - α. On the S1 axis (the
-    algorithmic singularity) the azimuth is taken as 0."""
+def _axis_frame(arm: SrsArm, x_sw, length, c4, s4, xp):
+    """The frame of the shoulder→wrist axis: its unit vector u, the unit vector n square to it
+    in the vertical plane through it (towards a larger inclination β from the S1 axis) and
+    k = u × n (horizontal); and cos α, sin α of the angle α from u to the upper arm (signed
+    like θ4). The reference shoulder rotation R_03^o (θ3 = 0: the arm plane vertical, θ1 the
+    wrist's azimuth, θ2 = β - α) has the columns sin α·u + cos α·n, -cos α·u + sin α·n and k.
+    On the S1 axis (the algorithmic singularity) the azimuth is taken as 0."""
     u = (x_sw[0] / length, x_sw[1] / length, x_sw[2] / length)
     horizontal = xp.sqrt(x_sw[0] ** 2 + x_sw[1] ** 2)
     on_axis = horizontal <= 1e-12 * length
     safe = xp.select(on_axis, 1.0, horizontal)
     c1, s1 = xp.select(on_axis, 1.0, x_sw[0] / safe), xp.select(on_axis, 0.0, x_sw[1] / safe)
     cos_b, sin_b = x_sw[2] / length, horizontal / length
-    cos_a, sin_a = (arm.d_se + arm.d_ew * c4) / length, arm.d_ew * s4 / length
-    c2, s2 = cos_b * cos_a + sin_b * sin_a, sin_b * cos_a - cos_b * sin_a
-    ref = ((c1 * c2, s1 * c2, -s2), (-s2 * c1, -s1 * s2, -c2), (-s1, c1, 0.0 * c1))  # columns
-    return u, ref
+    n, k = (c1 * cos_b, s1 * cos_b, -sin_b), (-s1, c1, 0.0 * c1)
+    return u, n, k, (arm.d_se + arm.d_ew * c4) / length, arm.d_ew * s4 / length
 
 
-def _elbow(arm: SrsArm, r2, p, elbow_sign, xp):
-    """From the flange's z axis r2 and position p: the shoulder-to-wrist vector x_sw, its
-    length, cos θ4 and sin θ4 (law of cosines, sin with the elbow's sign), and whether the wrist
-    centre is within the arm's reach (to 1e-12 in cos θ4)."""
-    x_sw = (p[0] - arm.d_wf * r2[0], p[1] - arm.d_wf * r2[1], p[2] - arm.d_wf * r2[2] - arm.d_bs)
-    length_sq = _dot(x_sw, x_sw)
-    cos4 = (length_sq - arm.d_se**2 - arm.d_ew**2) / (2.0 * arm.d_se * arm.d_ew)
-    c4 = xp.clip(cos4, -1.0, 1.0)
-    return x_sw, xp.sqrt(length_sq) + 1e-300, c4, elbow_sign * xp.sqrt(1.0 - c4 * c4), abs(cos4) <= 1.0 + 1e-12
+class _Geometry(NamedTuple):
+    """What the IK needs of a pose (floats for one, arrays over many), before it is reduced to
+    PoseCoefficients: the axis frame u, n, k with cos α, sin α (see _axis_frame); cos γ, sin γ
+    of γ = θ4 - α; the flange's axes r0, r1, r2 in that frame, U = (u·r0, u·r1, u·r2) and
+    likewise N and K; θ4; whether the pose is reachable, and whether its wrist centre is within
+    the arm's reach (which is what the redundancy circle needs)."""
+
+    u: tuple
+    n: tuple
+    k: tuple
+    cos_a: object
+    sin_a: object
+    cos_g: object
+    sin_g: object
+    U: tuple
+    N: tuple
+    K: tuple
+    theta4: object
+    reachable: object
+    in_reach: object
 
 
-def _pose_coefficients(arm: SrsArm, r0, r1, r2, p, elbow_sign, xp) -> PoseCoefficients:
-    """Shimizu's A, B, C for one pose (or many): R_03(ψ) = A_s sin ψ + B_s cos ψ + C_s with
-    A_s = [u×] R_03^o, B_s = -[u×]² R_03^o, C_s = u uᵀ R_03^o, and R_47 = R_34ᵀ R_03ᵀ R_07,
-    reduced to the entries the joint angles are read from (ENTRIES).
+def _geometry(arm: SrsArm, rows, elbow_sign, xp) -> _Geometry:
+    """The _Geometry of poses given by the entries of their first three rows (see _pose).
 
-    A pose is unreachable when the wrist centre is farther than d_se + d_ew or nearer than
-    |d_se - d_ew| from the shoulder, or when the elbow angle it needs is outside E1's limits.
+    The wrist centre lies d_wf back along the flange's z axis; the law of cosines gives θ4
+    (cos θ4 to 1e-12 within [-1, 1] when the wrist centre is within reach, sin θ4 with the
+    elbow's sign). A pose is unreachable when the wrist centre is farther than d_se + d_ew or
+    nearer than |d_se - d_ew| from the shoulder, or when θ4 is outside E1's limits.
     """
-    x_sw, length, c4, s4, in_reach = _elbow(arm, r2, p, elbow_sign, xp)
-    theta4 = elbow_sign * xp.acos(c4)
-    reachable = in_reach & (theta4 >= arm.lower[3] - LIMIT_TOLERANCE) & (theta4 <= arm.upper[3] + LIMIT_TOLERANCE)
-    u, ref = _reference(arm, x_sw, length, c4, s4, xp)
+    R00, R01, R02, p0, R10, R11, R12, p1, R20, R21, R22, p2 = rows
+    x, y, z = p0 - arm.d_wf * R02, p1 - arm.d_wf * R12, p2 - arm.d_wf * R22 - arm.d_bs  # shoulder → wrist
+    length_sq = x * x + y * y + z * z
+    cos4 = (length_sq - arm.d_se**2 - arm.d_ew**2) / (2.0 * arm.d_se * arm.d_ew)
+    in_reach = abs(cos4) <= 1.0 + 1e-12
+    c4 = xp.clip(cos4, -1.0, 1.0)
+    s4 = elbow_sign * xp.sqrt(1.0 - c4 * c4)
+    theta4 = elbow_sign * xp.acos(c4)  # c4 is within [-1, 1]
+    reachable = in_reach & (theta4 >= arm.q_lower[3] - LIMIT_TOLERANCE) & (theta4 <= arm.q_upper[3] + LIMIT_TOLERANCE)
+    u, n, k, cos_a, sin_a = _axis_frame(arm, (x, y, z), xp.sqrt(length_sq) + 1e-300, c4, s4, xp)
+    r0, r1, r2 = (R00, R10, R20), (R01, R11, R21), (R02, R12, R22)
+    U, N, K = _dots(u, r0, r1, r2), _dots(n, r0, r1, r2), _dots(k, r0, r1, r2)
+    return _Geometry(u, n, k, cos_a, sin_a, c4 * cos_a + s4 * sin_a, s4 * cos_a - c4 * sin_a, U, N, K, theta4,
+                     reachable, in_reach)
 
-    w = [_cross(u, q) for q in ref]  # columns of A_s = [u×] R_03^o
-    m = [_dot(u, q) for q in ref]  # C_s = u mᵀ, B_s = R_03^o - C_s
 
-    def shoulder(i, j, sign=1.0):
-        c_ij = u[i] * m[j]
-        return sign * w[j][i], sign * (ref[j][i] - c_ij), sign * c_ij
+def _coefficients(g: _Geometry, xp) -> PoseCoefficients:
+    """Shimizu's A, B, C, reduced to the entries the joint angles are read from (ENTRIES):
+    each entry of R_03(ψ) and R_47(ψ) is a·sin ψ + b·cos ψ + c.
 
-    # Wrist: G_X = X_sᵀ R_07 for X = A, B, C, so R_47 = R_34ᵀ G with
-    # R_34ᵀ = [[c4, s4, 0], [0, 0, 1], [s4, -c4, 0]].
-    r = (r0, r1, r2)
-    tau = [_dot(u, rj) for rj in r]
-
-    def gram(k, j):
-        g_c = m[k] * tau[j]
-        return _dot(w[k], r[j]), _dot(ref[k], r[j]) - g_c, g_c
-
-    def first_row(j):
-        g0, g1 = gram(0, j), gram(1, j)
-        return c4 * g0[0] + s4 * g1[0], c4 * g0[1] + s4 * g1[1], c4 * g0[2] + s4 * g1[2]
-
-    def last_row(j):
-        g0, g1 = gram(0, j), gram(1, j)
-        return s4 * g0[0] - c4 * g1[0], s4 * g0[1] - c4 * g1[1], s4 * g0[2] - c4 * g1[2]
-
+    R_03(ψ) = Rot(u, ψ) R_03^o turns n into q(ψ) = cos ψ·n + sin ψ·k, so its columns are
+    sin α·u + cos α·q, -cos α·u + sin α·q and cos ψ·k - sin ψ·n (see _axis_frame). Those of
+    R_04 = R_03 R_34 are -sin γ·u + cos γ·q, cos ψ·k - sin ψ·n and cos γ·u + sin γ·q, and entry
+    (i, j) of R_47 = R_04ᵀ R_07 is column i of R_04 dotted with the flange's axis r_j.
+    """
+    u, n, k, cos_a, sin_a, cos_g, sin_g, (U0, U1, U2), (N0, N1, N2), (K0, K1, K2) = g[:10]
     entries = [  # in the order of ENTRIES
-        shoulder(1, 1, -1.0), gram(2, 2),
-        shoulder(0, 1, -1.0), first_row(2),
-        shoulder(2, 1, -1.0), last_row(2),
-        shoulder(0, 0), first_row(0),
-        shoulder(1, 0), gram(2, 0),
-        shoulder(2, 0), last_row(0),
-        shoulder(2, 2), last_row(1),
+        (-sin_a * k[1], -sin_a * n[1], cos_a * u[1]), (-N2, K2, 0.0),
+        (-sin_a * k[0], -sin_a * n[0], cos_a * u[0]), (cos_g * K2, cos_g * N2, -sin_g * U2),
+        (-sin_a * k[2], -sin_a * n[2], cos_a * u[2]), (sin_g * K2, sin_g * N2, cos_g * U2),
+        (cos_a * k[0], cos_a * n[0], sin_a * u[0]), (cos_g * K0, cos_g * N0, -sin_g * U0),
+        (cos_a * k[1], cos_a * n[1], sin_a * u[1]), (-N0, K0, 0.0),
+        (cos_a * k[2], cos_a * n[2], sin_a * u[2]), (sin_g * K0, sin_g * N0, cos_g * U0),
+        (-n[2], k[2], 0.0), (sin_g * K1, sin_g * N1, cos_g * U1),
     ]
     if xp is _ArrayMath:
-        entries = np.asarray(np.broadcast_arrays(*(v for abc in entries for v in abc)))
-        entries = entries.reshape((len(entries) // 3, 3) + np.shape(theta4))
-    return PoseCoefficients(entries, theta4, reachable)
+        entries = np.asarray(np.broadcast_arrays(*(x for abc in entries for x in abc)))
+        entries = entries.reshape((len(entries) // 3, 3) + np.shape(g.theta4))
+    return PoseCoefficients(entries, g.theta4, g.reachable)
+
+
+def _entry_values(g: _Geometry, s, c) -> list:
+    """The values at the arm angle with sin ψ = s and cos ψ = c of the first twelve ENTRIES
+    (those the joints are read from), straight from the columns of R_03(ψ) and R_04(ψ) (see
+    _coefficients): for one arm angle that takes half the arithmetic of a·sin ψ + b·cos ψ + c."""
+    u, n, k, cos_a, sin_a, cos_g, sin_g, U, N, K = g[:10]
+    q = (c * n[0] + s * k[0], c * n[1] + s * k[1], c * n[2] + s * k[2])
+    q_r0, q_r2 = c * N[0] + s * K[0], c * N[2] + s * K[2]
+    return [
+        cos_a * u[1] - sin_a * q[1], c * K[2] - s * N[2],
+        cos_a * u[0] - sin_a * q[0], cos_g * q_r2 - sin_g * U[2],
+        cos_a * u[2] - sin_a * q[2], sin_g * q_r2 + cos_g * U[2],
+        cos_a * q[0] + sin_a * u[0], cos_g * q_r0 - sin_g * U[0],
+        cos_a * q[1] + sin_a * u[1], c * K[0] - s * N[0],
+        cos_a * q[2] + sin_a * u[2], sin_g * q_r0 + cos_g * U[0],
+    ]
 
 
 def _spherical(n, d, cos_b, x0, x1, x2, sign, xp):
@@ -263,86 +297,96 @@ def _spherical(n, d, cos_b, x0, x1, x2, sign, xp):
     return a, b, c
 
 
-def _joint_values(arm: SrsArm, coeffs: PoseCoefficients, psi, config: Config, xp):
-    """The seven joint angles at arm angle psi, each in (-π, π], on this configuration: a list
-    of floats for one pose and one angle, else an array (..., 7) computed all at once."""
-    s, c = xp.sin(psi), xp.cos(psi)
+def _joints(g: _Geometry, psi: float, config: Config) -> list[float]:
+    """The seven joint angles of one pose at arm angle psi, each in (-π, π], on this
+    configuration (floats)."""
+    v = _entry_values(g, math.sin(psi), math.cos(psi))
+    return [*_spherical(*v[0::2], config.shoulder, _ScalarMath), g.theta4,
+            *_spherical(*v[1::2], config.wrist, _ScalarMath)]
+
+
+def _joint_values(coeffs: PoseCoefficients, psi, config: Config) -> np.ndarray:
+    """The seven joint angles (..., 7) at arm angles psi, each in (-π, π], on this
+    configuration, from PoseCoefficients of arrays (14, 3, ...) computed all at once."""
+    s, c = np.sin(psi), np.cos(psi)
     entries = coeffs.entries
-    if not isinstance(entries, np.ndarray):
-        v = [a * s + b * c + k for a, b, k in entries]
-        shoulder = _spherical(*v[0:12:2], config.shoulder, xp)
-        wrist = _spherical(*v[1:12:2], config.wrist, xp)
-        return [*shoulder, coeffs.theta4, *wrist]
     extra = np.ndim(psi) - (entries.ndim - 2)  # the arm angles' own leading dimensions
     if extra > 0:
         entries = entries.reshape(entries.shape[:2] + (1,) * extra + entries.shape[2:])
     v = entries[:, 0] * s + entries[:, 1] * c + entries[:, 2]  # (14, ...)
     v = v.reshape((7, 2) + v.shape[1:])  # shoulder and wrist side by side: both at once
     signs = np.array([config.shoulder, config.wrist]).reshape((2,) + (1,) * (v.ndim - 2))
-    a, b, c = _spherical(*v[:6], signs, xp)
+    a, b, c = _spherical(*v[:6], signs, _ArrayMath)
     theta4 = np.broadcast_to(coeffs.theta4, a.shape[1:])
     return np.stack([a[0], b[0], c[0], theta4, a[1], b[1], c[1]], axis=-1)
 
 
-def _into_limits(theta, lo, hi, near, xp, tolerance=LIMIT_TOLERANCE):
-    """Elementwise: the value θ + 2πk inside [lo, hi] (the turn nearest `near` if given, else θ
-    itself where it is inside, else one turn inward), and whether it is within the limits
-    (to `tolerance`)."""
+def _into_limits(theta, lo, hi, near, tolerance=LIMIT_TOLERANCE):
+    """Elementwise on arrays: the value θ + 2πk inside [lo, hi] (the turn nearest `near` if
+    given, else θ itself where it is inside, else one turn inward), and whether it is within
+    the limits (to `tolerance`)."""
     if near is not None:
-        theta = theta + TWO_PI * xp.round((near - theta) / TWO_PI)
+        theta = theta + TWO_PI * np.rint((near - theta) / TWO_PI)
     theta = theta + TWO_PI * (theta < lo - tolerance) - TWO_PI * (theta > hi + tolerance)
     return theta, (theta >= lo - tolerance) & (theta <= hi + tolerance)
 
 
-def _check_rotation(r0, r1, r2, xp) -> None:
-    residuals = (_dot(r0, r0) - 1.0, _dot(r1, r1) - 1.0, _dot(r2, r2) - 1.0, _dot(r0, r1), _dot(r0, r2), _dot(r1, r2))
-    det = _dot(_cross(r0, r1), r2)
+def _pose(X_WE, xp):
+    """Checks poses X_WE and returns the entries of their first three rows (R00, R01, R02, p0,
+    R10, ..., p2): 12 floats for _ScalarMath, where X_WE is one pose's 16 float64s as bytes
+    (row by row), or 12 arrays over the leading dimensions of poses X_WE (..., 4, 4)."""
     if xp is _ScalarMath:
-        worst, reflection = max(abs(v) for v in residuals), det < 0
+        f = struct.unpack("16d", X_WE)
+        finite = all(map(math.isfinite, f))
+        bottom = max(abs(f[12]), abs(f[13]), abs(f[14]), abs(f[15] - 1.0)) if finite else 0.0
+        rows = f[:12]
+    else:
+        X = np.asarray(X_WE, dtype=float)
+        if X.ndim < 2 or X.shape[-2:] != (4, 4):
+            raise ValueError(f"a pose must have shape (..., 4, 4), got {X.shape}")
+        finite = np.isfinite(X).all()
+        bottom = np.abs(X[..., 3, :] - (0.0, 0.0, 0.0, 1.0)).max() if finite else 0.0
+        rows = tuple(X[..., i, j] for i in range(3) for j in range(4))
+    if not finite:
+        raise ValueError("the pose contains NaN or inf")
+    if bottom > ORTHONORMAL_TOLERANCE:
+        raise ValueError("the pose's last row must be [0, 0, 0, 1]")
+    a0, b0, c0, _, a1, b1, c1, _, a2, b2, c2, _ = rows  # the rotation's columns a, b, c
+    residuals = (a0 * a0 + a1 * a1 + a2 * a2 - 1.0, b0 * b0 + b1 * b1 + b2 * b2 - 1.0,
+                 c0 * c0 + c1 * c1 + c2 * c2 - 1.0, a0 * b0 + a1 * b1 + a2 * b2, a0 * c0 + a1 * c1 + a2 * c2,
+                 b0 * c0 + b1 * c1 + b2 * c2)
+    det = (a1 * b2 - a2 * b1) * c0 + (a2 * b0 - a0 * b2) * c1 + (a0 * b1 - a1 * b0) * c2
+    if xp is _ScalarMath:
+        worst, reflection = max(map(abs, residuals)), det < 0
     else:
         worst, reflection = np.max(np.abs(residuals)), np.any(det < 0)
     if worst > ORTHONORMAL_TOLERANCE:
         raise ValueError(f"the pose's rotation is not orthonormal (RᵀR - I off by {worst:.3g})")
     if reflection:
         raise ValueError("the pose's rotation is a reflection (determinant -1)")
-
-
-def _pose(X_WE, xp):
-    """Checks poses X_WE (..., 4, 4) and returns their rotation columns r0, r1, r2 and position
-    p as 3-tuples: of floats (_ScalarMath), or of arrays over the leading dimensions."""
-    X = np.asarray(X_WE, dtype=float)
-    if X.ndim < 2 or X.shape[-2:] != (4, 4):
-        raise ValueError(f"a pose must have shape (..., 4, 4), got {X.shape}")
-    if xp is _ScalarMath:
-        f = X.ravel().tolist()
-        finite = all(map(math.isfinite, f))
-        bottom = max(abs(f[12]), abs(f[13]), abs(f[14]), abs(f[15] - 1.0)) if finite else 0.0
-        columns = tuple((f[j], f[4 + j], f[8 + j]) for j in range(4))
-    else:
-        finite = np.isfinite(X).all()
-        bottom = np.abs(X[..., 3, :] - (0.0, 0.0, 0.0, 1.0)).max() if finite else 0.0
-        M = np.moveaxis(X, (-2, -1), (0, 1))
-        columns = tuple((M[0, j], M[1, j], M[2, j]) for j in range(4))
-    if not finite:
-        raise ValueError("the pose contains NaN or inf")
-    if bottom > ORTHONORMAL_TOLERANCE:
-        raise ValueError("the pose's last row must be [0, 0, 0, 1]")
-    _check_rotation(*columns[:3], xp)
-    return columns
+    return rows
 
 
 @functools.lru_cache(maxsize=1024)
-def _one_pose_coefficients(arm: SrsArm, pose: bytes, elbow_sign: int) -> PoseCoefficients:
-    """The coefficients of one pose (its 16 float64s as bytes), remembered: a robot that holds
-    its flange pose asks for the same pose every tick, at many arm angles."""
-    X = np.frombuffer(pose, dtype=float).reshape(4, 4)
-    return _pose_coefficients(arm, *_pose(X, _ScalarMath), elbow_sign, _ScalarMath)
+def _one_pose(arm: SrsArm, pose: bytes, elbow_sign: int) -> _Geometry:
+    """The _Geometry of one pose (its 16 float64s as bytes), computed once and remembered: a
+    robot that holds its flange pose asks for the same pose every tick, and within a tick the
+    controller (the redundancy circle, the feasible interval) and the IK ask for the same one."""
+    return _geometry(arm, _pose(pose, _ScalarMath), elbow_sign, _ScalarMath)
+
+
+def _pose_bytes(X_WE, caller: str) -> bytes:
+    """One pose (4, 4) as the key of _one_pose."""
+    X = np.asarray(X_WE, dtype=float)
+    if X.shape != (4, 4):
+        raise ValueError(f"{caller} takes one pose (4, 4), got shape {X.shape}")
+    return X.tobytes()
 
 
 def pose_coefficients(arm: SrsArm, X_WE, elbow_sign=1) -> PoseCoefficients:
     """The pose-only part of the IK for poses X_WE (..., 4, 4) (arrays over the leading
     dimensions), shared by every arm angle solve_ik_batch evaluates."""
-    return _pose_coefficients(arm, *_pose(X_WE, _ArrayMath), elbow_sign, _ArrayMath)
+    return _coefficients(_geometry(arm, _pose(X_WE, _ArrayMath), elbow_sign, _ArrayMath), _ArrayMath)
 
 
 def solve_ik_batch(arm: SrsArm, X_WE, psi, config=Config(), q_near=None) -> tuple[np.ndarray, np.ndarray]:
@@ -359,38 +403,40 @@ def solve_ik_batch(arm: SrsArm, X_WE, psi, config=Config(), q_near=None) -> tupl
 
 
 def _solve_batch(arm, coeffs, psi, config, q_near=None):
-    theta = _joint_values(arm, coeffs, psi, config, _ArrayMath)
+    theta = _joint_values(coeffs, psi, config)
     near = None if q_near is None else np.asarray(q_near, dtype=float)
-    q, ok = _into_limits(theta, arm.lower, arm.upper, near, _ArrayMath)
+    q, ok = _into_limits(theta, arm.lower, arm.upper, near)
     ok = ok.all(axis=-1) & coeffs.reachable
     return np.where(ok[..., None], q, np.nan), ok
 
 
-def solve_ik(arm: SrsArm, X_WE, psi: float, config=Config(), q_near=None):
+def solve_ik(arm: SrsArm, X_WE, psi: float, config=Config(), q_near=None, max_step: float = math.inf):
     """q (7,) reaching the flange pose X_WE (4, 4) at arm angle psi within the joint limits, or
     None where that pose, arm angle and configuration have no solution within the limits
-    (an unreachable pose included). q_near picks the turn of joints whose range exceeds ±π."""
-    if np.shape(X_WE) != (4, 4) or np.ndim(psi) != 0:
+    (an unreachable pose included). q_near picks the turn of joints whose range exceeds ±π;
+    a solution with a joint more than max_step (rad) from q_near counts as none."""
+    if not isinstance(psi, float) and np.ndim(psi) != 0:
         raise ValueError("solve_ik takes one pose (4, 4) and one arm angle; use solve_ik_batch")
+    pose = _pose_bytes(X_WE, "solve_ik")
     psi = float(psi)
     if not math.isfinite(psi):
         raise ValueError("the arm angle is NaN or inf")
     config = _as_config(config)
-    coeffs = _one_pose_coefficients(arm, np.asarray(X_WE, dtype=float).tobytes(), config.elbow)
-    if not coeffs.reachable:
+    geometry = _one_pose(arm, pose, config.elbow)
+    if not geometry.reachable:
         return None
-    near = (None,) * 7 if q_near is None else as_joint_array(q_near).tolist()
+    near = (None,) * 7 if q_near is None else _one_configuration(q_near)
     q = []
-    for theta, lo, hi, reference in zip(_joint_values(arm, coeffs, psi, config, _ScalarMath), arm.q_lower,
-                                        arm.q_upper, near):
+    for theta, lo, hi, reference in zip(_joints(geometry, psi, config), arm.q_lower, arm.q_upper, near):
         # _into_limits on floats, inlined: this loop is the hot path of the robot module
-        if reference is not None:
+        if reference is not None and abs(reference - theta) > math.pi:  # else theta is the nearest turn
             theta += TWO_PI * round((reference - theta) / TWO_PI)
-        if theta < lo - LIMIT_TOLERANCE:
+        lo, hi = lo - LIMIT_TOLERANCE, hi + LIMIT_TOLERANCE
+        if theta < lo:
             theta += TWO_PI
-        elif theta > hi + LIMIT_TOLERANCE:
+        elif theta > hi:
             theta -= TWO_PI
-        if not lo - LIMIT_TOLERANCE <= theta <= hi + LIMIT_TOLERANCE:
+        if not lo <= theta <= hi or (reference is not None and abs(theta - reference) > max_step):
             return None
         q.append(theta)
     return np.array(q)
@@ -398,7 +444,8 @@ def solve_ik(arm: SrsArm, X_WE, psi: float, config=Config(), q_near=None):
 
 def arm_angle(arm: SrsArm, q):
     """ψ (...) of joint positions q (..., 7): the rotation about the shoulder→wrist axis that
-    carries the reference shoulder rotation R_03^o (θ3 = 0) onto the actual one."""
+    carries the reference shoulder rotation R_03^o (θ3 = 0) onto the actual one, read from
+    q(ψ) = cos ψ·n + sin ψ·k = cos α·R_03 x + sin α·R_03 y (see _coefficients)."""
     q = as_joint_array(q)
     R03 = _shoulder_rotation(q[..., 0], q[..., 1], q[..., 2])
     c4, s4 = np.cos(q[..., 3]), np.sin(q[..., 3])
@@ -406,17 +453,9 @@ def arm_angle(arm: SrsArm, q):
     forearm = s4[..., None] * R03[..., :, 0] - c4[..., None] * R03[..., :, 1]  # R_03 R_34 z
     x_sw = arm.d_se * upper_arm + arm.d_ew * forearm
     length = np.linalg.norm(x_sw, axis=-1)
-    u, ref = _reference(arm, np.moveaxis(x_sw, -1, 0), length, c4, s4, _ArrayMath)
-    u = np.stack(u, axis=-1)
-    R_ref = np.stack([np.stack(np.broadcast_arrays(*column), axis=-1) for column in ref], axis=-1)
-    M = R03 @ np.swapaxes(R_ref, -1, -2)  # Rot(u, ψ)
-    sin_psi = 0.5 * (
-        u[..., 0] * (M[..., 2, 1] - M[..., 1, 2])
-        + u[..., 1] * (M[..., 0, 2] - M[..., 2, 0])
-        + u[..., 2] * (M[..., 1, 0] - M[..., 0, 1])
-    )
-    cos_psi = 0.5 * (np.trace(M, axis1=-2, axis2=-1) - 1.0)
-    psi = np.arctan2(sin_psi, cos_psi)
+    _, n, k, cos_a, sin_a = _axis_frame(arm, np.moveaxis(x_sw, -1, 0), length, c4, s4, _ArrayMath)
+    turned = np.moveaxis(cos_a[..., None] * R03[..., :, 0] + sin_a[..., None] * R03[..., :, 1], -1, 0)
+    psi = np.arctan2(_dot(turned, k), _dot(turned, n))
     return float(psi) if psi.ndim == 0 else psi
 
 
@@ -489,28 +528,26 @@ def _intervals_on_circle(cuts: np.ndarray, singular: np.ndarray, feasible: np.nd
     between them is a singular arm angle. Intervals come out as (lo, hi) with lo in [-π, π)
     and lo < hi <= lo + 2π; the whole circle is (-π, π).
     """
+    cuts, singular, feasible = cuts.tolist(), singular.tolist(), feasible.tolist()  # (floats: a short loop)
     n = len(cuts)
-    if n == 0:
-        return [(-np.pi, np.pi)] if feasible[0] else []
-    ends = np.append(cuts[1:], cuts[0] + TWO_PI)
     boundaries = [j for j in range(n) if singular[j] or feasible[j] != feasible[j - 1]]
     if not boundaries:
-        return [(-np.pi, np.pi)] if feasible[0] else []
+        return [(-math.pi, math.pi)] if feasible[0] else []
+    is_boundary = set(boundaries)
     intervals = []
     first = boundaries[0]
     start = None
     for step in range(n):
         j = (first + step) % n
         lo = cuts[j] + (TWO_PI if j < first else 0.0)
-        if start is not None and (j in boundaries):
+        if start is not None and j in is_boundary:
             intervals.append((start, lo))
             start = None
         if feasible[j] and start is None:
             start = lo
     if start is not None:
         intervals.append((start, cuts[first] + TWO_PI))
-    return [(float((lo + np.pi) % TWO_PI - np.pi), float((lo + np.pi) % TWO_PI - np.pi + hi - lo))
-            for lo, hi in intervals]
+    return [((lo + math.pi) % TWO_PI - math.pi, (lo + math.pi) % TWO_PI - math.pi + hi - lo) for lo, hi in intervals]
 
 
 def _feasible_arcs(arm: SrsArm, coeffs: PoseCoefficients, config: Config):
@@ -530,8 +567,8 @@ def _feasible_arcs(arm: SrsArm, coeffs: PoseCoefficients, config: Config):
     theta4, reachable = coeffs.theta4, coeffs.reachable
     if np.ndim(theta4) > 0:  # N poses: one row of midpoints per pose
         entries, theta4, reachable = entries[..., None], theta4[:, None], reachable[:, None]
-    theta = _joint_values(arm, PoseCoefficients(entries, theta4, reachable), middle, config, _ArrayMath)
-    _, within = _into_limits(theta, arm.lower, arm.upper, None, _ArrayMath, INTERVAL_TOLERANCE)
+    theta = _joint_values(PoseCoefficients(entries, theta4, reachable), middle, config)
+    _, within = _into_limits(theta, arm.lower, arm.upper, None, INTERVAL_TOLERANCE)
     return angles, singular, within.all(axis=-1) & reachable, count
 
 
@@ -557,13 +594,12 @@ def feasible_arm_angles(arm: SrsArm, X_WE, config=Config()) -> list[tuple[float,
     and θ3 (or θ5 and θ7) jump by π: the arm cannot move continuously through them. An
     unreachable pose gives [].
     """
-    if np.shape(X_WE) != (4, 4):
-        raise ValueError("feasible_arm_angles takes one pose (4, 4); use feasible_arm_angles_batch")
+    pose = _pose_bytes(X_WE, "feasible_arm_angles")
     config = _as_config(config)
-    coeffs = _one_pose_coefficients(arm, np.asarray(X_WE, dtype=float).tobytes(), config.elbow)
-    if not coeffs.reachable:
+    geometry = _one_pose(arm, pose, config.elbow)
+    if not geometry.reachable:
         return []
-    angles, singular, feasible, count = _feasible_arcs(arm, coeffs, config)
+    angles, singular, feasible, count = _feasible_arcs(arm, _coefficients(geometry, _ScalarMath), config)
     n = int(count)
     return _intervals_on_circle(angles[:n], singular[:n], feasible[: max(n, 1)])
 
@@ -593,27 +629,32 @@ def redundancy_circle(arm: SrsArm, X_WE, psi: float, config=Config()) -> Redunda
     """The redundancy circle of flange pose X_WE (4, 4) on `config`, with the elbow at arm angle
     psi: the reference elbow (the θ3 = 0 plane, as in the IK) turned by ψ about u. None when the
     wrist centre is out of reach."""
-    frame = _circle_frame(arm, np.asarray(X_WE, dtype=float).tobytes(), Config(*config).elbow)
-    if frame is None:
+    geometry = _one_pose(arm, _pose_bytes(X_WE, "redundancy_circle"), _as_config(config).elbow)
+    if not geometry.in_reach:
         return None
-    centre, u, v, w, radius = frame
+    centre, p_elbow, tangent, radius = _circle_at(arm, geometry, psi)
+    return RedundancyCircle(np.array(centre), np.array(geometry.u), radius, np.array(p_elbow), np.array(tangent))
+
+
+def elbow_on_circle(arm: SrsArm, X_WE, psi: float, config=Config()):
+    """redundancy_circle's p_elbow and tangent as 3-tuples of floats, and its radius (m): the
+    part the arm-angle controller needs each tick, without arrays. None out of reach."""
+    geometry = _one_pose(arm, _pose_bytes(X_WE, "elbow_on_circle"), _as_config(config).elbow)
+    if not geometry.in_reach:
+        return None
+    _, p_elbow, tangent, radius = _circle_at(arm, geometry, psi)
+    return p_elbow, tangent, radius
+
+
+def _circle_at(arm: SrsArm, g: _Geometry, psi: float):
+    """The redundancy circle's centre, the elbow on it at arm angle psi and its tangent
+    (3-tuples of floats), and its radius. The upper arm, d_se long, points along
+    cos α·u - sin α·q(ψ) from the shoulder (see _coefficients): the elbow is centre + cos ψ·v +
+    sin ψ·w with v = -d_se sin α·n and w = u × v = -d_se sin α·k."""
+    along, across = arm.d_se * g.cos_a, -arm.d_se * g.sin_a
+    u, n, k = g.u, g.n, g.k
+    centre = (along * u[0], along * u[1], arm.d_bs + along * u[2])
+    v, w = (across * n[0], across * n[1], across * n[2]), (across * k[0], across * k[1], across * k[2])
     c, s = math.cos(psi), math.sin(psi)
-    return RedundancyCircle(centre, u, radius, centre + c * v + s * w, c * w - s * v)
-
-
-@functools.lru_cache(maxsize=1024)
-def _circle_frame(arm: SrsArm, pose: bytes, elbow_sign: int):
-    """The circle's centre, axis u, the reference elbow's offset v from the centre, w = u × v
-    and the radius |v|, for one pose (its 16 float64s as bytes); remembered like the IK's."""
-    if len(pose) != 16 * 8:
-        raise ValueError("redundancy_circle takes one pose (4, 4)")
-    r0, r1, r2, p = _pose(np.frombuffer(pose, dtype=float).reshape(4, 4), _ScalarMath)
-    x_sw, length, c4, s4, in_reach = _elbow(arm, r2, p, elbow_sign, _ScalarMath)
-    if not in_reach:
-        return None
-    u, ref = _reference(arm, x_sw, length, c4, s4, _ScalarMath)
-    upper = tuple(-arm.d_se * c for c in ref[1])  # shoulder → reference elbow: R_03^o (0, -d_se, 0)
-    along = _dot(upper, u)
-    v = tuple(upper[k] - along * u[k] for k in range(3))
-    centre = np.array((along * u[0], along * u[1], arm.d_bs + along * u[2]))
-    return centre, np.array(u), np.array(v), np.array(_cross(u, v)), math.sqrt(_dot(v, v))
+    p_elbow = (centre[0] + c * v[0] + s * w[0], centre[1] + c * v[1] + s * w[1], centre[2] + c * v[2] + s * w[2])
+    return centre, p_elbow, (c * w[0] - s * v[0], c * w[1] - s * v[1], c * w[2] - s * v[2]), abs(across)

@@ -125,9 +125,9 @@ class ArmAngleController(LeafSystem):
         stored = context.get_discrete_state(self._interval).value().copy()
         interval = None if math.isnan(stored[16]) else (float(stored[16]), float(stored[17]))
         cache = FeasibleIntervalCache(stored[:16].reshape(4, 4), interval)
-        applied = self._ik_status_port.Eval(context)[0] == IkStatus.OK
+        applied = float(self._ik_status_port.Eval(context)[0]) == IkStatus.OK  # (numpy against an enum is slow)
         tick = controller_tick(self._arm, self._config, state, cache, inputs, self._params, self._period, applied)
-        value.set_value((tick, time.perf_counter() - start))
+        value.set_value((tick, time.perf_counter() - start, tick.interval_cache is not cache))
 
     def _calc_psi(self, context, output):
         output.SetAtIndex(0, self._tick.Eval(context)[0].result.psi_command_rad)
@@ -142,11 +142,12 @@ class ArmAngleController(LeafSystem):
         output.SetAtIndex(0, self._tick.Eval(context)[1])
 
     def _update(self, context, discrete_state):
-        tick, _ = self._tick.Eval(context)
+        tick, _, recomputed = self._tick.Eval(context)
         discrete_state.get_mutable_vector(self._arm_angle).SetFromVector(tick.result.state)
-        cache = tick.interval_cache
-        interval = (math.nan, math.nan) if cache.interval is None else cache.interval
-        discrete_state.get_mutable_vector(self._interval).SetFromVector(np.append(cache.X_WE.ravel(), interval))
+        if recomputed:  # (discrete_state starts as a copy of the current state)
+            cache = tick.interval_cache
+            interval = (math.nan, math.nan) if cache.interval is None else cache.interval
+            discrete_state.get_mutable_vector(self._interval).SetFromVector(np.append(cache.X_WE.ravel(), interval))
         return EventStatus.Succeeded()
 
 
