@@ -25,6 +25,7 @@ from drake_srs.kinematics import (
     solve_ik_batch,
     wrist_position,
 )
+from drake_srs.kinematics.fk import link_poses
 from drake_srs.kinematics.ik import LIMIT_TOLERANCE, SINGULAR_SIN
 
 GRID = np.linspace(-np.pi, np.pi, 3600, endpoint=False)
@@ -128,6 +129,15 @@ def test_max_step_refuses_a_solution_that_jumps_from_q_near():
     jump = np.max(np.abs(moved - q))
     np.testing.assert_array_equal(solve_ik(PA10, X, psi + 0.2, config, q_near=q, max_step=1.01 * jump), moved)
     assert solve_ik(PA10, X, psi + 0.2, config, q_near=q, max_step=0.99 * jump) is None
+
+
+@settings(max_examples=200, deadline=None)
+@given(joint_positions())
+def test_one_configuration_fk_and_arm_angle_equal_the_vectorised_ones(q):
+    """forward_kinematics and arm_angle of one q run on floats; they must equal the numpy paths."""
+    np.testing.assert_allclose(forward_kinematics(PA10, q), link_poses(PA10, q)[8], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(forward_kinematics(PA10, q[None])[0], link_poses(PA10, q)[8])
+    assert abs(wrapped(arm_angle(PA10, q) - arm_angle(PA10, q[None])[0])) < 1e-14
 
 
 def near_singular(q, distance=1e-6):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from drake_srs.kinematics.arm import JOINT_AXES, SrsArm
@@ -58,7 +60,31 @@ def link_poses(arm: SrsArm, q) -> np.ndarray:
 
 def forward_kinematics(arm: SrsArm, q) -> np.ndarray:
     """X_WE (..., 4, 4): the pose of the tool flange in the base frame W."""
+    q = as_joint_array(q)
+    if q.shape == (7,):
+        return _flange_pose(arm, q.tolist())
     return link_poses(arm, q)[..., 8, :, :]
+
+
+def _flange_pose(arm: SrsArm, q: list[float]) -> np.ndarray:
+    """forward_kinematics of one configuration on Python floats (the same chain as link_poses,
+    column by column): a monitor or a controller asks for one pose at a time, where numpy's
+    per-call cost is most of the work."""
+    x, y, z = [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]  # the columns of R
+    p = [0.0, 0.0, arm.d_bs]
+    for k, (axis, angle) in enumerate(zip(JOINT_AXES, q)):
+        if k == 3:
+            p = [a + arm.d_se * b for a, b in zip(p, z)]
+        elif k == 5:
+            p = [a + arm.d_ew * b for a, b in zip(p, z)]
+        c, s = math.cos(angle), math.sin(angle)
+        if axis == "z":  # R Rz: x' = c x + s y, y' = c y - s x
+            x, y = [c * a + s * b for a, b in zip(x, y)], [c * b - s * a for a, b in zip(x, y)]
+        else:  # R Ry: z' = c z + s x, x' = c x - s z
+            z, x = [c * a + s * b for a, b in zip(z, x)], [c * b - s * a for a, b in zip(z, x)]
+    p = [a + arm.d_wf * b for a, b in zip(p, z)]
+    return np.array([[x[0], y[0], z[0], p[0]], [x[1], y[1], z[1], p[1]], [x[2], y[2], z[2], p[2]],
+                     [0.0, 0.0, 0.0, 1.0]])
 
 
 def shoulder_position(arm: SrsArm) -> np.ndarray:

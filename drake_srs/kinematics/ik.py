@@ -447,6 +447,8 @@ def arm_angle(arm: SrsArm, q):
     carries the reference shoulder rotation R_03^o (θ3 = 0) onto the actual one, read from
     q(ψ) = cos ψ·n + sin ψ·k = cos α·R_03 x + sin α·R_03 y (see _coefficients)."""
     q = as_joint_array(q)
+    if q.shape == (7,):
+        return _one_arm_angle(arm, *q[:4].tolist())
     R03 = _shoulder_rotation(q[..., 0], q[..., 1], q[..., 2])
     c4, s4 = np.cos(q[..., 3]), np.sin(q[..., 3])
     upper_arm = -R03[..., :, 1]  # R_03 (0, -1, 0)
@@ -457,6 +459,20 @@ def arm_angle(arm: SrsArm, q):
     turned = np.moveaxis(cos_a[..., None] * R03[..., :, 0] + sin_a[..., None] * R03[..., :, 1], -1, 0)
     psi = np.arctan2(_dot(turned, k), _dot(turned, n))
     return float(psi) if psi.ndim == 0 else psi
+
+
+def _one_arm_angle(arm: SrsArm, t1: float, t2: float, t3: float, t4: float) -> float:
+    """arm_angle of one configuration on Python floats (the same formulas, R_03's first two
+    columns written out): the monitor asks for one at a time."""
+    c1, s1, c2, s2, c3, s3 = math.cos(t1), math.sin(t1), math.cos(t2), math.sin(t2), math.cos(t3), math.sin(t3)
+    c4, s4 = math.cos(t4), math.sin(t4)
+    x = (c1 * c2 * c3 - s1 * s3, s1 * c2 * c3 + s3 * c1, -s2 * c3)  # R_03's columns
+    y = (-s2 * c1, -s1 * s2, -c2)
+    along_y, along_x = -(arm.d_se + arm.d_ew * c4), arm.d_ew * s4
+    x_sw = tuple(along_y * b + along_x * a for a, b in zip(x, y))
+    _, n, k, cos_a, sin_a = _axis_frame(arm, x_sw, math.sqrt(_dot(x_sw, x_sw)), c4, s4, _ScalarMath)
+    turned = tuple(cos_a * a + sin_a * b for a, b in zip(x, y))
+    return math.atan2(_dot(turned, k), _dot(turned, n))
 
 
 def _cosine_bounds(lower: float, upper: float, sign: int) -> tuple[float, float]:
