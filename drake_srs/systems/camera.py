@@ -363,11 +363,11 @@ def _frame_slots(latency_s: float, period_s: float) -> int:
 def _visible_frame(context, frames_index, delay_s: float) -> np.ndarray:
     """The newest held frame [frame_time, x, y, z, valid, distance] with frame_time + delay < t,
     or _NO_FRAME."""
-    frames = context.get_discrete_state(frames_index).value().reshape(-1, len(_NO_FRAME))
-    now = context.get_time()
-    for frame in frames:  # newest first; empty slots (NaN time) compare False
-        if now - (frame[0] + delay_s) > _SAME_INSTANT_S:
-            return frame
+    frames = context.get_discrete_state(frames_index).value()
+    now, size = context.get_time(), len(_NO_FRAME)
+    for start in range(0, len(frames), size):  # newest first; empty slots (NaN time) compare False
+        if now - (frames[start] + delay_s) > _SAME_INSTANT_S:
+            return frames[start : start + size]
     return _NO_FRAME
 
 

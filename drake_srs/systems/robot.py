@@ -24,7 +24,7 @@ import time
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
+from pydrake.systems.framework import EventStatus, LeafSystem, ValueProducer
 
 from drake_srs.control import (
     DEFAULT_MAX_JOINT_STEP_RAD,
@@ -164,8 +164,8 @@ class AnalyticIk(LeafSystem):
     / period_s], the desired state of a PD-controlled plant with velocity feed-forward;
     ik_status (1,) 0 = ok, 1 = held: no solution, 2 = held: the solution would jump;
     compute_s (1,) the wall-clock seconds the last tick's solve took (inputs already read).
-    Discrete state: q_command (7,), q_previous (7,) (the command one tick before), ik_status,
-    compute_s.
+    Discrete state: state_command (14,), ik_status, compute_s (the outputs of the same names,
+    which the plant and the monitor read as they are, with no Python call per step).
     """
 
     def __init__(
@@ -181,28 +181,25 @@ class AnalyticIk(LeafSystem):
         self._max_joint_step = float(max_joint_step_rad)
         self._pose_port = self.DeclareAbstractInputPort("X_WE_desired", AbstractValue.Make(RigidTransform()))
         self._psi_port = self.DeclareVectorInputPort("psi_command", 1)
-        self._q_command = self.DeclareDiscreteState(q_initial)
-        self._q_previous = self.DeclareDiscreteState(q_initial)
+        self._state_command = self.DeclareDiscreteState(np.concatenate([q_initial, np.zeros(7)]))
         self._status = self.DeclareDiscreteState(1)
         self._compute_time = self.DeclareDiscreteState(np.full(1, np.nan))
-        self.DeclareStateOutputPort("q_command", self._q_command)
-        self.DeclareVectorOutputPort("state_command", BasicVector(14), self._calc_state_command, {self.xd_ticket()})
+        self.DeclareVectorOutputPort("q_command", 7, self._calc_q_command, {self.xd_ticket()})
+        self.DeclareStateOutputPort("state_command", self._state_command)
         self.DeclareStateOutputPort("ik_status", self._status)
         self.DeclareStateOutputPort("compute_s", self._compute_time)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, offset_s, self._update)
 
-    def _calc_state_command(self, context, output):
-        q = context.get_discrete_state(self._q_command).value()
-        q_previous = context.get_discrete_state(self._q_previous).value()
-        output.SetFromVector(np.concatenate([q, (q - q_previous) / self._period]))
+    def _calc_q_command(self, context, output):
+        output.SetFromVector(context.get_discrete_state(self._state_command).value()[:7])
 
     def _update(self, context, discrete_state):
-        q_previous = context.get_discrete_state(self._q_command).value()
+        q_previous = context.get_discrete_state(self._state_command).value()[:7]
         X_WE, psi = self._pose_port.Eval(context).GetAsMatrix4(), float(self._psi_port.Eval(context)[0])
         start = time.perf_counter()
         ik = ik_step(self._arm, self._config, X_WE, psi, q_previous, self._max_joint_step)
         discrete_state.get_mutable_vector(self._compute_time).SetAtIndex(0, time.perf_counter() - start)
-        discrete_state.get_mutable_vector(self._q_command).SetFromVector(ik.q_command)
-        discrete_state.get_mutable_vector(self._q_previous).SetFromVector(q_previous)
+        discrete_state.get_mutable_vector(self._state_command).SetFromVector(
+            np.concatenate([ik.q_command, (ik.q_command - q_previous) / self._period]))
         discrete_state.get_mutable_vector(self._status).SetAtIndex(0, float(ik.status))
         return EventStatus.Succeeded()

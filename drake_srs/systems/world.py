@@ -45,6 +45,7 @@ class ObstacleMotion(LeafSystem):
         if not (np.all(np.isfinite(times)) and np.all(np.isfinite(positions))):
             raise ValueError("obstacle waypoints must be finite")
         self._times, self._positions = times.tolist(), positions.tolist()
+        self._pose = RigidTransform()  # reused: SceneGraph copies it
         self.source_id = scene_graph.RegisterSource("obstacle")
         self.frame_id = scene_graph.RegisterFrame(self.source_id, GeometryFrame("obstacle"))
         shape = Capsule(radius_m, length_m) if length_m > 0 else Sphere(radius_m)
@@ -71,7 +72,8 @@ class ObstacleMotion(LeafSystem):
         return [a + s * (b - a) for a, b in zip(positions[k - 1], positions[k])]
 
     def _calc_pose(self, context, output):
-        output.get_mutable_value().set_value(self.frame_id, RigidTransform(self.position_at(context.get_time())))
+        self._pose.set_translation(self.position_at(context.get_time()))
+        output.get_mutable_value().set_value(self.frame_id, self._pose)
 
     def _calc_position(self, context, output):
         output.SetFromVector(self.position_at(context.get_time()))
