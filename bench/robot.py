@@ -9,9 +9,11 @@
    sequences are run again timing its two halves, controller_tick and ik_step. Run pinned to
    one core, beside the paper's 60 µs (C++ on a 2.4 GHz Athlon).
 2. The whole simulation at default rates (T_r = 1 ms, T_c = 20 ms, rendering included):
-   fig7_from_right with the Meshcat recording (replay) off and on, and fig7_slow_camera
-   (T_c = 100 ms) with replay off, each in its own subprocess so that its peak memory
-   (ru_maxrss) is its own.
+   fig7_from_right with the Meshcat recording (replay) off and on, fig7_slow_camera
+   (T_c = 100 ms) with replay off, all with the camera frames in the worker process (the
+   default), and fig7_from_right with them in the simulation's process, side by side; each
+   in its own subprocess so that its peak memory (ru_maxrss, its own plus its camera
+   worker's) is its own.
 3. Where a target is not met (reaction median ≤ 60 µs, realtime_factor ≥ 2, peak memory
    ≤ 1.5 GB): the wall time of each system's callbacks in one simulation loop, cProfile of
    that loop and of robot_module_step (subprocesses for the loop), into the tables and the JSON.
@@ -72,11 +74,12 @@ PAPER_US = 60.0
 """The paper's robot-module reaction time: C++ on a 2.4 GHz Athlon."""
 
 SIMULATIONS = [
-    ("fig7_from_right", False),
-    ("fig7_from_right", True),
-    ("fig7_slow_camera", False),
+    ("fig7_from_right", False, True),
+    ("fig7_from_right", True, True),
+    ("fig7_slow_camera", False, True),
+    ("fig7_from_right", False, False),
 ]
-"""(scenario, replay) per subprocess."""
+"""(scenario, replay, camera worker) per subprocess."""
 SIMULATION_TIMEOUT_S = 300
 
 TARGET_REACTION_US = 60.0
@@ -260,19 +263,23 @@ def top_costs(profiler, root: str | None = None, n: int = PROFILE_TOP) -> list[d
 
 # --- 2. the whole simulation --------------------------------------------------------------------
 
-def child_simulate(scenario_name: str, replay: bool, out_dir: str) -> None:
-    """In the subprocess: one simulate run; prints its metrics as JSON."""
+def child_simulate(scenario_name: str, replay: bool, camera_worker: bool, out_dir: str) -> None:
+    """In the subprocess: one simulate run; prints its metrics as JSON (peak memory: this
+    process's plus its camera worker's, which has ended by then)."""
     from drake_srs.scenario import load_scenario
     from drake_srs.simulation import simulate
 
     start = time.perf_counter()
-    figures = simulate(load_scenario(scenario_name), out_dir, replay=replay, progress=None)
-    figures["process_peak_memory_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    figures = simulate(load_scenario(scenario_name), out_dir, replay=replay, progress=None,
+                       camera_worker=camera_worker)
+    figures["process_peak_memory_mb"] = sum(
+        resource.getrusage(who).ru_maxrss / 1024.0 for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
     figures["run_s"] = time.perf_counter() - start
     print(RESULT_MARK + json.dumps(figures))
 
 
 COMPONENTS = {
+    "CameraModule": "camera module (here: collecting the worker's frames)",
     "Sr4000Emulator": "camera module", "JumpEdgeFilter": "camera module", "CubeWorldBuilder": "camera module",
     "SelfFilter": "camera module", "ObstacleExtractor": "camera module", "render": "camera module",
     "TrajectoryGenerator": "robot module", "ArmAngleController": "robot module", "AnalyticIk": "robot module",
@@ -282,7 +289,7 @@ RENDER = "render (RgbdSensor depth, VTK)"
 
 
 def instrument_systems() -> dict:
-    """Wraps the callbacks (_calc_*, _update, _take_frame) of drake_srs.systems' LeafSystems
+    """Wraps the callbacks (_calc_*, _update, _take_frame, _tick) of drake_srs.systems' LeafSystems
     with wall-clock timers, before any is built: {label: [calls, exclusive seconds]}. Time in
     a callback nested in another (a port pulled inside an event) counts for the inner one only;
     the ideal depth image is pulled (rendered) ahead of Sr4000Emulator's error model, so the
@@ -323,7 +330,7 @@ def instrument_systems() -> dict:
         for cls in vars(module).values():
             if isinstance(cls, type) and issubclass(cls, LeafSystem) and cls.__module__ == module.__name__:
                 for name, function in list(vars(cls).items()):
-                    if callable(function) and name.startswith(("_calc_", "_update", "_take_frame")):
+                    if callable(function) and name.startswith(("_calc_", "_update", "_take_frame", "_tick")):
                         setattr(cls, name, wrap(cls, name, function))
     return table
 
@@ -343,7 +350,7 @@ def plant_alone(scenario_name: str = "fig7_from_right") -> dict:
     from drake_srs.station import add_pa10, add_room
 
     scenario = load_scenario(scenario_name)
-    built = build_diagram(scenario)
+    built = build_diagram(scenario, camera_worker=False)
     gains = [built.plant.get_joint_actuator(i).get_controller_gains()
              for i in built.plant.GetJointActuatorIndices(built.arm)]
     q_initial = np.asarray(built.q_initial)
@@ -381,7 +388,8 @@ def child_loop(scenario_name: str, mode: str) -> None:
 
     table = instrument_systems() if mode == "breakdown" else None
     scenario = load_scenario(scenario_name)
-    simulator = Simulator(build_diagram(scenario).diagram)
+    built = build_diagram(scenario)
+    simulator = Simulator(built.diagram)
     simulator.Initialize()
     profiler = cProfile.Profile() if mode == "profile" else None
     steps = max(1, int(round(scenario.duration_s / 0.05)))
@@ -393,6 +401,7 @@ def child_loop(scenario_name: str, mode: str) -> None:
     if profiler is not None:
         profiler.disable()
     loop_s = time.perf_counter() - start
+    built.camera_frames.close()
     result = {"scenario": scenario_name, "duration_s": scenario.duration_s, "loop_s": loop_s}
     if table is not None:
         result["callbacks"] = {label: {"calls": calls, "seconds": seconds} for label, (calls, seconds) in table.items()}
@@ -403,11 +412,13 @@ def child_loop(scenario_name: str, mode: str) -> None:
     print(RESULT_MARK + json.dumps(result))
 
 
-def run_child(scenario_name: str, replay: bool, loop_mode: str | None = None) -> dict:
+def run_child(scenario_name: str, replay: bool, loop_mode: str | None = None, camera_worker: bool = True) -> dict:
     """One child process: simulate() (loop_mode None) or child_loop(loop_mode); its JSON."""
     with tempfile.TemporaryDirectory(prefix="drake_srs_bench_robot_") as out_dir:
         command = [sys.executable, str(Path(__file__).resolve()), "--child", scenario_name,
                    "--replay" if replay else "--no-replay", "--child-out", out_dir]
+        if not camera_worker:
+            command.append("--camera-in-process")
         if loop_mode is not None:
             command += ["--child-loop", loop_mode]
         start = time.perf_counter()
@@ -434,21 +445,28 @@ SIMULATION_KEYS = ("scenario", "duration_s", "realtime_factor", "wall_time_s", "
 
 def whole_simulation() -> list[dict]:
     runs = []
-    for scenario_name, replay in SIMULATIONS:
-        figures = run_child(scenario_name, replay)
+    for scenario_name, replay, camera_worker in SIMULATIONS:
+        figures = run_child(scenario_name, replay, camera_worker=camera_worker)
         entry = {key: figures[key] for key in SIMULATION_KEYS}
-        entry.update(replay=replay, process_s=figures["process_s"], run_s=figures["run_s"],
+        entry.update(replay=replay, camera_worker=camera_worker, process_s=figures["process_s"], run_s=figures["run_s"],
                      replay_html_mb=figures["replay_html_mb"])
         runs.append(entry)
-        print(f"  {scenario_name}, replay {'on' if replay else 'off'}: realtime factor "
+        print(f"  {scenario_name}, replay {'on' if replay else 'off'}, camera {camera_label(entry)}: realtime factor "
               f"{entry['realtime_factor']:.2f}, {entry['process_s']:.1f} s", flush=True)
     return runs
 
 
 # --- 3. tables, targets, profiles --------------------------------------------------------------
 
+def camera_label(run: dict) -> str:
+    return "worker" if run["camera_worker"] else "in process"
+
+
 def targets(reaction: dict, runs: list[dict]) -> dict:
-    default = [r for r in runs if r["rates"]["camera_period_s"] == 0.02 and r["rates"]["robot_period_s"] == 0.001]
+    """The issue's targets; the realtime factor is that of the default configuration (the
+    camera frames in the worker), the in-process run being the side-by-side comparison."""
+    default = [r for r in runs if r["rates"]["camera_period_s"] == 0.02 and r["rates"]["robot_period_s"] == 0.001
+               and r["camera_worker"]]
     medians = {name: reaction[name]["robot_module_step"]["median_us"] for name, _ in SITUATIONS}
     worst_median = max(medians.values())
     realtime = min(r["realtime_factor"] for r in default)
@@ -457,8 +475,8 @@ def targets(reaction: dict, runs: list[dict]) -> dict:
         "reaction_median_us": {"target": f"<= {TARGET_REACTION_US}", "value": worst_median,
                                "per_situation": medians, "met": worst_median <= TARGET_REACTION_US},
         "realtime_factor_default_rates": {"target": f">= {TARGET_REALTIME}", "value": realtime,
-                                          "per_run": {f"replay {'on' if r['replay'] else 'off'}": r["realtime_factor"]
-                                                      for r in default},
+                                          "per_run": {f"replay {'on' if r['replay'] else 'off'}, camera {camera_label(r)}":
+                                                      r["realtime_factor"] for r in runs},
                                           "met": realtime >= TARGET_REALTIME},
         "peak_memory_mb": {"target": f"<= {TARGET_MEMORY_MB}", "value": memory, "met": memory <= TARGET_MEMORY_MB},
     }
@@ -501,12 +519,13 @@ def print_simulation(runs: list[dict]) -> None:
     rows = []
     for r in runs:
         rows.append((r["scenario"], f"{1e3 * r['rates']['camera_period_s']:.0f} ms", "on" if r["replay"] else "off",
+                     camera_label(r),
                      f"{r['duration_s']:.0f}", f"{r['realtime_factor']:.2f}", f"{r['wall_time_s']:.1f}",
                      f"{r['process_s']:.1f}", f"{r['process_peak_memory_mb']:.0f}",
                      f"{r['camera_cycle_ms']['median']:.1f} / {r['camera_cycle_ms']['p99']:.1f}",
                      f"{r['robot_cycle_us']['median']:.0f} / {r['robot_cycle_us']['p99']:.0f}"))
     print_table("The whole simulation (T_r = 1 ms, rendering included), one subprocess per run", rows,
-                ("scenario", "T_c", "replay", "sim s", "realtime", "wall s", "process s", "peak MB",
+                ("scenario", "T_c", "replay", "camera", "sim s", "realtime", "wall s", "process s", "peak MB",
                  "camera ms med / p99", "robot µs med / p99"))
 
 
@@ -628,13 +647,14 @@ def main(argv=None):
     parser.add_argument("--replay", dest="replay", action="store_true", default=False, help=argparse.SUPPRESS)
     parser.add_argument("--no-replay", dest="replay", action="store_false", help=argparse.SUPPRESS)
     parser.add_argument("--child-out", help=argparse.SUPPRESS)
+    parser.add_argument("--camera-in-process", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--child-loop", choices=("breakdown", "profile"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.child and args.child_loop:
         child_loop(args.child, args.child_loop)
         return
     if args.child:
-        child_simulate(args.child, args.replay, args.child_out)
+        child_simulate(args.child, args.replay, not args.camera_in_process, args.child_out)
         return
     run(args.out, args.profile)
 

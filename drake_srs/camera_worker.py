@@ -34,13 +34,15 @@ def _peak_memory_mb() -> float:
 class CameraScene:
     """The camera module's own diagram (drake_srs.diagram.build_camera_scene): a plant and
     SceneGraph with the scenario's arm, room and obstacle, the renderer and the camera chain.
-    frame(t, q) poses the arm at q and the obstacle at t, and takes the frame."""
+    frame(t, q) poses the arm at q and the obstacle at t, and takes the frame. One frame is
+    taken here already: the renderer's first costs ~0.2 s (VTK sets up its pipeline)."""
 
     def __init__(self, diagram, plant, arm, extractor):
         self.diagram, self._plant, self._arm, self._extractor = diagram, plant, arm, extractor
         self._context = diagram.CreateDefaultContext()
         self._plant_context = plant.GetMyMutableContextFromRoot(self._context)
         self._extractor_context = extractor.GetMyContextFromRoot(self._context)
+        self.frame(0.0, plant.GetPositions(self._plant_context, arm))
 
     def frame(self, t: float, q) -> tuple[list[float], float]:
         """([frame_time, x, y, z, valid, distance] of the frame at time t with the joints at q,
