@@ -265,15 +265,16 @@ def top_costs(profiler, root: str | None = None, n: int = PROFILE_TOP) -> list[d
 
 def child_simulate(scenario_name: str, replay: bool, camera_worker: bool, out_dir: str) -> None:
     """In the subprocess: one simulate run; prints its metrics as JSON (peak memory: this
-    process's plus its camera worker's, which has ended by then)."""
+    process's plus its camera worker's; not RUSAGE_CHILDREN, which also counts, at the fork,
+    the parent's pages in the short-lived `dot` child)."""
     from drake_srs.scenario import load_scenario
     from drake_srs.simulation import simulate
 
     start = time.perf_counter()
     figures = simulate(load_scenario(scenario_name), out_dir, replay=replay, progress=None,
                        camera_worker=camera_worker)
-    figures["process_peak_memory_mb"] = sum(
-        resource.getrusage(who).ru_maxrss / 1024.0 for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
+    figures["process_peak_memory_mb"] = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+                                         + figures["camera_worker_peak_memory_mb"])
     figures["run_s"] = time.perf_counter() - start
     print(RESULT_MARK + json.dumps(figures))
 

@@ -72,8 +72,9 @@ line_with_crossing_forearm:
 fig7_slow_camera:
   description: >-
     Fig. 7 with the paper's slow camera module: a frame every 100 ms (the paper measured
-    89-1200 ms a cycle) plus 50 ms of transport latency; the hand comes more slowly.
-  duration_s: 5.0
+    89-1200 ms a cycle) plus 50 ms of transport latency, so an obstacle reaches the robot
+    module 150-250 ms after it was seen; the hand comes at 0.14 m/s (Fig. 7's: 0.43 m/s).
+  duration_s: 7.0
   rates:
     camera_period_s: 0.1
     camera_latency_s: 0.05
@@ -86,9 +87,9 @@ fig7_slow_camera:
     waypoints:
       - {time_s: 0.0, position_m: [0.25, -0.75, 0.69]}
       - {time_s: 0.5, position_m: [0.25, -0.75, 0.69]}
-      - {time_s: 3.0, position_m: [0.25, -0.10, 0.69]}
-      - {time_s: 4.0, position_m: [0.25, -0.10, 0.69]}
-      - {time_s: 5.0, position_m: [0.25, -0.75, 0.69]}
+      - {time_s: 5.0, position_m: [0.25, -0.10, 0.69]}
+      - {time_s: 6.0, position_m: [0.25, -0.10, 0.69]}
+      - {time_s: 7.0, position_m: [0.25, -0.75, 0.69]}
   camera:
     position_m: [1.6, -1.6, 1.3]
     look_at_m: [0.3, -0.1, 0.55]

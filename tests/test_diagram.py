@@ -42,8 +42,9 @@ FEASIBILITY_STRIDE = 5
 
 PAPER = ("fig7_from_right", "fig8_from_left")
 """The flange holds its pose while a hand comes at the elbow."""
-CROSSING = (*PAPER, "line_with_crossing_forearm")
-"""Those and the flange moving along a line while a forearm crosses the elbow's path."""
+CROSSING = (*PAPER, "line_with_crossing_forearm", "fig7_slow_camera")
+"""Those, the flange moving along a line while a forearm crosses the elbow's path, and Fig. 7
+with the paper's slow camera module."""
 FULL_RUNS = [(name, avoidance) for name in CROSSING for avoidance in (True, False)]
 AVOIDANCE_SIDE = {"fig7_from_right": +1.0, "fig8_from_left": -1.0}
 """Which way the elbow's y must go: Fig 7's obstacle comes from -y, Fig 8's from +y."""
