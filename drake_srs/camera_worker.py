@@ -85,10 +85,13 @@ def _serve(connection) -> None:
             t, q = request
             row, elapsed = scene.frame(t, q)
             connection.send(("frame", (t, q), row, elapsed, _peak_memory_mb()))
-    except EOFError:
-        pass
-    except BaseException:  # everything, so that the simulation sees why
-        connection.send(("error", traceback.format_exc()))
+    except (EOFError, BrokenPipeError, ConnectionResetError):
+        pass  # the simulation has closed its end (possibly while a last frame was being taken)
+    except BaseException:  # everything else, so that the simulation sees why
+        try:
+            connection.send(("error", traceback.format_exc()))
+        except OSError:
+            pass
 
 
 def _stop(process, connection) -> None:

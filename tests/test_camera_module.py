@@ -136,3 +136,11 @@ def test_a_failing_worker_raises_its_traceback(scenario):
             worker.wait_ready()
     finally:
         worker.close()
+
+
+def test_closing_while_a_frame_is_in_flight_ends_the_worker_quietly(scenario, capfd):
+    worker = WorkerFrames(scenario)
+    worker.wait_ready()
+    worker.submit(T_C, initial_configuration(scenario))  # the simulation ends before collecting it
+    worker.close()
+    assert "Traceback" not in capfd.readouterr().err
