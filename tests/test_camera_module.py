@@ -45,16 +45,16 @@ def shown_frame_time(module, simulator, t):
     return module.GetOutputPort("obstacle_W").Eval(simulator.get_context())[OBSTACLE_FRAME_TIME]
 
 
-@pytest.mark.parametrize("latency_s", [0.0, 0.005, 0.050])
+@pytest.mark.parametrize("latency_s", [0.0, 0.005, 0.040, 0.050])
 def test_a_frame_is_shown_one_cycle_plus_the_latency_after_it_was_taken(latency_s):
     module, _, simulator = module_simulator(latency_s)
     delay = T_C + latency_s
-    assert math.isnan(shown_frame_time(module, simulator, delay))  # at t_0 + T_c + L: not yet
-    assert shown_frame_time(module, simulator, delay + 1e-4) == 0.0
+    assert math.isnan(shown_frame_time(module, simulator, delay - 1e-6))  # just before t_0 + T_c + L
+    assert shown_frame_time(module, simulator, delay + 1e-6) == 0.0
     for k in range(1, 6):
         t_k = k * T_C
-        assert shown_frame_time(module, simulator, t_k + delay) == pytest.approx((k - 1) * T_C)
-        assert shown_frame_time(module, simulator, t_k + delay + 1e-4) == pytest.approx(t_k)
+        assert shown_frame_time(module, simulator, t_k + delay - 1e-6) == pytest.approx((k - 1) * T_C)
+        assert shown_frame_time(module, simulator, t_k + delay + 1e-6) == pytest.approx(t_k)
 
 
 def test_each_frame_is_started_at_its_tick_and_collected_once_at_the_next():

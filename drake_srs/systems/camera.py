@@ -364,9 +364,14 @@ def _visible_frame(context, frames_index, delay_s: float) -> np.ndarray:
     """The newest held frame [frame_time, x, y, z, valid, distance] with frame_time + delay < t,
     or _NO_FRAME."""
     frames = context.get_discrete_state(frames_index).value()
-    now, size = context.get_time(), len(_NO_FRAME)
+    return _newest_visible(frames, context.get_time(), delay_s, _SAME_INSTANT_S)
+
+
+def _newest_visible(frames: np.ndarray, now: float, delay_s: float, margin_s: float) -> np.ndarray:
+    """The newest of the flat held frames with now - (frame_time + delay) > margin, or _NO_FRAME."""
+    size = len(_NO_FRAME)
     for start in range(0, len(frames), size):  # newest first; empty slots (NaN time) compare False
-        if now - (frames[start] + delay_s) > _SAME_INSTANT_S:
+        if now - (frames[start] + delay_s) > margin_s:
             return frames[start : start + size]
     return _NO_FRAME
 
@@ -390,9 +395,13 @@ class CameraModule(LeafSystem):
     latency_s: L >= 0, transport delay on top of the cycle (the paper's slow camera PC).
     Input: q (7,) rad, read at each tick. Outputs: obstacle_W, obstacle_distance and
     camera_cycle_s, as ObstacleExtractor's (camera_cycle_s: the wall seconds of the newest
-    collected frame, wherever it ran).
+    collected frame, wherever it ran), all three state: the robot module reads obstacle_W at
+    every tick, and a state output costs no Python call.
     Discrete state: frames (as ObstacleExtractor's), pending (8,) [t_k (NaN: none), q_k] the
-    frame in process, camera_cycle_s (1,).
+    frame in process, camera_cycle_s (1,), obstacle_W (5,) and obstacle_distance (1,) as shown.
+    Events: the tick (every T_c from offset_s) and, unless L is a whole number of periods (then
+    the tick does it), the showing of each frame at t_k + T_c + L. An update at that instant
+    takes effect after it, so a reader at the instant itself sees the frame before.
     """
 
     def __init__(self, frames, *, period_s: float = 0.020, offset_s: float = 0.0, latency_s: float = 0.0):
@@ -402,33 +411,45 @@ class CameraModule(LeafSystem):
             raise ValueError(f"CameraModule.period_s must be > 0, got {period_s}")
         if not latency_s >= 0:
             raise ValueError(f"CameraModule.latency_s must be >= 0, got {latency_s}")
-        self.frame_source, self._delay = frames, float(period_s) + float(latency_s)
+        period, offset = float(period_s), float(offset_s)
+        self.frame_source, self._delay = frames, period + float(latency_s)
+        self._show_at_tick = abs(latency_s / period - round(latency_s / period)) < 1e-9
         self._q_port = self.DeclareVectorInputPort("q", 7)
         self._frames = self.DeclareDiscreteState(np.tile(_NO_FRAME, _frame_slots(latency_s, period_s)))
         self._pending = self.DeclareDiscreteState(np.full(8, np.nan))
         self._cycle = self.DeclareDiscreteState(np.array([np.nan]))
-        shown = {self.time_ticket(), self.discrete_state_ticket(self._frames)}
-        self.DeclareVectorOutputPort("obstacle_W", OBSTACLE_SIZE, self._calc_obstacle, shown)
-        self.DeclareVectorOutputPort("obstacle_distance", 1, self._calc_distance, shown)
+        self._obstacle = self.DeclareDiscreteState(_NO_FRAME[_OBSTACLE_W_FROM_FRAME])
+        self._distance = self.DeclareDiscreteState(_NO_FRAME[5:])
+        self.DeclareStateOutputPort("obstacle_W", self._obstacle)
+        self.DeclareStateOutputPort("obstacle_distance", self._distance)
         self.DeclareStateOutputPort("camera_cycle_s", self._cycle)
-        self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), float(offset_s), self._tick)
-
-    def _calc_obstacle(self, context, output):
-        output.SetFromVector(_visible_frame(context, self._frames, self._delay)[_OBSTACLE_W_FROM_FRAME])
-
-    def _calc_distance(self, context, output):
-        output.SetAtIndex(0, _visible_frame(context, self._frames, self._delay)[5])
+        self.DeclarePeriodicDiscreteUpdateEvent(period, offset, self._tick)
+        if not self._show_at_tick:
+            self.DeclarePeriodicDiscreteUpdateEvent(period, offset + self._delay, self._show)
 
     def _tick(self, context, discrete_state):
+        frames = context.get_discrete_state(self._frames).value()
         pending = context.get_discrete_state(self._pending).value()
         if not math.isnan(pending[0]):
             newest, elapsed = self.frame_source.result(float(pending[0]), pending[1:])
-            _push_frame(context, discrete_state, self._frames, newest)
+            frames = np.concatenate([newest, frames[: -len(_NO_FRAME)]])
+            discrete_state.set_value(self._frames, frames)
             discrete_state.get_mutable_vector(self._cycle).SetAtIndex(0, elapsed)
+        if self._show_at_tick:
+            self._set_shown(discrete_state, frames, context.get_time())
         q = self._q_port.Eval(context)
         self.frame_source.submit(context.get_time(), q)
-        discrete_state.get_mutable_vector(self._pending).SetFromVector(np.concatenate([[context.get_time()], q]))
+        discrete_state.set_value(self._pending, np.concatenate([[context.get_time()], q]))
         return EventStatus.Succeeded()
+
+    def _show(self, context, discrete_state):
+        self._set_shown(discrete_state, context.get_discrete_state(self._frames).value(), context.get_time())
+        return EventStatus.Succeeded()
+
+    def _set_shown(self, discrete_state, frames, now) -> None:
+        frame = _newest_visible(frames, now, self._delay, -_SAME_INSTANT_S)  # shown from this instant on
+        discrete_state.set_value(self._obstacle, frame[_OBSTACLE_W_FROM_FRAME])
+        discrete_state.set_value(self._distance, frame[5:])
 
 
 class CameraModulePorts(NamedTuple):
