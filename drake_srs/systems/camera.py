@@ -15,6 +15,11 @@ before the instant) and a reader after it agree, so the delay is exactly L again
 a frame reaches the robot module's update one robot step after it was taken (Drake's ordinary
 semantics of simultaneous discrete updates).
 
+CameraModule is the same boundary for the paper's diagram, pipelined by one camera cycle: it
+holds what its frame source (drake_srs.camera_worker: this chain on the camera's own copy of
+the scene, in a worker process or here) computed for (t_k, q_k), and shows it after
+t_k + T_c + L.
+
 Ports carry: images as ImageDepth32F (H x W, metres; NaN where invalid), organised points as an
 AbstractValue of an (H, W, 3) float32 array in C, masks as (H, W) bool arrays, cube-worlds as
 perception.CubeWorld, joint positions q as 7-vectors.
