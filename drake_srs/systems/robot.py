@@ -143,11 +143,11 @@ class ArmAngleController(LeafSystem):
 
     def _update(self, context, discrete_state):
         tick, _, recomputed = self._tick.Eval(context)
-        discrete_state.get_mutable_vector(self._arm_angle).SetFromVector(tick.result.state)
+        discrete_state.set_value(self._arm_angle, tick.result.state)
         if recomputed:  # (discrete_state starts as a copy of the current state)
             cache = tick.interval_cache
             interval = (math.nan, math.nan) if cache.interval is None else cache.interval
-            discrete_state.get_mutable_vector(self._interval).SetFromVector(np.append(cache.X_WE.ravel(), interval))
+            discrete_state.set_value(self._interval, np.append(cache.X_WE.ravel(), interval))
         return EventStatus.Succeeded()
 
 
@@ -198,8 +198,7 @@ class AnalyticIk(LeafSystem):
         X_WE, psi = self._pose_port.Eval(context).GetAsMatrix4(), float(self._psi_port.Eval(context)[0])
         start = time.perf_counter()
         ik = ik_step(self._arm, self._config, X_WE, psi, q_previous, self._max_joint_step)
-        discrete_state.get_mutable_vector(self._compute_time).SetAtIndex(0, time.perf_counter() - start)
-        discrete_state.get_mutable_vector(self._state_command).SetFromVector(
-            np.concatenate([ik.q_command, (ik.q_command - q_previous) / self._period]))
-        discrete_state.get_mutable_vector(self._status).SetAtIndex(0, float(ik.status))
+        discrete_state.set_value(self._compute_time, [time.perf_counter() - start])
+        discrete_state.set_value(self._state_command, np.concatenate([ik.q_command, (ik.q_command - q_previous) / self._period]))
+        discrete_state.set_value(self._status, [float(ik.status)])
         return EventStatus.Succeeded()
