@@ -96,22 +96,6 @@ def _as_angles(psi) -> np.ndarray:
     return psi
 
 
-def _shoulder_rotation(t1, t2, t3) -> np.ndarray:
-    """R_03 of the DH table for shoulder angles (...)."""
-    c1, s1, c2, s2, c3, s3 = np.cos(t1), np.sin(t1), np.cos(t2), np.sin(t2), np.cos(t3), np.sin(t3)
-    R = np.empty(np.shape(c1 * c2 * c3) + (3, 3))
-    R[..., 0, 0] = c1 * c2 * c3 - s1 * s3
-    R[..., 0, 1] = -s2 * c1
-    R[..., 0, 2] = -s1 * c3 - s3 * c1 * c2
-    R[..., 1, 0] = s1 * c2 * c3 + s3 * c1
-    R[..., 1, 1] = -s1 * s2
-    R[..., 1, 2] = c1 * c3 - s1 * s3 * c2
-    R[..., 2, 0] = -s2 * c3
-    R[..., 2, 1] = -c2
-    R[..., 2, 2] = s2 * s3
-    return R
-
-
 class _ScalarMath:
     """The math the IK needs, on Python floats: one pose and one arm angle, fast in CPython."""
 
@@ -445,34 +429,26 @@ def solve_ik(arm: SrsArm, X_WE, psi: float, config=Config(), q_near=None, max_st
 def arm_angle(arm: SrsArm, q):
     """ψ (...) of joint positions q (..., 7): the rotation about the shoulder→wrist axis that
     carries the reference shoulder rotation R_03^o (θ3 = 0) onto the actual one, read from
-    q(ψ) = cos ψ·n + sin ψ·k = cos α·R_03 x + sin α·R_03 y (see _coefficients)."""
+    q(ψ) = cos ψ·n + sin ψ·k = cos α·R_03 x + sin α·R_03 y (see _coefficients). One
+    configuration is computed on Python floats (the monitor asks for one at a time)."""
     q = as_joint_array(q)
     if q.shape == (7,):
-        return _one_arm_angle(arm, *q[:4].tolist())
-    R03 = _shoulder_rotation(q[..., 0], q[..., 1], q[..., 2])
-    c4, s4 = np.cos(q[..., 3]), np.sin(q[..., 3])
-    upper_arm = -R03[..., :, 1]  # R_03 (0, -1, 0)
-    forearm = s4[..., None] * R03[..., :, 0] - c4[..., None] * R03[..., :, 1]  # R_03 R_34 z
-    x_sw = arm.d_se * upper_arm + arm.d_ew * forearm
-    length = np.linalg.norm(x_sw, axis=-1)
-    _, n, k, cos_a, sin_a = _axis_frame(arm, np.moveaxis(x_sw, -1, 0), length, c4, s4, _ArrayMath)
-    turned = np.moveaxis(cos_a[..., None] * R03[..., :, 0] + sin_a[..., None] * R03[..., :, 1], -1, 0)
-    psi = np.arctan2(_dot(turned, k), _dot(turned, n))
-    return float(psi) if psi.ndim == 0 else psi
+        return _arm_angle_of(arm, *q[:4].tolist(), _ScalarMath)
+    return _arm_angle_of(arm, q[..., 0], q[..., 1], q[..., 2], q[..., 3], _ArrayMath)
 
 
-def _one_arm_angle(arm: SrsArm, t1: float, t2: float, t3: float, t4: float) -> float:
-    """arm_angle of one configuration on Python floats (the same formulas, R_03's first two
-    columns written out): the monitor asks for one at a time."""
-    c1, s1, c2, s2, c3, s3 = math.cos(t1), math.sin(t1), math.cos(t2), math.sin(t2), math.cos(t3), math.sin(t3)
-    c4, s4 = math.cos(t4), math.sin(t4)
-    x = (c1 * c2 * c3 - s1 * s3, s1 * c2 * c3 + s3 * c1, -s2 * c3)  # R_03's columns
+def _arm_angle_of(arm: SrsArm, t1, t2, t3, t4, xp):
+    """arm_angle from θ1..θ4 (floats with xp = _ScalarMath, arrays with _ArrayMath), with the
+    first two columns x, y of R_03 written out: the upper arm is -y, the forearm s4·x - c4·y."""
+    c1, s1, c2, s2, c3, s3 = xp.cos(t1), xp.sin(t1), xp.cos(t2), xp.sin(t2), xp.cos(t3), xp.sin(t3)
+    c4, s4 = xp.cos(t4), xp.sin(t4)
+    x = (c1 * c2 * c3 - s1 * s3, s1 * c2 * c3 + s3 * c1, -s2 * c3)
     y = (-s2 * c1, -s1 * s2, -c2)
     along_y, along_x = -(arm.d_se + arm.d_ew * c4), arm.d_ew * s4
     x_sw = tuple(along_y * b + along_x * a for a, b in zip(x, y))
-    _, n, k, cos_a, sin_a = _axis_frame(arm, x_sw, math.sqrt(_dot(x_sw, x_sw)), c4, s4, _ScalarMath)
+    _, n, k, cos_a, sin_a = _axis_frame(arm, x_sw, xp.sqrt(_dot(x_sw, x_sw)), c4, s4, xp)
     turned = tuple(cos_a * a + sin_a * b for a, b in zip(x, y))
-    return math.atan2(_dot(turned, k), _dot(turned, n))
+    return xp.atan2(_dot(turned, k), _dot(turned, n))
 
 
 def _cosine_bounds(lower: float, upper: float, sign: int) -> tuple[float, float]:
