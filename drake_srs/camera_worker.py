@@ -94,6 +94,11 @@ def _serve(connection) -> None:
             pass
 
 
+def _frame_key(t: float, q) -> tuple:
+    """(t, q) as plain floats: the request sent, and how its answer is matched."""
+    return float(t), tuple(float(v) for v in q)
+
+
 def _stop(process, connection) -> None:
     try:
         connection.send(None)
@@ -137,13 +142,13 @@ class WorkerFrames:
             self._receive()
 
     def submit(self, t: float, q) -> None:
-        key = (float(t), tuple(float(v) for v in q))
+        key = _frame_key(t, q)
         if key not in self._done and key not in self._outstanding:
             self._connection.send(key)
             self._outstanding.append(key)
 
     def result(self, t: float, q) -> tuple[list[float], float]:
-        key = (float(t), tuple(float(v) for v in q))
+        key = _frame_key(t, q)
         self.submit(*key)
         while key not in self._done:
             self._receive()

@@ -322,10 +322,7 @@ class ObstacleExtractor(LeafSystem):
     ):
         super().__init__()
         self.set_name("obstacle_extractor")
-        if not period_s > 0:
-            raise ValueError(f"ObstacleExtractor.period_s must be > 0, got {period_s}")
-        if not latency_s >= 0:
-            raise ValueError(f"ObstacleExtractor.latency_s must be >= 0, got {latency_s}")
+        _check_rates("ObstacleExtractor", period_s, latency_s)
         self._X_WC, self._arm, self._params = _pose_matrix(X_WC), arm, params
         self._latency = float(latency_s)
         self._cubes_port = self.DeclareAbstractInputPort("free_cubes", _object_value(CubeWorld.empty(0.1)))
@@ -355,9 +352,17 @@ class ObstacleExtractor(LeafSystem):
 
     def _take_frame(self, context, discrete_state):
         newest, elapsed = self.measure(context)
-        _push_frame(context, discrete_state, self._frames, newest)
+        discrete_state.set_value(self._frames, _pushed(context.get_discrete_state(self._frames).value(), newest))
         discrete_state.get_mutable_vector(self._cycle).SetAtIndex(0, elapsed)
         return EventStatus.Succeeded()
+
+
+def _check_rates(system: str, period_s: float, latency_s: float) -> None:
+    """The camera tick and latency of a camera-module boundary, or a ValueError naming them."""
+    if not period_s > 0:
+        raise ValueError(f"{system}.period_s must be > 0, got {period_s}")
+    if not latency_s >= 0:
+        raise ValueError(f"{system}.latency_s must be >= 0, got {latency_s}")
 
 
 def _frame_slots(latency_s: float, period_s: float) -> int:
@@ -381,10 +386,9 @@ def _newest_visible(frames: np.ndarray, now: float, delay_s: float, margin_s: fl
     return _NO_FRAME
 
 
-def _push_frame(context, discrete_state, frames_index, newest) -> None:
-    """Holds `newest` first, dropping the oldest held frame."""
-    held = context.get_discrete_state(frames_index).value()[: -len(_NO_FRAME)]
-    discrete_state.get_mutable_vector(frames_index).SetFromVector(np.concatenate([newest, held]))
+def _pushed(frames: np.ndarray, newest) -> np.ndarray:
+    """The flat held frames with `newest` first and the oldest dropped."""
+    return np.concatenate([newest, frames[: -len(_NO_FRAME)]])
 
 
 class CameraModule(LeafSystem):
@@ -412,10 +416,7 @@ class CameraModule(LeafSystem):
     def __init__(self, frames, *, period_s: float = 0.020, offset_s: float = 0.0, latency_s: float = 0.0):
         super().__init__()
         self.set_name("camera_module")
-        if not period_s > 0:
-            raise ValueError(f"CameraModule.period_s must be > 0, got {period_s}")
-        if not latency_s >= 0:
-            raise ValueError(f"CameraModule.latency_s must be >= 0, got {latency_s}")
+        _check_rates("CameraModule", period_s, latency_s)
         period, offset = float(period_s), float(offset_s)
         self.frame_source, self._delay = frames, period + float(latency_s)
         self._show_at_tick = abs(latency_s / period - round(latency_s / period)) < 1e-9
@@ -437,7 +438,7 @@ class CameraModule(LeafSystem):
         pending = context.get_discrete_state(self._pending).value()
         if not math.isnan(pending[0]):
             newest, elapsed = self.frame_source.result(float(pending[0]), pending[1:])
-            frames = np.concatenate([newest, frames[: -len(_NO_FRAME)]])
+            frames = _pushed(frames, newest)
             discrete_state.set_value(self._frames, frames)
             discrete_state.get_mutable_vector(self._cycle).SetAtIndex(0, elapsed)
         if self._show_at_tick:
