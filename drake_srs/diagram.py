@@ -4,7 +4,7 @@
         scene: in a worker process, or here) ─► obstacle_W (held)
     trajectory ─► arm-angle controller ─► analytic IK (every T_r) ─► q, q̇ desired (held)
     ─► MultibodyPlant PA-10 (discrete at T_r, PD on the actuators, gravity off for the arm)
-    monitor (ground truth) ─► log
+    monitor: records every monitor period (C++); the ground truth is computed from the record
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, MeshcatVis
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer
 
 from drake_srs.camera_worker import CameraScene, InProcessFrames, WorkerFrames
 from drake_srs.control import PoseTrajectory
@@ -46,14 +46,15 @@ NO_OBSTACLE = (np.nan, np.nan, np.nan, 0.0, np.nan)
 
 
 class Built(NamedTuple):
-    """The diagram and the parts a caller reads: the plant, the arm's model instance, the log
-    of the monitor, the initial joint positions, the camera module's frame source (close() it
-    when done: it may be a worker process) and the Meshcat visualizer (or None)."""
+    """The diagram and the parts a caller reads: the plant, the arm's model instance, the
+    monitor (its table() is the run's ground truth), the initial joint positions, the camera
+    module's frame source (close() it when done: it may be a worker process) and the Meshcat
+    visualizer (or None)."""
 
     diagram: Diagram
     plant: MultibodyPlant
     arm: object
-    log: VectorLogSink
+    monitor: Monitor
     q_initial: np.ndarray
     camera_frames: object
     visualizer: object = None
@@ -165,25 +166,21 @@ def build_diagram(scenario: Scenario, meshcat=None, camera_worker: bool = True) 
     builder.Connect(ik.GetOutputPort("state_command"), plant.get_desired_state_input_port(arm))
 
     links = [plant.GetCollisionGeometriesForBody(plant.GetBodyByName(body, arm))[0] for body in LINK_BODIES]
-    monitor = builder.AddSystem(Monitor(world.obstacle.geometry_id, links))
-    builder.Connect(world.scene_graph.get_query_output_port(), monitor.GetInputPort("query_object"))
-    builder.Connect(q_measured, monitor.GetInputPort("q"))
-    builder.Connect(trajectory.GetOutputPort("X_WE_desired"), monitor.GetInputPort("X_WE_desired"))
-    for name, port in (("psi_command", controller.GetOutputPort("psi_command")),
-                       ("intrusion", controller.GetOutputPort("intrusion")),
-                       ("ik_status", ik.GetOutputPort("ik_status")),
-                       ("controller_compute_s", controller.GetOutputPort("compute_s")),
-                       ("ik_compute_s", ik.GetOutputPort("compute_s")),
-                       ("camera_cycle_s", camera.GetOutputPort("camera_cycle_s"))):
-        builder.Connect(port, monitor.GetInputPort(name))
-    builder.Connect(world.obstacle.GetOutputPort("p_WO"), monitor.GetInputPort("p_WO_true"))
-    builder.Connect(obstacle_seen, monitor.GetInputPort("obstacle_W"))
-    log = LogVectorOutput(monitor.get_output_port(), builder, rates.monitor_period_s)
-    log.set_name("monitor_log")
+    monitor = Monitor(builder, rates.monitor_period_s, {
+        "q": q_measured,
+        "psi_command": controller.GetOutputPort("psi_command"),
+        "intrusion": controller.GetOutputPort("intrusion"),
+        "ik_status": ik.GetOutputPort("ik_status"),
+        "controller_compute_s": controller.GetOutputPort("compute_s"),
+        "ik_compute_s": ik.GetOutputPort("compute_s"),
+        "camera_cycle_s": camera.GetOutputPort("camera_cycle_s"),
+        "obstacle_W": obstacle_seen,
+    }, scene_graph=world.scene_graph, plant=plant, arm_model=arm, obstacle=world.obstacle, link_geometries=links,
+        trajectory=PoseTrajectory(scenario.task.waypoints))
     visualizer = None if meshcat is None else MeshcatVisualizer.AddToBuilder(builder, world.scene_graph, meshcat)
 
     diagram = builder.Build()
     diagram.set_name(f"drake_srs_{scenario.name or 'scenario'}")
     if camera_worker:
         frames.wait_ready()
-    return Built(diagram, plant, arm, log, q_initial, frames, visualizer)
+    return Built(diagram, plant, arm, monitor, q_initial, frames, visualizer)

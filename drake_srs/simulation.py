@@ -54,11 +54,11 @@ def simulate(
     if meshcat is not None:
         built.visualizer.StopRecording()
         built.visualizer.PublishRecording()
-    log = built.log.FindLog(simulator.get_context())
     worker_mb = built.camera_frames.peak_memory_mb()
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0 + worker_mb
-    figures = metrics(scenario, log.sample_times(), log.data(), wall_s, peak_mb)
+    times, data = built.monitor.table(built.diagram, simulator.get_context())
+    figures = metrics(scenario, times, data, wall_s, peak_mb)
     figures["camera_worker_peak_memory_mb"] = worker_mb
-    files = write_outputs(Path(out_dir), scenario, log.sample_times(), log.data(), figures, built.diagram, meshcat)
+    files = write_outputs(Path(out_dir), scenario, times, data, figures, built.diagram, meshcat)
     figures["files"] = [str(f) for f in files]
     return figures
