@@ -3,7 +3,7 @@
     SceneGraph (PA-10, room, obstacle) ─► camera module (every T_c, on its own copy of the
         scene: in a worker process, or here) ─► obstacle_W (held)
     trajectory ─► arm-angle controller ─► analytic IK (every T_r) ─► q, q̇ desired (held)
-    ─► MultibodyPlant PA-10 (discrete at T_r, PD on the actuators, gravity off for the arm)
+    ─► joint servo (PD, implicit) ─► MultibodyPlant PA-10 (discrete at T_r, gravity off for the arm)
     monitor: records every monitor period (C++); the ground truth is computed from the record
 """
 
@@ -14,7 +14,6 @@ from typing import NamedTuple
 import numpy as np
 from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, MeshcatVisualizer, Role, SceneGraph
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer
 
@@ -35,12 +34,8 @@ from drake_srs.systems import (
     add_renderer,
 )
 from drake_srs.systems.monitor import Monitor
+from drake_srs.systems.servo import add_joint_servo, servo_gains
 
-SERVO_BANDWIDTH_RAD_S = 200.0
-"""The joint servos' natural frequency ω (rad/s), critically damped. Every joint gets the same
-ω — gains Kp = ω²·M_ii, Kd = 2ω·M_ii from the mass matrix's diagonal at the start — so the
-joints lag their commands alike and the arm stays on the self-motion manifold: a common lag
-moves the elbow late, not the flange."""
 NO_OBSTACLE = (np.nan, np.nan, np.nan, 0.0, np.nan)
 """obstacle_W when avoidance is off: nothing seen."""
 
@@ -69,13 +64,17 @@ class World(NamedTuple):
     obstacle: ObstacleMotion
 
 
-def add_world(builder: DiagramBuilder, scenario: Scenario) -> World:
+def add_world(builder: DiagramBuilder, scenario: Scenario, joint_damping=None) -> World:
     """The scene of `scenario` in one SceneGraph: the PA-10 (discrete at T_r, gravity off for the
-    arm: the servo holds it), the room and the moving obstacle, which is kept out of the plant's
-    contact (the monitor's pairwise distance query ignores filters, so it still measures every
-    link). Both the simulation and the camera module's copy of the scene are built by this."""
+    arm: the servo holds it; joint_damping (7,) N·m·s/rad, the servo's implicit part, if given),
+    the room and the moving obstacle, which is kept out of the plant's contact (the monitor's
+    pairwise distance query ignores filters, so it still measures every link). Both the
+    simulation and the camera module's copy of the scene are built by this."""
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=scenario.rates.robot_period_s)
     arm = add_pa10(plant)
+    if joint_damping is not None:
+        for name, damping in zip(PA10.joint_names, joint_damping, strict=True):
+            plant.GetJointByName(name, arm).set_default_damping(float(damping))
     add_room(plant)
     plant.set_gravity_enabled(arm, False)
     plant.Finalize()
@@ -128,15 +127,12 @@ def build_diagram(scenario: Scenario, meshcat=None, camera_worker: bool = True) 
     rates, config = scenario.rates, Config(*scenario.task.config)
     q_initial = initial_configuration(scenario)
     frames = WorkerFrames(scenario) if camera_worker else InProcessFrames(build_camera_scene(scenario))
+    gains = servo_gains(q_initial, rates.robot_period_s)
     builder = DiagramBuilder()
-    world = add_world(builder, scenario)
+    world = add_world(builder, scenario, joint_damping=gains.joint_damping)
     plant, arm = world.plant, world.arm
     plant.SetDefaultPositions(arm, q_initial)
-    context = plant.CreateDefaultContext()
-    inertia = np.diag(plant.CalcMassMatrix(context))[[plant.get_joint(j).velocity_start() for j in plant.GetJointIndices(arm) if plant.get_joint(j).num_velocities()]]
-    for index, m_ii in zip(plant.GetJointActuatorIndices(arm), inertia, strict=True):
-        omega = SERVO_BANDWIDTH_RAD_S
-        plant.get_joint_actuator(index).set_controller_gains(PdControllerGains(p=omega**2 * m_ii, d=2 * omega * m_ii))
+    servo = add_joint_servo(builder, plant, arm, gains)
 
     joints = builder.AddSystem(Demultiplexer([7, 7]))
     joints.set_name("joint_positions")
@@ -163,7 +159,7 @@ def build_diagram(scenario: Scenario, meshcat=None, camera_worker: bool = True) 
     builder.Connect(obstacle_seen, controller.GetInputPort("obstacle_W"))
     builder.Connect(controller.GetOutputPort("psi_command"), ik.GetInputPort("psi_command"))
     builder.Connect(ik.GetOutputPort("ik_status"), controller.GetInputPort("ik_status"))
-    builder.Connect(ik.GetOutputPort("state_command"), plant.get_desired_state_input_port(arm))
+    builder.Connect(ik.GetOutputPort("state_command"), servo.GetInputPort("desired_state"))
 
     links = [plant.GetCollisionGeometriesForBody(plant.GetBodyByName(body, arm))[0] for body in LINK_BODIES]
     monitor = Monitor(builder, rates.monitor_period_s, {

@@ -3,19 +3,8 @@
 Like Drake's examples/hardware_sim and the `manipulation` course's station.py, this module only
 adds models to a MultibodyPlant (and its SceneGraph); diagram.py builds the simulation around it.
 
-PD control, for the diagram to come (Drake 1.51: pydrake's JointActuator docstrings, the
-MultibodyPlant section "Using PD controlled actuators", and the URDF parser's
-drake:controller_gains): gains live on each actuator, set with
-`plant.get_joint_actuator(i).set_controller_gains(PdControllerGains(p=kp, d=kd))` (works after
-Finalize too, before the context is made; read back with `get_controller_gains()`,
-`has_controller()`), or in the URDF as
-`<transmission><actuator><drake:controller_gains p="..." d="..."/></actuator></transmission>`.
-The plant then applies u = clamp(-Kp (q - qd) - Kd (v - vd) + u_ff, ±effort_limit) inside the
-discrete solve, with (qd, vd) from `plant.get_desired_state_input_port(model)` and u_ff (e.g.
-gravity compensation) from the actuation input port. It works only for a discrete plant
-(time_step > 0, SAP solver, the default); non-zero gains on a continuous plant raise. The
-controller is disarmed while the desired-state port is unconnected, and effort limits are
-enforced only for PD-controlled actuators.
+The joint servos are not the plant's PD-controlled actuators but drake_srs.systems.servo: the
+same implicit PD law, split so that the plant's step stays unconstrained (see that module).
 """
 
 from __future__ import annotations

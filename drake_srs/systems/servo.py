@@ -1,0 +1,100 @@
+"""The PA-10's joint servos: PD position control with velocity feed-forward, integrated
+implicitly like the PD-controlled actuators of Drake's SAP solver, at a third of their cost.
+
+SAP's PD actuator applies u = -Kp (q⁺ - q_d) - Kd (v⁺ - v_d) with q⁺ = q + h v⁺ at the end of
+the step h, which makes every step a constrained solve (~70 µs of the plant's ~110 µs here).
+Expanded, the same law is an explicit part and a viscous part on v⁺:
+
+    u = [Kp (q_d - q) + Kd v_d]  -  (Kd + h Kp) v⁺
+
+The discrete plant integrates joint damping implicitly, so giving each joint the damping
+D = Kd + h Kp (add_world's joint_damping) and feeding the explicit part to the actuation input
+is SAP's PD to rounding (tests/test_servo.py), and leaves the step unconstrained. The torque
+limit is the servo's: it clamps the torque predicted at the start of the step, u₀ = Kp (q_d - q)
++ Kd v_d - D v, to ±effort, and adds back D v for the plant to take implicitly; so the torque
+applied is u₀ - D (v⁺ - v), which differs from SAP's clamp of u only while a joint saturates.
+The plant's own clamp of the actuation input, which would cut into D v, is lifted.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import Adder, MatrixGain, Multiplexer, Saturation
+
+from drake_srs.station import make_pa10_plant
+
+SERVO_BANDWIDTH_RAD_S = 200.0
+"""The joint servos' natural frequency ω (rad/s), critically damped. Every joint gets the same
+ω — gains Kp = ω²·M_ii, Kd = 2ω·M_ii from the mass matrix's diagonal at the start — so the
+joints lag their commands alike and the arm stays on the self-motion manifold: a common lag
+moves the elbow late, not the flange."""
+
+
+class ServoGains(NamedTuple):
+    """Per joint (7,): stiffness kp (N·m/rad) and damping kd (N·m·s/rad), for a plant stepping
+    time_step_s."""
+
+    kp: np.ndarray
+    kd: np.ndarray
+    time_step_s: float
+
+    @property
+    def joint_damping(self) -> np.ndarray:
+        """D = Kd + h·Kp (N·m·s/rad): the part of the law the plant integrates implicitly."""
+        return self.kd + self.time_step_s * self.kp
+
+
+def servo_gains(q, time_step_s: float, bandwidth_rad_s: float = SERVO_BANDWIDTH_RAD_S) -> ServoGains:
+    """Bandwidth ω on every joint, critically damped, from the PA-10's mass matrix at q (7,)."""
+    plant, arm = make_pa10_plant()
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, arm, np.asarray(q, dtype=float))
+    inertia = np.diag(plant.CalcMassMatrix(context))
+    return ServoGains(bandwidth_rad_s**2 * inertia, 2.0 * bandwidth_rad_s * inertia, float(time_step_s))
+
+
+def add_joint_servo(builder: DiagramBuilder, plant: MultibodyPlant, arm, gains: ServoGains) -> Diagram:
+    """Adds the servo (a Diagram of Drake's C++ primitives, named joint_servo) between its
+    input `desired_state` (14,: q_d, v_d) and the arm's actuation, reading the arm's state.
+    The plant must have been finalized with gains.joint_damping on the arm's joints (add_world);
+    the servo clamps at the actuators' effort limits and lifts the plant's own clamp."""
+    actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices(arm)]
+    first = plant.get_joint(plant.GetJointIndices(arm)[0]).velocity_start()
+    if [a.joint().velocity_start() - first for a in actuators] != list(range(7)):
+        raise ValueError("add_joint_servo needs one actuator per joint, in the order of the arm's velocities")
+    damping = np.array([a.joint().default_damping_vector()[0] for a in actuators])
+    if not np.allclose(damping, gains.joint_damping, rtol=1e-12, atol=0.0):
+        raise ValueError("the plant's joint damping must be the servo's joint_damping (pass it to add_world)")
+    effort = np.array([a.effort_limit() for a in actuators])
+    for actuator in actuators:
+        actuator.set_effort_limit(np.inf)
+
+    kp, kd, d = np.diag(gains.kp), np.diag(gains.kd), np.diag(gains.joint_damping)
+    servo_builder = DiagramBuilder()
+    inputs = servo_builder.AddSystem(Multiplexer([14, 14]))
+    inputs.set_name("desired_and_measured")
+    predicted = servo_builder.AddSystem(MatrixGain(np.hstack([kp, kd, -kp, -d])))
+    predicted.set_name("torque_at_step_start")
+    clamp = servo_builder.AddSystem(Saturation(-effort, effort))
+    clamp.set_name("effort_limit")
+    implicit = servo_builder.AddSystem(MatrixGain(np.hstack([np.zeros((7, 7)), d])))
+    implicit.set_name("damping_given_back")
+    total = servo_builder.AddSystem(Adder(2, 7))
+    total.set_name("actuation")
+    servo_builder.ExportInput(inputs.get_input_port(0), "desired_state")
+    state = servo_builder.ExportInput(inputs.get_input_port(1), "state")
+    servo_builder.ConnectInput(state, implicit.get_input_port())
+    servo_builder.Connect(inputs.get_output_port(), predicted.get_input_port())
+    servo_builder.Connect(predicted.get_output_port(), clamp.get_input_port())
+    servo_builder.Connect(clamp.get_output_port(), total.get_input_port(0))
+    servo_builder.Connect(implicit.get_output_port(), total.get_input_port(1))
+    servo_builder.ExportOutput(total.get_output_port(), "actuation")
+    servo = builder.AddSystem(servo_builder.Build())
+    servo.set_name("joint_servo")
+    builder.Connect(plant.get_state_output_port(arm), servo.GetInputPort("state"))
+    builder.Connect(servo.GetOutputPort("actuation"), plant.get_actuation_input_port(arm))
+    return servo
