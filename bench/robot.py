@@ -338,34 +338,26 @@ def instrument_systems() -> dict:
 
 def plant_alone(scenario_name: str = "fig7_from_right") -> dict:
     """The floor under the C++ part of the loop: the scenario's MultibodyPlant alone (PA-10 and
-    room, discrete at T_r, gravity off for the arm, the PD gains of drake_srs.diagram's plant
-    copied from a built diagram) with its SceneGraph and a constant desired state (the arm held
-    at its start), advanced over the scenario's duration in simulate()'s 50 ms steps."""
-    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    room, discrete at T_r, gravity off for the arm, the joint servo of drake_srs.diagram) with its
+    SceneGraph and a constant desired state (the arm held at its start), advanced over the
+    scenario's duration in simulate()'s 50 ms steps."""
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
 
-    from drake_srs.diagram import build_diagram
+    from drake_srs.diagram import add_world, initial_configuration
     from drake_srs.scenario import load_scenario
-    from drake_srs.station import add_pa10, add_room
+    from drake_srs.systems.servo import add_joint_servo, servo_gains
 
     scenario = load_scenario(scenario_name)
-    built = build_diagram(scenario, camera_worker=False)
-    gains = [built.plant.get_joint_actuator(i).get_controller_gains()
-             for i in built.plant.GetJointActuatorIndices(built.arm)]
-    q_initial = np.asarray(built.q_initial)
+    q_initial = initial_configuration(scenario)
+    gains = servo_gains(q_initial, scenario.rates.robot_period_s)
     builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=scenario.rates.robot_period_s)
-    arm = add_pa10(plant)
-    add_room(plant)
-    plant.set_gravity_enabled(arm, False)
-    plant.Finalize()
-    for index, gain in zip(plant.GetJointActuatorIndices(arm), gains, strict=True):
-        plant.get_joint_actuator(index).set_controller_gains(gain)
-    plant.SetDefaultPositions(arm, q_initial)
+    world = add_world(builder, scenario, joint_damping=gains.joint_damping)
+    world.plant.SetDefaultPositions(world.arm, q_initial)
+    servo = add_joint_servo(builder, world.plant, world.arm, gains)
     source = builder.AddSystem(ConstantVectorSource(np.concatenate([q_initial, np.zeros(7)])))
-    builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(arm))
+    builder.Connect(source.get_output_port(), servo.GetInputPort("desired_state"))
     simulator = Simulator(builder.Build())
     simulator.Initialize()
     steps = max(1, int(round(scenario.duration_s / 0.05)))
