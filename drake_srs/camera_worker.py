@@ -23,6 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
+RENDER_THREADS = "0"
+"""LP_NUM_THREADS for the worker unless the user set it: Mesa's software rasteriser (llvmpipe,
+behind VTK's EGL here) renders in the calling thread instead of spreading each frame over
+threads on every core, the simulation's included (about 5 % faster per frame, measured here)."""
 WORKER_TIMEOUT_S = 300.0
 """Longest wait for the worker to start or to answer one frame before giving up."""
 
@@ -122,7 +126,7 @@ class WorkerFrames:
     def __init__(self, scenario):
         ours, theirs = socket.socketpair()
         package_root = str(Path(__file__).resolve().parents[1])
-        environment = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        environment = {"LP_NUM_THREADS": RENDER_THREADS, **os.environ, "PYTHONPATH": os.pathsep.join(
             filter(None, [package_root, os.environ.get("PYTHONPATH")]))}
         self._process = subprocess.Popen(
             [sys.executable, "-m", "drake_srs.camera_worker", str(theirs.fileno())],
