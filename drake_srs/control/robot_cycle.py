@@ -87,8 +87,9 @@ def current_interval(
     """The cache, recomputed (feasible_arm_angles, and the interval holding psi) when an entry
     of X_WE is more than `tolerance` from the pose it was computed at."""
     X_WE = np.asarray(X_WE, dtype=float)
-    if all(abs(a - b) <= tolerance for a, b in zip(X_WE.ravel().tolist(), cache.X_WE.ravel().tolist())):
-        return cache  # (on floats: numpy's calls cost more than the test; NaN, never computed, fails it)
+    if X_WE.tobytes() == cache.X_WE.tobytes() or all(
+            abs(a - b) <= tolerance for a, b in zip(X_WE.ravel().tolist(), cache.X_WE.ravel().tolist())):
+        return cache  # (a held pose, or on floats: numpy's calls cost more than the test; NaN fails it)
     return FeasibleIntervalCache(X_WE.copy(), interval_holding(feasible_arm_angles(arm, X_WE, config), psi))
 
 

@@ -57,13 +57,18 @@ class TrajectoryGenerator(LeafSystem):
         self.set_name("trajectory_generator")
         self._trajectory = PoseTrajectory(waypoints)
         self._psi_nominal = float(psi_nominal_rad)
+        self._last_pose = (b"", RigidTransform())  # (pose bytes, its RigidTransform): a pure memo
         self.DeclareAbstractOutputPort(
             "X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose, {self.time_ticket()}
         )
         self.DeclareVectorOutputPort("psi_nominal", 1, self._calc_psi, {self.nothing_ticket()})
 
     def _calc_pose(self, context, value):
-        value.set_value(RigidTransform(self._trajectory.pose(context.get_time())))
+        X_WE = self._trajectory.pose(context.get_time())
+        key = X_WE.tobytes()
+        if key != self._last_pose[0]:  # a held pose is not converted again at every tick
+            self._last_pose = (key, RigidTransform(X_WE))
+        value.set_value(self._last_pose[1])
 
     def _calc_psi(self, context, output):
         output.SetAtIndex(0, self._psi_nominal)
@@ -194,11 +199,13 @@ class AnalyticIk(LeafSystem):
         output.SetFromVector(context.get_discrete_state(self._state_command).value()[:7])
 
     def _update(self, context, discrete_state):
-        q_previous = context.get_discrete_state(self._state_command).value()[:7]
+        command = discrete_state.get_mutable_value(self._state_command)  # starts as the current state
+        q_previous = command[:7].copy()
         X_WE, psi = self._pose_port.Eval(context).GetAsMatrix4(), float(self._psi_port.Eval(context)[0])
         start = time.perf_counter()
         ik = ik_step(self._arm, self._config, X_WE, psi, q_previous, self._max_joint_step)
-        discrete_state.set_value(self._compute_time, [time.perf_counter() - start])
-        discrete_state.set_value(self._state_command, np.concatenate([ik.q_command, (ik.q_command - q_previous) / self._period]))
-        discrete_state.set_value(self._status, [float(ik.status)])
+        discrete_state.get_mutable_value(self._compute_time)[0] = time.perf_counter() - start
+        command[7:] = (ik.q_command - q_previous) / self._period
+        command[:7] = ik.q_command
+        discrete_state.get_mutable_value(self._status)[0] = ik.status
         return EventStatus.Succeeded()
