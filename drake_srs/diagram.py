@@ -66,8 +66,9 @@ class World(NamedTuple):
 
 def add_world(builder: DiagramBuilder, scenario: Scenario, joint_damping=None) -> World:
     """The scene of `scenario` in one SceneGraph: the PA-10 (discrete at T_r, gravity off for the
-    arm: the servo holds it; joint_damping (7,) N·m·s/rad, the servo's implicit part, if given),
-    the room and the moving obstacle, which is kept out of the plant's contact (the monitor's
+    arm: the servo holds it; joint_damping (7,) N·m·s/rad, the servo's implicit part, if given;
+    its output ports live, not sampled: the plant steps in the same discrete update as the
+    robot module, from the same state), the room and the moving obstacle, which is kept out of the plant's contact (the monitor's
     pairwise distance query ignores filters, so it still measures every link). Both the
     simulation and the camera module's copy of the scene are built by this."""
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=scenario.rates.robot_period_s)
@@ -76,6 +77,7 @@ def add_world(builder: DiagramBuilder, scenario: Scenario, joint_damping=None) -
         for name, damping in zip(PA10.joint_names, joint_damping, strict=True):
             plant.GetJointByName(name, arm).set_default_damping(float(damping))
     add_room(plant)
+    plant.SetUseSampledOutputPorts(False)
     plant.set_gravity_enabled(arm, False)
     plant.Finalize()
     obstacle = scenario.obstacle
