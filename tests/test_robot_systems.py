@@ -89,7 +89,7 @@ def test_controller_keeps_nominal_psi_without_obstacle():
     assert controller.GetOutputPort("psi_command").Eval(context)[0] == pytest.approx(PSI0, abs=1e-15)
     assert math.isnan(controller.GetOutputPort("intrusion").Eval(context)[0])
     assert controller.GetOutputPort("clamped").Eval(context)[0] == 0.0
-    np.testing.assert_array_equal(context.get_discrete_state(0).value(), [0.0, 0.0, PSI0, PSI0])
+    np.testing.assert_array_equal(context.get_discrete_state(0).value()[:4], [0.0, 0.0, PSI0, PSI0])
 
 
 def test_controller_moves_psi_away_from_an_obstacle_near_the_elbow():
@@ -180,7 +180,7 @@ def test_one_update_per_tick_and_the_same_cycle_as_the_plain_function():
         state = robot_module_step(PA10, CONFIG, state, inputs, AvoidanceParams(), T_R).state
     np.testing.assert_array_equal(ik.GetOutputPort("q_command").Eval(ik.GetMyContextFromRoot(context)), state.q_command)
     controller_state = controller.GetMyContextFromRoot(context).get_discrete_state(0).value()
-    np.testing.assert_array_equal(controller_state, state.arm_angle)
+    np.testing.assert_array_equal(controller_state[:4], state.arm_angle)
     assert np.linalg.norm(elbow_position(PA10, state.q_command) - NEAR_ELBOW) > 0.15
 
 

@@ -88,8 +88,9 @@ class ArmAngleController(LeafSystem):
     intrusion (1,) C_f in m (NaN with no obstacle), clamped (1,) 1.0 where ψ was clamped
     into its feasible interval, compute_s (1,) the wall-clock seconds the tick took (a
     measurement, not simulated time).
-    Discrete state: arm_angle [I (m·s), φ (rad), ψ command, ψ applied (rad)] and feasible_interval
-    [X_WE it was computed at (16, row-major; NaN: never), lo, hi (NaN: none)].
+    Discrete state, one group (read once per tick): [I (m·s), φ (rad), ψ command, ψ applied
+    (rad)], then the feasible interval's cache [X_WE it was computed at (16, row-major; NaN:
+    never), lo, hi (NaN: none)].
     """
 
     def __init__(
@@ -103,8 +104,8 @@ class ArmAngleController(LeafSystem):
         self._psi_nominal_port = self.DeclareVectorInputPort("psi_nominal", 1)
         self._obstacle_port = self.DeclareVectorInputPort("obstacle_W", OBSTACLE_SIZE)
         self._ik_status_port = self.DeclareVectorInputPort("ik_status", 1)
-        self._arm_angle = self.DeclareDiscreteState(np.array(ArmAngleState.at_rest(float(psi_initial_rad))))
-        self._interval = self.DeclareDiscreteState(np.full(18, np.nan))
+        self._state = self.DeclareDiscreteState(
+            np.concatenate([ArmAngleState.at_rest(float(psi_initial_rad)), np.full(18, np.nan)]))
         self._tick = self.DeclareCacheEntry(
             "controller_tick",
             ValueProducer(allocate=lambda: AbstractValue.Make(object()), calc=self._calc_tick),
@@ -126,10 +127,11 @@ class ArmAngleController(LeafSystem):
             obstacle[:3],
             bool(obstacle[3] > 0.5),
         )
-        state = ArmAngleState(*context.get_discrete_state(self._arm_angle).value().tolist())
-        stored = context.get_discrete_state(self._interval).value().copy()
-        interval = None if math.isnan(stored[16]) else (float(stored[16]), float(stored[17]))
-        cache = FeasibleIntervalCache(stored[:16].reshape(4, 4), interval)
+        stored = context.get_discrete_state(self._state).value()
+        values = stored.tolist()
+        state = ArmAngleState(*values[:4])
+        interval = None if math.isnan(values[20]) else (values[20], values[21])
+        cache = FeasibleIntervalCache(stored[4:20].reshape(4, 4), interval)
         applied = float(self._ik_status_port.Eval(context)[0]) == IkStatus.OK  # (numpy against an enum is slow)
         tick = controller_tick(self._arm, self._config, state, cache, inputs, self._params, self._period, applied)
         value.set_value((tick, time.perf_counter() - start, tick.interval_cache is not cache))
@@ -148,11 +150,12 @@ class ArmAngleController(LeafSystem):
 
     def _update(self, context, discrete_state):
         tick, _, recomputed = self._tick.Eval(context)
-        discrete_state.set_value(self._arm_angle, tick.result.state)
-        if recomputed:  # (discrete_state starts as a copy of the current state)
+        stored = discrete_state.get_mutable_value(self._state)  # starts as the current state
+        stored[:4] = tick.result.state
+        if recomputed:
             cache = tick.interval_cache
-            interval = (math.nan, math.nan) if cache.interval is None else cache.interval
-            discrete_state.set_value(self._interval, np.append(cache.X_WE.ravel(), interval))
+            stored[4:20] = cache.X_WE.ravel()
+            stored[20:] = (math.nan, math.nan) if cache.interval is None else cache.interval
         return EventStatus.Succeeded()
 
 
