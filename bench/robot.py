@@ -9,11 +9,12 @@
    sequences are run again timing its two halves, controller_tick and ik_step. Run pinned to
    one core, beside the paper's 60 µs (C++ on a 2.4 GHz Athlon).
 2. The whole simulation at default rates (T_r = 1 ms, T_c = 20 ms, rendering included):
-   fig7_from_right with the Meshcat recording (replay) off and on, fig7_slow_camera
-   (T_c = 100 ms) with replay off, all with the camera frames in the worker process (the
-   default), and fig7_from_right with them in the simulation's process, side by side; each
-   in its own subprocess so that its peak memory (ru_maxrss, its own plus its camera
-   worker's) is its own.
+   fig7_from_right with the Meshcat recording (replay) off and on, fig8_from_left and
+   line_with_crossing_forearm with replay off, fig7_slow_camera (T_c = 100 ms) with replay
+   off, all with the camera frames in the worker process (the default), and fig7_from_right
+   with them in the simulation's process, side by side; each in its own subprocess so that
+   its peak memory (ru_maxrss, its own plus its camera worker's) is its own; ROUNDS rounds,
+   interleaved. The realtime target is judged on the worst run at default rates.
 3. Where a target is not met (reaction median ≤ 60 µs, realtime_factor ≥ 2, peak memory
    ≤ 1.5 GB): the wall time of each system's callbacks in one simulation loop, cProfile of
    that loop and of robot_module_step (subprocesses for the loop), into the tables and the JSON.
@@ -76,10 +77,15 @@ PAPER_US = 60.0
 SIMULATIONS = [
     ("fig7_from_right", False, True),
     ("fig7_from_right", True, True),
+    ("fig8_from_left", False, True),
+    ("line_with_crossing_forearm", False, True),
     ("fig7_slow_camera", False, True),
     ("fig7_from_right", False, False),
 ]
 """(scenario, replay, camera worker) per subprocess."""
+ROUNDS = 3
+"""Each simulation is run this many times, the list interleaved (this machine's speed drifts
+by up to ~1.8x within minutes): the table gives the worst, the median and the best."""
 SIMULATION_TIMEOUT_S = 300
 
 TARGET_REACTION_US = 60.0
@@ -436,16 +442,18 @@ SIMULATION_KEYS = ("scenario", "duration_s", "realtime_factor", "wall_time_s", "
                    "min_clearance_m", "ee_position_error_max_m", "ee_orientation_error_max_rad")
 
 
-def whole_simulation() -> list[dict]:
+def whole_simulation(rounds: int = ROUNDS) -> list[dict]:
     runs = []
-    for scenario_name, replay, camera_worker in SIMULATIONS:
-        figures = run_child(scenario_name, replay, camera_worker=camera_worker)
-        entry = {key: figures[key] for key in SIMULATION_KEYS}
-        entry.update(replay=replay, camera_worker=camera_worker, process_s=figures["process_s"], run_s=figures["run_s"],
-                     replay_html_mb=figures["replay_html_mb"])
-        runs.append(entry)
-        print(f"  {scenario_name}, replay {'on' if replay else 'off'}, camera {camera_label(entry)}: realtime factor "
-              f"{entry['realtime_factor']:.2f}, {entry['process_s']:.1f} s", flush=True)
+    for round_index in range(rounds):
+        for scenario_name, replay, camera_worker in SIMULATIONS:
+            figures = run_child(scenario_name, replay, camera_worker=camera_worker)
+            entry = {key: figures[key] for key in SIMULATION_KEYS}
+            entry.update(replay=replay, camera_worker=camera_worker, process_s=figures["process_s"],
+                         run_s=figures["run_s"], replay_html_mb=figures["replay_html_mb"], round=round_index)
+            runs.append(entry)
+            print(f"  round {round_index + 1}: {scenario_name}, replay {'on' if replay else 'off'}, camera "
+                  f"{camera_label(entry)}: realtime factor {entry['realtime_factor']:.2f}, {entry['process_s']:.1f} s",
+                  flush=True)
     return runs
 
 
@@ -510,16 +518,18 @@ def print_reaction(reaction: dict) -> None:
 
 def print_simulation(runs: list[dict]) -> None:
     rows = []
-    for r in runs:
+    for scenario_name, replay, camera_worker in SIMULATIONS:
+        same = [r for r in runs if (r["scenario"], r["replay"], r["camera_worker"]) == (scenario_name, replay, camera_worker)]
+        r, realtime = same[0], sorted(run["realtime_factor"] for run in same)
         rows.append((r["scenario"], f"{1e3 * r['rates']['camera_period_s']:.0f} ms", "on" if r["replay"] else "off",
-                     camera_label(r),
-                     f"{r['duration_s']:.0f}", f"{r['realtime_factor']:.2f}", f"{r['wall_time_s']:.1f}",
-                     f"{r['process_s']:.1f}", f"{r['process_peak_memory_mb']:.0f}",
-                     f"{r['camera_cycle_ms']['median']:.1f} / {r['camera_cycle_ms']['p99']:.1f}",
-                     f"{r['robot_cycle_us']['median']:.0f} / {r['robot_cycle_us']['p99']:.0f}"))
-    print_table("The whole simulation (T_r = 1 ms, rendering included), one subprocess per run", rows,
-                ("scenario", "T_c", "replay", "camera", "sim s", "realtime", "wall s", "process s", "peak MB",
-                 "camera ms med / p99", "robot µs med / p99"))
+                     camera_label(r), f"{r['duration_s']:.0f}",
+                     f"{realtime[0]:.2f} / {np.median(realtime):.2f} / {realtime[-1]:.2f}",
+                     f"{max(run['process_peak_memory_mb'] for run in same):.0f}",
+                     f"{np.median([run['camera_cycle_ms']['median'] for run in same]):.1f}",
+                     f"{np.median([run['robot_cycle_us']['median'] for run in same]):.0f}"))
+    print_table(f"The whole simulation (T_r = 1 ms, rendering included), one subprocess per run, {len(runs) // len(SIMULATIONS)} rounds",
+                rows, ("scenario", "T_c", "replay", "camera", "sim s", "realtime worst / median / best", "peak MB",
+                       "camera ms (median)", "robot µs (median)"))
 
 
 def print_targets(met: dict) -> None:
