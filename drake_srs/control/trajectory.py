@@ -117,8 +117,8 @@ class PoseTrajectory:
             raise ValueError(f"waypoint times must not decrease, got {times}")
         self._times = times
         self._poses = [w.pose() for w in waypoints]
-        self._rotations = [  # axis and angle of each segment's relative rotation
-            _axis_angle(a[:3, :3].T @ b[:3, :3]) for a, b in zip(self._poses, self._poses[1:])
+        self._segments = [  # each segment's start pose, translation, and the axis and angle of its rotation
+            (a, b[:3, 3] - a[:3, 3], *_axis_angle(a[:3, :3].T @ b[:3, :3])) for a, b in zip(self._poses, self._poses[1:])
         ]
 
     @property
@@ -136,10 +136,10 @@ class PoseTrajectory:
             return self._poses[0].copy()
         if i >= len(self._times) - 1:
             return self._poses[-1].copy()
-        start, end = self._poses[i], self._poses[i + 1]
+        start, translation, axis, angle = self._segments[i]
         s = minimum_jerk((t - self._times[i]) / (self._times[i + 1] - self._times[i]))
-        axis, angle = self._rotations[i]
-        X = np.eye(4)
-        X[:3, :3] = start[:3, :3] @ _rotation_about(axis, s * angle)
-        X[:3, 3] = start[:3, 3] + s * (end[:3, 3] - start[:3, 3])
+        X = start.copy()
+        if angle != 0.0:  # (a segment that only translates keeps the start's rotation exactly)
+            X[:3, :3] = start[:3, :3] @ _rotation_about(axis, s * angle)
+        X[:3, 3] += s * translation
         return X
