@@ -19,6 +19,9 @@ T_R = SCENARIO.rates.robot_period_s
 Q0 = initial_configuration(SCENARIO)
 GAINS = servo_gains(Q0, T_R)
 EFFORT = np.array(PA10.effort_max)
+SATURATED_AGREEMENT_RAD = 3e-3
+"""How near the servo stays to Drake's PD actuators while joints saturate (their clamps differ;
+2.0 mrad measured here, where S1 and S2 are asked twice their torque)."""
 
 
 def test_gains_give_every_joint_the_same_bandwidth_critically_damped():
@@ -54,8 +57,9 @@ def test_torque_is_the_clamped_law_at_step_start_plus_the_damping_given_back(err
     u = servo.GetOutputPort("actuation").Eval(servo_context)
     d = GAINS.joint_damping
     at_start = GAINS.kp * (q_desired - Q0) + GAINS.kd * v_desired - d * v
-    assert np.allclose(u, np.clip(at_start, -EFFORT, EFFORT) + d * v, rtol=1e-12, atol=1e-9)
-    assert (abs(at_start) > EFFORT).any() == (abs(error_rad) > 1e-3)  # the large errors saturate
+    limits = EFFORT * (1 + T_R * d / GAINS.inertia)
+    assert np.allclose(u, np.clip(at_start, -limits, limits) + d * v, rtol=1e-12, atol=1e-9)
+    assert (abs(at_start) > limits).any() == (abs(error_rad) > 1e-3)  # the large errors saturate
 
 
 def test_the_servo_owns_the_torque_limit_and_checks_the_plant_damping():
@@ -102,3 +106,11 @@ def test_the_servo_moves_the_arm_as_drakes_pd_actuators_do():
     servo, drake_pd = simulate_tracking(True, 0.02), simulate_tracking(False, 0.02)
     assert np.abs(servo - Q0).max() > 0.015  # it moved
     assert np.allclose(servo, drake_pd, rtol=0.0, atol=1e-12)
+
+
+def test_a_saturating_servo_stays_near_drakes_clamped_pd():
+    """At 0.3 rad and 2 rad/s the feed-forward alone asks more than S2's 200 N·m: both clamp."""
+    servo, drake_pd = simulate_tracking(True, 0.3), simulate_tracking(False, 0.3)
+    unclamped_feed_forward = GAINS.kd * 0.3 * 2.0
+    assert (unclamped_feed_forward > EFFORT).any()
+    assert np.abs(servo - drake_pd).max() < SATURATED_AGREEMENT_RAD

@@ -10,11 +10,14 @@ Expanded, the same law is an explicit part and a viscous part on v⁺:
 
 The discrete plant integrates joint damping implicitly, so giving each joint the damping
 D = Kd + h Kp (add_world's joint_damping) and feeding the explicit part to the actuation input
-is SAP's PD to rounding (tests/test_servo.py), and leaves the step unconstrained. The torque
-limit is the servo's: it clamps the torque predicted at the start of the step, u₀ = Kp (q_d - q)
-+ Kd v_d - D v, to ±effort, and adds back D v for the plant to take implicitly; so the torque
-applied is u₀ - D (v⁺ - v), which differs from SAP's clamp of u only while a joint saturates.
-The plant's own clamp of the actuation input, which would cut into D v, is lifted.
+is SAP's PD to rounding (tests/test_servo.py), and leaves the step unconstrained.
+
+The torque limit is the servo's. Over the step the law applies u = u₀ - D (v⁺ - v), with
+u₀ = Kp (q_d - q) + Kd v_d - D v known at its start; for a joint alone (M_ii (v⁺ - v) = h u)
+that is u = u₀ / (1 + h D / M_ii). So the servo clamps u₀ at ±effort·(1 + h D / M_ii), and the
+applied torque comes out at the effort limit while the joint saturates (exactly for a joint
+decoupled from the others, nearly so for the arm's), and as SAP's otherwise. The plant's own
+clamp of the actuation input, which would cut into the D v given back, is lifted.
 """
 
 from __future__ import annotations
@@ -36,17 +39,22 @@ moves the elbow late, not the flange."""
 
 
 class ServoGains(NamedTuple):
-    """Per joint (7,): stiffness kp (N·m/rad) and damping kd (N·m·s/rad), for a plant stepping
-    time_step_s."""
+    """Per joint (7,): stiffness kp (N·m/rad), damping kd (N·m·s/rad) and the inertia M_ii
+    (kg·m²) they were set from, for a plant stepping time_step_s."""
 
     kp: np.ndarray
     kd: np.ndarray
+    inertia: np.ndarray
     time_step_s: float
 
     @property
     def joint_damping(self) -> np.ndarray:
         """D = Kd + h·Kp (N·m·s/rad): the part of the law the plant integrates implicitly."""
         return self.kd + self.time_step_s * self.kp
+
+    def clamp_limits(self, effort) -> np.ndarray:
+        """The bounds on u₀ that keep the torque applied over a step within ±effort (7,)."""
+        return np.asarray(effort, dtype=float) * (1.0 + self.time_step_s * self.joint_damping / self.inertia)
 
 
 def servo_gains(q, time_step_s: float, bandwidth_rad_s: float = SERVO_BANDWIDTH_RAD_S) -> ServoGains:
@@ -55,7 +63,7 @@ def servo_gains(q, time_step_s: float, bandwidth_rad_s: float = SERVO_BANDWIDTH_
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, arm, np.asarray(q, dtype=float))
     inertia = np.diag(plant.CalcMassMatrix(context))
-    return ServoGains(bandwidth_rad_s**2 * inertia, 2.0 * bandwidth_rad_s * inertia, float(time_step_s))
+    return ServoGains(bandwidth_rad_s**2 * inertia, 2.0 * bandwidth_rad_s * inertia, inertia, float(time_step_s))
 
 
 def add_joint_servo(builder: DiagramBuilder, plant: MultibodyPlant, arm, gains: ServoGains) -> Diagram:
@@ -70,7 +78,7 @@ def add_joint_servo(builder: DiagramBuilder, plant: MultibodyPlant, arm, gains: 
     damping = np.array([a.joint().default_damping_vector()[0] for a in actuators])
     if not np.allclose(damping, gains.joint_damping, rtol=1e-12, atol=0.0):
         raise ValueError("the plant's joint damping must be the servo's joint_damping (pass it to add_world)")
-    effort = np.array([a.effort_limit() for a in actuators])
+    limits = gains.clamp_limits([a.effort_limit() for a in actuators])
     for actuator in actuators:
         actuator.set_effort_limit(np.inf)
 
@@ -80,7 +88,7 @@ def add_joint_servo(builder: DiagramBuilder, plant: MultibodyPlant, arm, gains: 
     inputs.set_name("desired_and_measured")
     predicted = servo_builder.AddSystem(MatrixGain(np.hstack([kp, kd, -kp, -d])))
     predicted.set_name("torque_at_step_start")
-    clamp = servo_builder.AddSystem(Saturation(-effort, effort))
+    clamp = servo_builder.AddSystem(Saturation(-limits, limits))
     clamp.set_name("effort_limit")
     implicit = servo_builder.AddSystem(MatrixGain(np.hstack([np.zeros((7, 7)), d])))
     implicit.set_name("damping_given_back")
