@@ -7,15 +7,14 @@ from drake_srs.control.arm_angle import (
     ArmAngleResult,
     ArmAngleState,
     AvoidanceParams,
-    RedundancyCircle,
     arm_angle_step,
     avoidance_direction,
     clamp_into_interval,
     intrusion,
     nonlinear_gain,
-    redundancy_circle,
     wrap_angle,
 )
+from drake_srs.kinematics import RedundancyCircle, redundancy_circle  # the circle the law moves the elbow on
 from drake_srs.control.robot_cycle import (
     DEFAULT_MAX_JOINT_STEP_RAD,
     ControllerTick,

@@ -38,7 +38,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from drake_srs.kinematics import PA10, RedundancyCircle, SrsArm, elbow_on_circle, redundancy_circle
+from drake_srs.kinematics import PA10, SrsArm, elbow_on_circle
 
 TWO_PI = 2.0 * math.pi
 
