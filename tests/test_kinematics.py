@@ -134,9 +134,11 @@ def test_max_step_refuses_a_solution_that_jumps_from_q_near():
 @settings(max_examples=200, deadline=None)
 @given(joint_positions())
 def test_one_configuration_fk_and_arm_angle_equal_the_vectorised_ones(q):
-    """forward_kinematics and arm_angle of one q run on floats; they must equal the numpy paths."""
-    np.testing.assert_allclose(forward_kinematics(PA10, q), link_poses(PA10, q)[8], rtol=0, atol=1e-15)
-    np.testing.assert_array_equal(forward_kinematics(PA10, q[None])[0], link_poses(PA10, q)[8])
+    """forward_kinematics, link_poses and arm_angle of one q run on floats; they must equal the
+    numpy paths."""
+    np.testing.assert_array_equal(forward_kinematics(PA10, q), link_poses(PA10, q)[8])  # one float chain
+    np.testing.assert_allclose(link_poses(PA10, q), link_poses(PA10, q[None])[0], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(forward_kinematics(PA10, q[None])[0], link_poses(PA10, q[None])[0, 8])
     assert abs(wrapped(arm_angle(PA10, q) - arm_angle(PA10, q[None])[0])) < 1e-14
 
 

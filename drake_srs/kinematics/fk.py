@@ -38,6 +38,8 @@ def link_poses(arm: SrsArm, q) -> np.ndarray:
     """(..., 9, 4, 4): poses in W of the base, links 1..7 (the link each joint moves) and the
     flange E."""
     q = as_joint_array(q)
+    if q.shape == (7,):
+        return np.array(_chain_on_floats(arm, q.tolist()))
     joint = _axis_rotations(q)
     X = np.zeros(q.shape[:-1] + (9, 4, 4))
     X[..., :, 3, 3] = 1.0
@@ -62,16 +64,21 @@ def forward_kinematics(arm: SrsArm, q) -> np.ndarray:
     """X_WE (..., 4, 4): the pose of the tool flange in the base frame W."""
     q = as_joint_array(q)
     if q.shape == (7,):
-        return _flange_pose(arm, q.tolist())
+        return np.array(_chain_on_floats(arm, q.tolist(), flange_only=True)[-1])
     return link_poses(arm, q)[..., 8, :, :]
 
 
-def _flange_pose(arm: SrsArm, q: list[float]) -> np.ndarray:
-    """forward_kinematics of one configuration on Python floats (the same chain as link_poses,
-    column by column): a monitor or a controller asks for one pose at a time, where numpy's
-    per-call cost is most of the work."""
+def _pose_rows(x, y, z, p) -> list[list[float]]:
+    return [[x[0], y[0], z[0], p[0]], [x[1], y[1], z[1], p[1]], [x[2], y[2], z[2], p[2]], [0.0, 0.0, 0.0, 1.0]]
+
+
+def _chain_on_floats(arm: SrsArm, q: list[float], flange_only: bool = False) -> list[list[list[float]]]:
+    """link_poses of one configuration on Python floats (the same chain, column by column), as
+    nested lists; with flange_only, the flange's alone. One configuration at a time is how the
+    camera module and the monitor ask, and there numpy's per-call cost is most of the work."""
     x, y, z = [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]  # the columns of R
     p = [0.0, 0.0, arm.d_bs]
+    poses = [] if flange_only else [_pose_rows(x, y, z, [0.0, 0.0, 0.0])]
     for k, (axis, angle) in enumerate(zip(JOINT_AXES, q)):
         if k == 3:
             p = [a + arm.d_se * b for a, b in zip(p, z)]
@@ -82,9 +89,10 @@ def _flange_pose(arm: SrsArm, q: list[float]) -> np.ndarray:
             x, y = [c * a + s * b for a, b in zip(x, y)], [c * b - s * a for a, b in zip(x, y)]
         else:  # R Ry: z' = c z + s x, x' = c x - s z
             z, x = [c * a + s * b for a, b in zip(z, x)], [c * b - s * a for a, b in zip(z, x)]
-    p = [a + arm.d_wf * b for a, b in zip(p, z)]
-    return np.array([[x[0], y[0], z[0], p[0]], [x[1], y[1], z[1], p[1]], [x[2], y[2], z[2], p[2]],
-                     [0.0, 0.0, 0.0, 1.0]])
+        if not flange_only:
+            poses.append(_pose_rows(x, y, z, p))
+    poses.append(_pose_rows(x, y, z, [a + arm.d_wf * b for a, b in zip(p, z)]))
+    return poses
 
 
 def shoulder_position(arm: SrsArm) -> np.ndarray:
