@@ -27,6 +27,8 @@ from drake_srs.perception.self_filter import SelfFilterParams
 SCENARIOS_DIR = MODELS_DIR.parent / "diagrams"
 DEFAULT_FILE = SCENARIOS_DIR / "paper.scenarios.yaml"
 DEFAULT_SCENARIO = "fig7_from_right"
+_AVOIDANCE, _CUBE_WORLD, _SELF_FILTER, _OBSTACLE = AvoidanceParams(), CubeWorldParams(), SelfFilterParams(), ObstacleParams()
+"""Where the Controller and Perception sections take their defaults from (one place for each)."""
 
 
 class ScenarioError(ValueError):
@@ -95,30 +97,31 @@ class Camera:
 @dataclass
 class Controller:
     """The arm-angle spring-damper's tuning: the fields of drake_srs.control.AvoidanceParams
-    that a scenario may set (same names, same meaning)."""
+    that a scenario may set (same names, same meaning, the same defaults)."""
 
-    d_st: float = 0.15
-    K_p: float = 2.0
-    K_i: float = 40.0
-    d0: float = 0.02
-    response_time_constant_s: float = 0.02
-    max_rate_rad_s: float = 1.0
-    max_acceleration_rad_s2: float = 40.0
-    return_time_constant_s: float = 0.5
+    d_st: float = _AVOIDANCE.d_st
+    K_p: float = _AVOIDANCE.K_p
+    K_i: float = _AVOIDANCE.K_i
+    d0: float = _AVOIDANCE.d0
+    response_time_constant_s: float = _AVOIDANCE.response_time_constant_s
+    max_rate_rad_s: float = _AVOIDANCE.max_rate_rad_s
+    max_acceleration_rad_s2: float = _AVOIDANCE.max_acceleration_rad_s2
+    return_time_constant_s: float = _AVOIDANCE.return_time_constant_s
 
 
 @dataclass
 class Perception:
     """The camera module's knobs: the cube-world (SC, NP, range of view, pixel stride n of
     Table 2), the self filter's margin, the obstacle search distance around the elbow, and
-    whether the SR4000 error model runs (off: the ideal rendered depth)."""
+    whether the SR4000 error model runs (off: the ideal rendered depth). The defaults are
+    those of the perception parameter classes."""
 
-    cube_size_m: float = 0.10
-    min_points: int = 20
-    range_of_view_m: float = 8.0
-    pixel_stride: int = 1
-    self_filter_margin_m: float = 0.05
-    search_distance_m: float = 1.0
+    cube_size_m: float = _CUBE_WORLD.cube_size_m
+    min_points: int = _CUBE_WORLD.min_points
+    range_of_view_m: float = _CUBE_WORLD.range_of_view_m
+    pixel_stride: int = _CUBE_WORLD.pixel_stride
+    self_filter_margin_m: float = _SELF_FILTER.margin_m
+    search_distance_m: float = _OBSTACLE.search_distance_m
     sr4000_errors: bool = True
 
 
