@@ -354,17 +354,13 @@ def plant_alone(scenario_name: str = "fig7_from_right") -> dict:
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
 
-    from drake_srs.diagram import add_world, initial_configuration
+    from drake_srs.diagram import add_servoed_world, initial_configuration
     from drake_srs.scenario import load_scenario
-    from drake_srs.systems.servo import add_joint_servo, servo_gains
 
     scenario = load_scenario(scenario_name)
     q_initial = initial_configuration(scenario)
-    gains = servo_gains(q_initial, scenario.rates.robot_period_s)
     builder = DiagramBuilder()
-    world = add_world(builder, scenario, joint_damping=gains.joint_damping)
-    world.plant.SetDefaultPositions(world.arm, q_initial)
-    servo = add_joint_servo(builder, world.plant, world.arm, gains)
+    _, servo = add_servoed_world(builder, scenario, q_initial)
     source = builder.AddSystem(ConstantVectorSource(np.concatenate([q_initial, np.zeros(7)])))
     builder.Connect(source.get_output_port(), servo.GetInputPort("desired_state"))
     simulator = Simulator(builder.Build())

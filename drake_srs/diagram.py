@@ -23,7 +23,7 @@ from drake_srs.perception import Sr4000Params
 from drake_srs.kinematics import PA10, Config, solve_ik
 from drake_srs.perception.scenes import look_at
 from drake_srs.scenario import Scenario, ScenarioError
-from drake_srs.station import LINK_BODIES, add_pa10, add_room
+from drake_srs.station import add_pa10, add_room
 from drake_srs.systems import (
     AnalyticIk,
     ArmAngleController,
@@ -68,9 +68,10 @@ def add_world(builder: DiagramBuilder, scenario: Scenario, joint_damping=None) -
     """The scene of `scenario` in one SceneGraph: the PA-10 (discrete at T_r, gravity off for the
     arm: the servo holds it; joint_damping (7,) N·m·s/rad, the servo's implicit part, if given;
     its output ports live, not sampled: the plant steps in the same discrete update as the
-    robot module, from the same state), the room and the moving obstacle, which is kept out of the plant's contact (the monitor's
-    pairwise distance query ignores filters, so it still measures every link). Both the
-    simulation and the camera module's copy of the scene are built by this."""
+    robot module, from the same state), the room and the moving obstacle, which is kept out of
+    the plant's contact (the monitor's pairwise distance query ignores filters, so it still
+    measures every link). Both the simulation and the camera module's copy of the scene are
+    built by this."""
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=scenario.rates.robot_period_s)
     arm = add_pa10(plant)
     if joint_damping is not None:
@@ -121,6 +122,15 @@ def initial_configuration(scenario: Scenario) -> np.ndarray:
     return q
 
 
+def add_servoed_world(builder: DiagramBuilder, scenario: Scenario, q_initial) -> tuple[World, Diagram]:
+    """add_world with the arm starting at q_initial (7,) and its joint servo, whose gains come
+    from the mass matrix there; the servo's desired_state input is left to connect."""
+    gains = servo_gains(q_initial, scenario.rates.robot_period_s)
+    world = add_world(builder, scenario, joint_damping=gains.joint_damping)
+    world.plant.SetDefaultPositions(world.arm, q_initial)
+    return world, add_joint_servo(builder, world.plant, world.arm, gains)
+
+
 def build_diagram(scenario: Scenario, meshcat=None, camera_worker: bool = True) -> Built:
     """The diagram of `scenario` (its `avoidance` flag decides whether the camera's obstacle
     reaches the controller; the camera module runs either way), drawn in `meshcat` if given.
@@ -129,12 +139,9 @@ def build_diagram(scenario: Scenario, meshcat=None, camera_worker: bool = True) 
     rates, config = scenario.rates, Config(*scenario.task.config)
     q_initial = initial_configuration(scenario)
     frames = WorkerFrames(scenario) if camera_worker else InProcessFrames(build_camera_scene(scenario))
-    gains = servo_gains(q_initial, rates.robot_period_s)
     builder = DiagramBuilder()
-    world = add_world(builder, scenario, joint_damping=gains.joint_damping)
+    world, servo = add_servoed_world(builder, scenario, q_initial)
     plant, arm = world.plant, world.arm
-    plant.SetDefaultPositions(arm, q_initial)
-    servo = add_joint_servo(builder, plant, arm, gains)
 
     joints = builder.AddSystem(Demultiplexer([7, 7]))
     joints.set_name("joint_positions")
@@ -163,7 +170,6 @@ def build_diagram(scenario: Scenario, meshcat=None, camera_worker: bool = True) 
     builder.Connect(ik.GetOutputPort("ik_status"), controller.GetInputPort("ik_status"))
     builder.Connect(ik.GetOutputPort("state_command"), servo.GetInputPort("desired_state"))
 
-    links = [plant.GetCollisionGeometriesForBody(plant.GetBodyByName(body, arm))[0] for body in LINK_BODIES]
     monitor = Monitor(builder, rates.monitor_period_s, {
         "q": q_measured,
         "psi_command": controller.GetOutputPort("psi_command"),
@@ -173,7 +179,7 @@ def build_diagram(scenario: Scenario, meshcat=None, camera_worker: bool = True) 
         "ik_compute_s": ik.GetOutputPort("compute_s"),
         "camera_cycle_s": camera.GetOutputPort("camera_cycle_s"),
         "obstacle_W": obstacle_seen,
-    }, scene_graph=world.scene_graph, plant=plant, arm_model=arm, obstacle=world.obstacle, link_geometries=links,
+    }, scene_graph=world.scene_graph, plant=plant, arm_model=arm, obstacle=world.obstacle,
         trajectory=PoseTrajectory(scenario.task.waypoints))
     visualizer = None if meshcat is None else MeshcatVisualizer.AddToBuilder(builder, world.scene_graph, meshcat)
 

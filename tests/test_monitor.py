@@ -12,7 +12,6 @@ from drake_srs.control import PoseTrajectory, Waypoint
 from drake_srs.diagram import add_world
 from drake_srs.kinematics import PA10, arm_angle, capsules_in_world, forward_kinematics
 from drake_srs.scenario import load_scenario
-from drake_srs.station import LINK_BODIES
 from drake_srs.systems.monitor import COLUMNS, RECORDED, Monitor
 
 Q = np.array([0.1, 0.6, -0.2, 1.4, 0.3, 1.0, -0.4])
@@ -48,10 +47,8 @@ def build(signal_overrides=None):
     X[2, 3] += FLANGE_OFFSET_M
     waypoint = Waypoint(0.0, X[:3, 3].tolist(), [0.0, np.pi, 0.0])
     trajectory = PoseTrajectory([waypoint])
-    links = [world.plant.GetCollisionGeometriesForBody(world.plant.GetBodyByName(body, world.arm))[0]
-             for body in LINK_BODIES]
     monitor = Monitor(builder, PERIOD_S, signals, scene_graph=world.scene_graph, plant=world.plant,
-                      arm_model=world.arm, obstacle=world.obstacle, link_geometries=links, trajectory=trajectory)
+                      arm_model=world.arm, obstacle=world.obstacle, trajectory=trajectory)
     return builder.Build(), monitor, world, trajectory, scenario
 
 

@@ -17,6 +17,7 @@ from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from drake_srs.control import PoseTrajectory
 from drake_srs.kinematics import LINK_NAMES, PA10, SrsArm, arm_angle, forward_kinematics, rotation_error
+from drake_srs.station import LINK_BODIES
 from drake_srs.systems.world import ObstacleMotion
 
 RECORDED = {"q": 7, "psi_command": 1, "intrusion": 1, "ik_status": 1, "controller_compute_s": 1,
@@ -49,18 +50,16 @@ class Monitor:
     """Records `signals` (one OutputPort per RECORDED name, of that size) every period_s into
     a VectorLogSink named monitor_log, and turns the record into COLUMNS.
 
-    scene_graph, plant, arm_model: the diagram's, where the arm's geometry lives; obstacle:
-    the ObstacleMotion whose geometry is measured against link_geometries (one GeometryId per
-    link, LINK_NAMES order); trajectory: the PoseTrajectory the flange was asked to follow.
+    scene_graph, plant, arm_model: the diagram's, where the arm's geometry lives (each link's
+    collision geometry, LINK_NAMES order); obstacle: the ObstacleMotion whose geometry is
+    measured against them; trajectory: the PoseTrajectory the flange was asked to follow.
     """
 
     def __init__(self, builder: DiagramBuilder, period_s: float, signals: dict[str, OutputPort], *,
-                 scene_graph, plant, arm_model, obstacle: ObstacleMotion, link_geometries,
-                 trajectory: PoseTrajectory, arm: SrsArm = PA10):
+                 scene_graph, plant, arm_model, obstacle: ObstacleMotion, trajectory: PoseTrajectory,
+                 arm: SrsArm = PA10):
         if list(signals) != list(RECORDED):
             raise ValueError(f"Monitor records {list(RECORDED)}, in that order; got {list(signals)}")
-        if len(link_geometries) != len(LINK_NAMES):
-            raise ValueError(f"Monitor needs one geometry per link ({len(LINK_NAMES)}), got {len(link_geometries)}")
         record = builder.AddSystem(Multiplexer(list(RECORDED.values())))
         record.set_name("monitor")
         for index, (name, port) in enumerate(signals.items()):
@@ -70,7 +69,9 @@ class Monitor:
         self.log = LogVectorOutput(record.get_output_port(), builder, period_s)
         self.log.set_name("monitor_log")
         self._scene_graph, self._plant, self._arm_model = scene_graph, plant, arm_model
-        self._obstacle, self._links = obstacle, tuple(link_geometries)
+        self._obstacle = obstacle
+        self._links = tuple(plant.GetCollisionGeometriesForBody(plant.GetBodyByName(body, arm_model))[0]
+                            for body in LINK_BODIES)
         self._trajectory, self._arm = trajectory, arm
 
     def table(self, diagram: Diagram, root_context) -> tuple[np.ndarray, np.ndarray]:
