@@ -293,7 +293,7 @@ COMPONENTS = {
     "Sr4000Emulator": "camera module", "JumpEdgeFilter": "camera module", "CubeWorldBuilder": "camera module",
     "SelfFilter": "camera module", "ObstacleExtractor": "camera module", "render": "camera module",
     "TrajectoryGenerator": "robot module", "ArmAngleController": "robot module", "AnalyticIk": "robot module",
-    "Monitor": "monitor", "ObstacleMotion": "obstacle motion",
+    "ObstacleMotion": "obstacle motion",
 }
 RENDER = "render (RgbdSensor depth, VTK)"
 
@@ -306,7 +306,7 @@ def instrument_systems() -> dict:
     render is timed apart. The timers cost about a microsecond a call."""
     from pydrake.systems.framework import LeafSystem
 
-    from drake_srs.systems import camera, monitor, robot, world
+    from drake_srs.systems import camera, robot, world
 
     table: dict = {}
     stack = [0.0]  # per open callback: the seconds spent in nested timed callbacks
@@ -336,7 +336,7 @@ def instrument_systems() -> dict:
         wrapper.__name__ = name
         return wrapper
 
-    for module in (camera, robot, monitor, world):
+    for module in (camera, robot, world):
         for cls in vars(module).values():
             if isinstance(cls, type) and issubclass(cls, LeafSystem) and cls.__module__ == module.__name__:
                 for name, function in list(vars(cls).items()):
