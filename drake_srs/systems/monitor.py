@@ -74,25 +74,29 @@ class Monitor:
                             for body in LINK_BODIES)
         self._trajectory, self._arm = trajectory, arm
 
+    def link_clearances(self, root_context) -> list[float]:
+        """The signed distance (m) of the obstacle to every link (LINK_NAMES order) in the state
+        of root_context (the running simulation's: a run can stop at contact)."""
+        query = self._scene_graph.get_query_output_port().Eval(self._scene_graph.GetMyContextFromRoot(root_context))
+        return [query.ComputeSignedDistancePairClosestPoints(self._obstacle.geometry_id, link).distance
+                for link in self._links]
+
     def table(self, diagram: Diagram, root_context) -> tuple[np.ndarray, np.ndarray]:
         """(sample times (n,), COLUMNS × n) of the run whose root context is root_context."""
         record = self.log.FindLog(root_context)
         times, recorded = record.sample_times(), record.data()
         context = diagram.CreateDefaultContext()
         plant_context = self._plant.GetMyMutableContextFromRoot(context)
-        scene_context = self._scene_graph.GetMyContextFromRoot(context)
-        rows = [self._row(context, plant_context, scene_context, t, sample) for t, sample in zip(times, recorded.T)]
+        rows = [self._row(context, plant_context, t, sample) for t, sample in zip(times, recorded.T)]
         return times, np.array(rows).reshape(len(times), len(COLUMNS)).T
 
-    def _row(self, context, plant_context, scene_context, t: float, sample: np.ndarray) -> np.ndarray:
+    def _row(self, context, plant_context, t: float, sample: np.ndarray) -> np.ndarray:
         q, psi_command, intrusion, ik_status, controller_s, ik_s, camera_s = (
             sample[:7], *sample[7:13].tolist())
         seen = sample[13:]
         context.SetTime(t)
         self._plant.SetPositions(plant_context, self._arm_model, q)
-        query = self._scene_graph.get_query_output_port().Eval(scene_context)
-        clearances = [query.ComputeSignedDistancePairClosestPoints(self._obstacle.geometry_id, link).distance
-                      for link in self._links]
+        clearances = self.link_clearances(context)
         X = forward_kinematics(self._arm, q)
         X_desired = self._trajectory.pose(t)
         return np.concatenate([
