@@ -26,7 +26,8 @@ from drake_srs.kinematics import (
     wrist_position,
 )
 from drake_srs.kinematics.fk import link_poses
-from drake_srs.kinematics.ik import LIMIT_TOLERANCE, SINGULAR_SIN
+from drake_srs.kinematics.ik import SINGULAR_SIN
+from drake_srs.kinematics.pose import LIMIT_TOLERANCE
 
 GRID = np.linspace(-np.pi, np.pi, 3600, endpoint=False)
 STEP = GRID[1] - GRID[0]
