@@ -16,17 +16,21 @@ BENCH_DIR = MODELS_DIR.parent / "bench"
 BENCHMARKS = ("ik", "camera", "robot")
 """Scripts in bench/, each with run(out_dir) -> dict."""
 SUMMARY_KEYS = ("collision", "min_clearance_m", "min_elbow_clearance_m", "ee_position_error_max_m",
-                "ee_orientation_error_max_rad", "joint_limit_violation", "realtime_factor")
+                "ee_orientation_error_max_rad", "joint_limit_violation", "realtime_factor", "stopped_at_contact_s")
 
 
 def _simulate(args) -> int:
-    from drake_srs.simulation import simulate
+    from drake_srs.simulation import OutputFolderError, simulate
 
     overrides = list(args.set) + (["avoidance=false"] if args.no_avoidance else [])
     scenario = load_scenario(args.scenario, overrides)
     out = Path(args.out or f"out/{scenario.name}{'' if scenario.avoidance else '_no_avoidance'}")
-    figures = simulate(scenario, out, replay=not args.no_replay, progress=None if args.quiet else sys.stderr,
-                       camera_worker=not args.camera_in_process)
+    try:
+        figures = simulate(scenario, out, replay=not args.no_replay, progress=None if args.quiet else sys.stderr,
+                           camera_worker=not args.camera_in_process, stop_at_contact=args.stop_at_contact)
+    except OutputFolderError as error:
+        print(f"drake-srs simulate: {error}", file=sys.stderr)
+        return 2
     print(json.dumps({key: figures[key] for key in SUMMARY_KEYS}, indent=2))
     print(f"wrote {', '.join(figures['files'])}")
     return 0
@@ -69,12 +73,15 @@ def parser() -> argparse.ArgumentParser:
     simulate = commands.add_parser("simulate", help="simulate a scenario; write metrics, time series, plots, replay")
     simulate.add_argument("--scenario", default=DEFAULT_SCENARIO,
                           help=f"a name in {DEFAULT_FILE.name}, or FILE[:NAME] (default: {DEFAULT_SCENARIO})")
-    simulate.add_argument("--out", help="output folder (default: out/<scenario>)")
+    simulate.add_argument("--out", help="output folder (default: out/<scenario>); a run replaces an earlier run's "
+                          "folder whole and refuses a folder holding anything else")
     simulate.add_argument("--no-avoidance", action="store_true", help="the controller never sees the obstacle")
     simulate.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                           help="override a scenario key, e.g. --set rates.camera_period_s=0.1 (repeatable)")
     simulate.add_argument("--no-replay", action="store_true", help="skip the Meshcat recording (replay.html)")
     simulate.add_argument("--quiet", action="store_true", help="no progress bar")
+    simulate.add_argument("--stop-at-contact", action="store_true",
+                          help="end the run once the obstacle touches the arm (metrics.json: stopped_at_contact_s)")
     simulate.add_argument("--camera-in-process", action="store_true",
                           help="compute the camera frames in this process, not in a worker (slower, same results)")
     simulate.set_defaults(run=_simulate)

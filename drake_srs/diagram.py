@@ -12,104 +12,39 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, MeshcatVisualizer, Role, SceneGraph
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.geometry import MeshcatVisualizer
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer
 
-from drake_srs.camera_worker import CameraScene, InProcessFrames, WorkerFrames
+from drake_srs.camera_scene import InProcessFrames, build_camera_scene
+from drake_srs.camera_worker import WorkerFrames
 from drake_srs.control import PoseTrajectory
-from drake_srs.perception import Sr4000Params
+from drake_srs.frame_source import FrameSource
 from drake_srs.kinematics import PA10, Config, solve_ik
-from drake_srs.perception.scenes import look_at
 from drake_srs.scenario import Scenario, ScenarioError
-from drake_srs.station import add_pa10, add_room
-from drake_srs.systems import (
-    AnalyticIk,
-    ArmAngleController,
-    CameraModule,
-    ObstacleMotion,
-    TrajectoryGenerator,
-    add_camera_module,
-    add_renderer,
-)
-from drake_srs.systems.monitor import Monitor
+from drake_srs.scene import World, add_world
+from drake_srs.signals import OBSTACLE_REPORT
+from drake_srs.station import make_pa10_plant
+from drake_srs.systems import AnalyticIk, ArmAngleController, CameraModule, TrajectoryGenerator
+from drake_srs.systems.monitor import Monitor, add_monitor
 from drake_srs.systems.servo import add_joint_servo, servo_gains
-
-NO_OBSTACLE = (np.nan, np.nan, np.nan, 0.0, np.nan)
-"""obstacle_W when avoidance is off: nothing seen."""
 
 
 class Built(NamedTuple):
     """The diagram and the parts a caller reads: the plant, the arm's model instance, the
-    monitor (its table() is the run's ground truth), the initial joint positions, the camera
-    module's frame source (close() it when done: it may be a worker process) and the Meshcat
-    visualizer (or None)."""
+    monitor (its measurements are the run's ground truth), the initial joint positions, the
+    camera module's frame source (close() it when done: it may be a worker process), the
+    desired flange trajectory and the Meshcat visualizer (or None)."""
 
     diagram: Diagram
     plant: MultibodyPlant
     arm: object
     monitor: Monitor
     q_initial: np.ndarray
-    camera_frames: object
-    visualizer: object = None
-
-
-class World(NamedTuple):
-    """What add_world added."""
-
-    plant: MultibodyPlant
-    scene_graph: SceneGraph
-    arm: object
-    obstacle: ObstacleMotion
-
-
-def add_world(builder: DiagramBuilder, scenario: Scenario, joint_damping=None) -> World:
-    """The scene of `scenario` in one SceneGraph: the PA-10 (discrete at T_r, gravity off for the
-    arm: the servo holds it; joint_damping (7,) N·m·s/rad, the servo's implicit part, if given;
-    its output ports live, not sampled: the plant steps in the same discrete update as the
-    robot module, from the same state), the room and the moving obstacle, which is kept out of
-    the plant's contact (the monitor's pairwise distance query ignores filters, so it still
-    measures every link). Both the simulation and the camera module's copy of the scene are
-    built by this."""
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=scenario.rates.robot_period_s)
-    arm = add_pa10(plant)
-    if joint_damping is not None:
-        for name, damping in zip(PA10.joint_names, joint_damping, strict=True):
-            plant.GetJointByName(name, arm).set_default_damping(float(damping))
-    add_room(plant)
-    plant.SetUseSampledOutputPorts(False)
-    plant.set_gravity_enabled(arm, False)
-    plant.Finalize()
-    obstacle = scenario.obstacle
-    motion = builder.AddSystem(ObstacleMotion(
-        scene_graph, [w.time_s for w in obstacle.waypoints], [w.position_m for w in obstacle.waypoints],
-        obstacle.radius_m, obstacle.length_m if obstacle.shape == "capsule" else 0.0))
-    builder.Connect(motion.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(motion.source_id))
-    others = [g for g in scene_graph.model_inspector().GetAllGeometryIds(Role.kProximity) if g != motion.geometry_id]
-    scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeBetween(GeometrySet(motion.geometry_id), GeometrySet(others)))
-    return World(plant, scene_graph, arm, motion)
-
-
-def build_camera_scene(scenario: Scenario) -> CameraScene:
-    """The camera module's own diagram: add_world's scene, a renderer and the camera chain
-    (add_camera_module) reading the plant's joint positions."""
-    builder = DiagramBuilder()
-    world = add_world(builder, scenario)
-    joints = builder.AddSystem(Demultiplexer([7, 7]))
-    builder.Connect(world.plant.get_state_output_port(world.arm), joints.get_input_port())
-    add_renderer(world.scene_graph)
-    rates = scenario.rates
-    camera = add_camera_module(
-        builder, world.scene_graph, look_at(scenario.camera.position_m, scenario.camera.look_at_m),
-        params=scenario.perception_params(),
-        sr4000=Sr4000Params() if scenario.perception.sr4000_errors else Sr4000Params.ideal(),
-        period_s=rates.camera_period_s, offset_s=rates.camera_offset_s, seed=scenario.seed,
-        q_source=joints.get_output_port(0))
-    diagram = builder.Build()
-    diagram.set_name("camera_scene")
-    return CameraScene(diagram, world.plant, world.arm, camera.obstacle_extractor)
+    camera_frames: FrameSource
+    trajectory: PoseTrajectory
+    visualizer: MeshcatVisualizer | None = None
 
 
 def initial_configuration(scenario: Scenario) -> np.ndarray:
@@ -124,8 +59,8 @@ def initial_configuration(scenario: Scenario) -> np.ndarray:
 
 def add_servoed_world(builder: DiagramBuilder, scenario: Scenario, q_initial) -> tuple[World, Diagram]:
     """add_world with the arm starting at q_initial (7,) and its joint servo, whose gains come
-    from the mass matrix there; the servo's desired_state input is left to connect."""
-    gains = servo_gains(q_initial, scenario.rates.robot_period_s)
+    from the PA-10's mass matrix there; the servo's desired_state input is left to connect."""
+    gains = servo_gains(*make_pa10_plant(), q_initial, scenario.rates.robot_period_s)
     world = add_world(builder, scenario, joint_damping=gains.joint_damping)
     world.plant.SetDefaultPositions(world.arm, q_initial)
     return world, add_joint_servo(builder, world.plant, world.arm, gains)
@@ -162,7 +97,7 @@ def build_diagram(scenario: Scenario, meshcat=None, camera_worker: bool = True) 
     if scenario.avoidance:
         obstacle_seen = camera.GetOutputPort("obstacle_W")
     else:
-        blind = builder.AddSystem(ConstantVectorSource(np.array(NO_OBSTACLE)))
+        blind = builder.AddSystem(ConstantVectorSource(OBSTACLE_REPORT.empty()))
         blind.set_name("avoidance_off")
         obstacle_seen = blind.get_output_port()
     builder.Connect(obstacle_seen, controller.GetInputPort("obstacle_W"))
@@ -170,7 +105,7 @@ def build_diagram(scenario: Scenario, meshcat=None, camera_worker: bool = True) 
     builder.Connect(ik.GetOutputPort("ik_status"), controller.GetInputPort("ik_status"))
     builder.Connect(ik.GetOutputPort("state_command"), servo.GetInputPort("desired_state"))
 
-    monitor = Monitor(builder, rates.monitor_period_s, {
+    monitor = add_monitor(builder, rates.monitor_period_s, {
         "q": q_measured,
         "psi_command": controller.GetOutputPort("psi_command"),
         "intrusion": controller.GetOutputPort("intrusion"),
@@ -179,12 +114,11 @@ def build_diagram(scenario: Scenario, meshcat=None, camera_worker: bool = True) 
         "ik_compute_s": ik.GetOutputPort("compute_s"),
         "camera_cycle_s": camera.GetOutputPort("camera_cycle_s"),
         "obstacle_W": obstacle_seen,
-    }, scene_graph=world.scene_graph, plant=plant, arm_model=arm, obstacle=world.obstacle,
-        trajectory=PoseTrajectory(scenario.task.waypoints))
+    }, world)
     visualizer = None if meshcat is None else MeshcatVisualizer.AddToBuilder(builder, world.scene_graph, meshcat)
 
     diagram = builder.Build()
     diagram.set_name(f"drake_srs_{scenario.name or 'scenario'}")
     if camera_worker:
         frames.wait_ready()
-    return Built(diagram, plant, arm, monitor, q_initial, frames, visualizer)
+    return Built(diagram, plant, arm, monitor, q_initial, frames, PoseTrajectory(scenario.task.waypoints), visualizer)

@@ -10,11 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_srs.ground_truth import COLUMN, COLUMNS
 from drake_srs.kinematics import PA10
-from drake_srs.systems.monitor import COLUMNS
-
-COLUMN = {name: i for i, name in enumerate(COLUMNS)}
-"""The index of each monitor column in the log's rows."""
 
 
 def _stats(values: np.ndarray, scale: float) -> dict:
@@ -106,16 +103,32 @@ def write_plots(path: Path, times: np.ndarray, data: np.ndarray, title: str) -> 
 
 def write_system_graph(diagram, path: Path) -> Path:
     """The diagram's system graph as SVG or PNG (by path's suffix) through Graphviz's dot, or
-    as .dot where dot is missing or asked for (`dot -Tsvg system.dot -o system.svg` later)."""
+    as .dot where asked for, where dot is missing, or where it fails (a warning then says why;
+    `dot -Tsvg system.dot -o system.svg` makes the picture later); returns the file written.
+    A failing dot never costs the caller its other outputs."""
+    import warnings
+
     dot_text = diagram.GetGraphvizString(max_depth=2)
     path.parent.mkdir(parents=True, exist_ok=True)
     suffix = path.suffix.lower()
     dot = shutil.which("dot")
-    if suffix == ".dot" or dot is None:
-        path = path.with_suffix(".dot")
-        path.write_text(dot_text)
-        return path
-    subprocess.run([dot, f"-T{suffix[1:]}", "-o", str(path)], input=dot_text.encode(), check=True)
+    if suffix != ".dot" and dot is not None:
+        try:
+            done = subprocess.run([dot, f"-T{suffix[1:]}", "-o", str(path)], input=dot_text.encode(),
+                                  capture_output=True, timeout=120)
+            failure = None if done.returncode == 0 else (
+                f"exit status {done.returncode}: {done.stderr.decode(errors='replace').strip()[-300:] or 'no message'}")
+        except (OSError, subprocess.SubprocessError) as error:
+            failure = f"{type(error).__name__}: {error}"
+        if failure is None:
+            return path
+        path.unlink(missing_ok=True)
+        warnings.warn(f"Graphviz's dot ({dot}) failed to draw {path.name} ({failure}); wrote "
+                      f"{path.with_suffix('.dot').name} instead: to make the picture later, run "
+                      f"`dot -T{suffix[1:]} {path.with_suffix('.dot').name} -o {path.name}` in its folder",
+                      RuntimeWarning, stacklevel=2)
+    path = path.with_suffix(".dot")
+    path.write_text(dot_text)
     return path
 
 

@@ -28,7 +28,7 @@ from drake_srs.kinematics import PA10, Config, elbow_position, feasible_arm_angl
 from drake_srs.report import distinct_runs
 from drake_srs.scenario import ScenarioError, load_scenario
 from drake_srs.simulation import simulate
-from drake_srs.systems.monitor import COLUMNS
+from drake_srs.ground_truth import COLUMNS
 
 EE_POSITION_ERROR_BOUND_M = 1e-3
 """The issue's target, the paper's "without perturbing the end-effector pose"."""

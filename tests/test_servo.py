@@ -8,7 +8,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, Multiplexer, Sine
 
-from drake_srs.diagram import add_world, initial_configuration
+from drake_srs.diagram import initial_configuration
+from drake_srs.scene import add_world
 from drake_srs.kinematics import PA10
 from drake_srs.scenario import load_scenario
 from drake_srs.station import make_pa10_plant
@@ -17,7 +18,7 @@ from drake_srs.systems.servo import SERVO_BANDWIDTH_RAD_S, add_joint_servo, serv
 SCENARIO = load_scenario("fig7_from_right")
 T_R = SCENARIO.rates.robot_period_s
 Q0 = initial_configuration(SCENARIO)
-GAINS = servo_gains(Q0, T_R)
+GAINS = servo_gains(*make_pa10_plant(), Q0, T_R)
 EFFORT = np.array(PA10.effort_max)
 SATURATED_AGREEMENT_RAD = 3e-3
 """How near the servo stays to Drake's PD actuators while joints saturate (their clamps differ;
@@ -32,7 +33,7 @@ def test_gains_give_every_joint_the_same_bandwidth_critically_damped():
     assert np.allclose(GAINS.kp, SERVO_BANDWIDTH_RAD_S**2 * inertia, rtol=1e-14)
     assert np.allclose(GAINS.kd, 2 * SERVO_BANDWIDTH_RAD_S * inertia, rtol=1e-14)
     assert np.allclose(GAINS.joint_damping, GAINS.kd + T_R * GAINS.kp, rtol=1e-14)
-    assert np.allclose(servo_gains(Q0, T_R, 100.0).kp, GAINS.kp / 4, rtol=1e-14)
+    assert np.allclose(servo_gains(*make_pa10_plant(), Q0, T_R, 100.0).kp, GAINS.kp / 4, rtol=1e-14)
 
 
 def servo_alone():

@@ -1,15 +1,10 @@
-"""Drake LeafSystems: thin adapters of the numpy modules, one file per module."""
+"""Drake systems: thin adapters of the numpy modules, one file per job — the emulated ToF camera
+(tof_camera), the camera module's processing stages (perception_stages) and its held boundary
+(camera_boundary), the robot module (robot), the joint servo (servo), the moving obstacle
+(world) and the ground-truth monitor (monitor)."""
 
+from drake_srs.systems.camera_boundary import CameraModule, ObstacleHold
+from drake_srs.systems.perception_stages import CubeWorldBuilder, JumpEdgeFilter, ObstacleExtractor, SelfFilter
 from drake_srs.systems.robot import AnalyticIk, ArmAngleController, TrajectoryGenerator
-from drake_srs.systems.camera import (
-    CameraModule,
-    CubeWorldBuilder,
-    JumpEdgeFilter,
-    ObstacleExtractor,
-    SelfFilter,
-    Sr4000Emulator,
-    TofCamera,
-    add_camera_module,
-    add_renderer,
-)
+from drake_srs.systems.tof_camera import DEFAULT_RENDERER, Sr4000Emulator, TofCamera, add_renderer
 from drake_srs.systems.world import ObstacleMotion

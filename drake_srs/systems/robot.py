@@ -12,14 +12,15 @@ the desired pose in (t_{k-1}, t_k] reaches q_command at t_k, as in
 of the diagram is what AnalyticIk outputs, q_command: the robot module's boundary. Between
 ticks ArmAngleController's outputs show the tick that would be taken with the current inputs.
 
-Poses on ports are RigidTransform (AbstractValue); obstacle_W is the camera module's vector
-[x, y, z, valid, frame_time] in W (valid = 1 when an obstacle was found).
+Poses on ports are RigidTransform (AbstractValue); obstacle_W is the camera module's report
+(drake_srs.signals.ObstacleReport); the controller reads its nearest point.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -38,9 +39,28 @@ from drake_srs.control import (
     ik_step,
 )
 from drake_srs.kinematics import PA10, Config, SrsArm
+from drake_srs.signals import (
+    OBSTACLE_REPORT,
+    STATE_Q,
+    STATE_V,
+    ControllerState,
+    ObstacleReport,
+    StateCommand,
+    fields_slice,
+)
 
-OBSTACLE_SIZE = 5
-"""obstacle_W: [x, y, z, valid, frame_time]."""
+_LAW = fields_slice(ControllerState, ArmAngleState._fields[0], len(ArmAngleState._fields))
+_CACHED_POSE = fields_slice(ControllerState, "X_WE_00", 16)
+_INTERVAL = fields_slice(ControllerState, "interval_lo", 2)
+
+
+class _TickValue(NamedTuple):
+    """ArmAngleController's cached tick: the result, the wall seconds it took, and whether the
+    feasible interval was recomputed (then the state's cache is rewritten)."""
+
+    tick: object
+    compute_s: float
+    recomputed: bool
 
 
 class TrajectoryGenerator(LeafSystem):
@@ -81,31 +101,35 @@ class ArmAngleController(LeafSystem):
     AvoidanceParams. period_s, offset_s: the robot tick T_r (s) and its phase, the same as
     AnalyticIk's. psi_initial_rad: the arm angle the arm starts at (rad; give the nominal
     one for a smooth start).
-    Inputs: X_WE_desired (RigidTransform), psi_nominal (1,), obstacle_W (5,), ik_status (1,)
-    (AnalyticIk's: whether it carried out the last command; it is held state, so this
-    feedback makes no algebraic loop).
+    report: the layout of obstacle_W.
+    Inputs: X_WE_desired (RigidTransform), psi_nominal (1,), obstacle_W (report.size: its
+    nearest point is the obstacle), ik_status (1,) (AnalyticIk's: whether it carried out the
+    last command; it is held state, so this feedback makes no algebraic loop).
     Outputs (this tick's result, see the module docstring): psi_command (1,) rad,
     intrusion (1,) C_f in m (NaN with no obstacle), clamped (1,) 1.0 where ψ was clamped
     into its feasible interval, compute_s (1,) the wall-clock seconds the tick took (a
     measurement, not simulated time).
-    Discrete state, one group (read once per tick): [I (m·s), φ (rad), ψ command, ψ applied
-    (rad)], then the feasible interval's cache [X_WE it was computed at (16, row-major; NaN:
-    never), lo, hi (NaN: none)].
+    Discrete state, one group read once per tick (signals.ControllerState): the law's state
+    (control.ArmAngleState), then the feasible interval's cache (the pose it was computed at,
+    NaN: never; the interval's ends, NaN: none).
     """
 
     def __init__(
         self, arm: SrsArm = PA10, config=Config(), params: AvoidanceParams = AvoidanceParams(),
         period_s: float = 1e-3, *, psi_initial_rad: float, offset_s: float = 0.0,
+        report: ObstacleReport = OBSTACLE_REPORT,
     ):
         super().__init__()
         self.set_name("arm_angle_controller")
+        self._count, self._nearest = report.count_index, report.position_slice(0)
         self._arm, self._config, self._params, self._period = arm, Config(*config), params, float(period_s)
         self._pose_port = self.DeclareAbstractInputPort("X_WE_desired", AbstractValue.Make(RigidTransform()))
         self._psi_nominal_port = self.DeclareVectorInputPort("psi_nominal", 1)
-        self._obstacle_port = self.DeclareVectorInputPort("obstacle_W", OBSTACLE_SIZE)
+        self._obstacle_port = self.DeclareVectorInputPort("obstacle_W", report.size)
         self._ik_status_port = self.DeclareVectorInputPort("ik_status", 1)
-        self._state = self.DeclareDiscreteState(
-            np.concatenate([ArmAngleState.at_rest(float(psi_initial_rad)), np.full(18, np.nan)]))
+        initial = np.full(len(ControllerState.get_fields()), np.nan)
+        initial[_LAW] = ArmAngleState.at_rest(float(psi_initial_rad))
+        self._state = self.DeclareDiscreteState(initial)
         self._tick = self.DeclareCacheEntry(
             "controller_tick",
             ValueProducer(allocate=lambda: AbstractValue.Make(object()), calc=self._calc_tick),
@@ -124,38 +148,37 @@ class ArmAngleController(LeafSystem):
         inputs = RobotModuleInputs(
             self._pose_port.Eval(context).GetAsMatrix4(),
             float(self._psi_nominal_port.Eval(context)[0]),
-            obstacle[:3],
-            bool(obstacle[3] > 0.5),
+            obstacle[self._nearest],
+            bool(obstacle[self._count] > 0.5),
         )
         stored = context.get_discrete_state(self._state).value()
-        values = stored.tolist()
-        state = ArmAngleState(*values[:4])
-        interval = None if math.isnan(values[20]) else (values[20], values[21])
-        cache = FeasibleIntervalCache(stored[4:20].reshape(4, 4), interval)
+        state = ArmAngleState(*stored[_LAW].tolist())
+        lo, hi = stored[_INTERVAL].tolist()
+        cache = FeasibleIntervalCache(stored[_CACHED_POSE].reshape(4, 4), None if math.isnan(lo) else (lo, hi))
         applied = float(self._ik_status_port.Eval(context)[0]) == IkStatus.OK  # (numpy against an enum is slow)
         tick = controller_tick(self._arm, self._config, state, cache, inputs, self._params, self._period, applied)
-        value.set_value((tick, time.perf_counter() - start, tick.interval_cache is not cache))
+        value.set_value(_TickValue(tick, time.perf_counter() - start, tick.interval_cache is not cache))
 
     def _calc_psi(self, context, output):
-        output.SetAtIndex(0, self._tick.Eval(context)[0].result.psi_command_rad)
+        output.SetAtIndex(0, self._tick.Eval(context).tick.result.psi_command_rad)
 
     def _calc_intrusion(self, context, output):
-        output.SetAtIndex(0, self._tick.Eval(context)[0].result.intrusion_m)
+        output.SetAtIndex(0, self._tick.Eval(context).tick.result.intrusion_m)
 
     def _calc_clamped(self, context, output):
-        output.SetAtIndex(0, float(self._tick.Eval(context)[0].result.clamped))
+        output.SetAtIndex(0, float(self._tick.Eval(context).tick.result.clamped))
 
     def _calc_compute_time(self, context, output):
-        output.SetAtIndex(0, self._tick.Eval(context)[1])
+        output.SetAtIndex(0, self._tick.Eval(context).compute_s)
 
     def _update(self, context, discrete_state):
         tick, _, recomputed = self._tick.Eval(context)
         stored = discrete_state.get_mutable_value(self._state)  # starts as the current state
-        stored[:4] = tick.result.state
+        stored[_LAW] = tick.result.state
         if recomputed:
             cache = tick.interval_cache
-            stored[4:20] = cache.X_WE.ravel()
-            stored[20:] = (math.nan, math.nan) if cache.interval is None else cache.interval
+            stored[_CACHED_POSE] = cache.X_WE.ravel()
+            stored[_INTERVAL] = (math.nan, math.nan) if cache.interval is None else cache.interval
         return EventStatus.Succeeded()
 
 
@@ -168,8 +191,8 @@ class AnalyticIk(LeafSystem):
     the command before the first tick. max_joint_step_rad: a solution farther than this from
     the last command (a branch change) is refused like a missing one.
     Inputs: X_WE_desired (RigidTransform), psi_command (1,).
-    Outputs: q_command (7,); state_command (14,) = [q_command, its change over the last tick
-    / period_s], the desired state of a PD-controlled plant with velocity feed-forward;
+    Outputs: q_command (7,); state_command (signals.StateCommand: q_command and its change
+    over the last tick / period_s), the desired state of a PD-controlled plant with velocity feed-forward;
     ik_status (1,) 0 = ok, 1 = held: no solution, 2 = held: the solution would jump;
     compute_s (1,) the wall-clock seconds the last tick's solve took (inputs already read).
     Discrete state: state_command (14,), ik_status, compute_s (the outputs of the same names,
@@ -189,7 +212,9 @@ class AnalyticIk(LeafSystem):
         self._max_joint_step = float(max_joint_step_rad)
         self._pose_port = self.DeclareAbstractInputPort("X_WE_desired", AbstractValue.Make(RigidTransform()))
         self._psi_port = self.DeclareVectorInputPort("psi_command", 1)
-        self._state_command = self.DeclareDiscreteState(np.concatenate([q_initial, np.zeros(7)]))
+        state_command = np.zeros(len(StateCommand.get_fields()))
+        state_command[STATE_Q] = q_initial
+        self._state_command = self.DeclareDiscreteState(state_command)
         self._status = self.DeclareDiscreteState(1)
         self._compute_time = self.DeclareDiscreteState(np.full(1, np.nan))
         self.DeclareVectorOutputPort("q_command", 7, self._calc_q_command, {self.xd_ticket()})
@@ -199,16 +224,16 @@ class AnalyticIk(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, offset_s, self._update)
 
     def _calc_q_command(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._state_command).value()[:7])
+        output.SetFromVector(context.get_discrete_state(self._state_command).value()[STATE_Q])
 
     def _update(self, context, discrete_state):
         command = discrete_state.get_mutable_value(self._state_command)  # starts as the current state
-        q_previous = command[:7].copy()
+        q_previous = command[STATE_Q].copy()
         X_WE, psi = self._pose_port.Eval(context).GetAsMatrix4(), float(self._psi_port.Eval(context)[0])
         start = time.perf_counter()
         ik = ik_step(self._arm, self._config, X_WE, psi, q_previous, self._max_joint_step)
         discrete_state.get_mutable_value(self._compute_time)[0] = time.perf_counter() - start
-        command[7:] = (ik.q_command - q_previous) / self._period
-        command[:7] = ik.q_command
+        command[STATE_V] = (ik.q_command - q_previous) / self._period
+        command[STATE_Q] = ik.q_command
         discrete_state.get_mutable_value(self._status)[0] = ik.status
         return EventStatus.Succeeded()

@@ -29,8 +29,6 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, MatrixGain, Multiplexer, Saturation
 
-from drake_srs.station import make_pa10_plant
-
 SERVO_BANDWIDTH_RAD_S = 200.0
 """The joint servos' natural frequency ω (rad/s), critically damped. Every joint gets the same
 ω — gains Kp = ω²·M_ii, Kd = 2ω·M_ii from the mass matrix's diagonal at the start — so the
@@ -57,12 +55,18 @@ class ServoGains(NamedTuple):
         return np.asarray(effort, dtype=float) * (1.0 + self.time_step_s * self.joint_damping / self.inertia)
 
 
-def servo_gains(q, time_step_s: float, bandwidth_rad_s: float = SERVO_BANDWIDTH_RAD_S) -> ServoGains:
-    """Bandwidth ω on every joint, critically damped, from the PA-10's mass matrix at q (7,)."""
-    plant, arm = make_pa10_plant()
+def servo_gains(plant: MultibodyPlant, arm, q, time_step_s: float,
+                bandwidth_rad_s: float = SERVO_BANDWIDTH_RAD_S) -> ServoGains:
+    """Bandwidth ω on every joint of the model instance `arm`, critically damped, from the
+    finalized plant's mass matrix with the arm at q (one position per joint of the arm; the
+    rest of the plant at its defaults), for a simulation stepping time_step_s. The joint
+    damping must be in the simulated plant before it is finalized, so the gains come from a
+    plant of the same arm built first (e.g. drake_srs.station.make_pa10_plant)."""
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, arm, np.asarray(q, dtype=float))
-    inertia = np.diag(plant.CalcMassMatrix(context))
+    velocities = [plant.get_joint(j).velocity_start() for j in plant.GetJointIndices(arm)
+                  if plant.get_joint(j).num_velocities() == 1]
+    inertia = np.diag(plant.CalcMassMatrix(context))[velocities]
     return ServoGains(bandwidth_rad_s**2 * inertia, 2.0 * bandwidth_rad_s * inertia, inertia, float(time_step_s))
 
 

@@ -1,0 +1,87 @@
+"""The ground truth of a run, as a pure function of what the monitor measured: the clearance of
+every link to the obstacle, the flange's pose error against the task, ψ, the joints' margins to
+their limits, what the modules reported and how long their cycles took — the columns of
+timeseries.csv (COLUMNS). The monitor (drake_srs.systems.monitor) records the signals and asks
+SceneGraph for the distances; everything else is computed here, with the kinematics."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from drake_srs.control import PoseTrajectory
+from drake_srs.kinematics import LINK_NAMES, PA10, SrsArm, arm_angle, forward_kinematics, rotation_error
+
+COLUMNS = (
+    *(f"clearance_{link}_m" for link in LINK_NAMES),
+    "min_clearance_m",
+    "elbow_clearance_m",
+    "ee_position_error_m",
+    "ee_orientation_error_rad",
+    "psi_rad",
+    "psi_command_rad",
+    "intrusion_m",
+    *(f"q_{joint}_rad" for joint in PA10.joint_names),
+    *(f"limit_margin_{joint}_rad" for joint in PA10.joint_names),
+    "ik_status",
+    "robot_cycle_s",
+    "camera_cycle_s",
+    "obstacle_x_m", "obstacle_y_m", "obstacle_z_m",
+    "seen", "seen_x_m", "seen_y_m", "seen_z_m",
+)
+"""The ground truth's rows, in order (the columns of timeseries.csv after time_s)."""
+COLUMN = {name: i for i, name in enumerate(COLUMNS)}
+"""The index of each column in the table's rows."""
+ELBOW_LINK = LINK_NAMES.index("E1")
+
+
+class Measurements(NamedTuple):
+    """What the monitor measured at n sample times (s): the joints q (n, 7) rad, the commanded
+    ψ (n,) rad, C_f (n,) m, the IK status (n,), the robot module's compute time per tick (n,) s,
+    the camera module's per frame (n,) s, whether an obstacle was reported (n,) and the nearest
+    reported point (n, 3) in W, the signed distance of the obstacle to every link
+    (n, len(LINK_NAMES)) m, and the obstacle's true centre (n, 3) in W."""
+
+    times: np.ndarray
+    q: np.ndarray
+    psi_command: np.ndarray
+    intrusion: np.ndarray
+    ik_status: np.ndarray
+    robot_cycle_s: np.ndarray
+    camera_cycle_s: np.ndarray
+    seen: np.ndarray
+    seen_W: np.ndarray
+    link_clearances: np.ndarray
+    obstacle_W: np.ndarray
+
+
+def ground_truth(measured: Measurements, trajectory: PoseTrajectory, arm: SrsArm = PA10) -> np.ndarray:
+    """The table COLUMNS × n of a run whose flange was asked to follow `trajectory`."""
+    n = len(measured.times)
+    q = np.asarray(measured.q, dtype=float).reshape(n, 7)
+    clearances = np.asarray(measured.link_clearances, dtype=float).reshape(n, len(LINK_NAMES))
+    flange = [_flange_error(arm, configuration, trajectory.pose(t)) for t, configuration in zip(measured.times, q)]
+    return np.vstack([
+        clearances.T,
+        clearances.min(axis=1),
+        clearances[:, ELBOW_LINK],
+        np.reshape(flange, (n, 2)).T,
+        [arm_angle(arm, configuration) for configuration in q],
+        measured.psi_command,
+        measured.intrusion,
+        q.T,
+        np.minimum(q - arm.lower, arm.upper - q).T,
+        measured.ik_status,
+        measured.robot_cycle_s,
+        measured.camera_cycle_s,
+        np.asarray(measured.obstacle_W, dtype=float).reshape(n, 3).T,
+        measured.seen,
+        np.asarray(measured.seen_W, dtype=float).reshape(n, 3).T,
+    ]).reshape(len(COLUMNS), n)
+
+
+def _flange_error(arm: SrsArm, q: np.ndarray, X_desired: np.ndarray) -> tuple[float, float]:
+    """(position error m, orientation error rad) of the flange at q against X_desired."""
+    X = forward_kinematics(arm, q)
+    return float(np.linalg.norm(X[:3, 3] - X_desired[:3, 3])), rotation_error(X_desired[:3, :3], X[:3, :3])

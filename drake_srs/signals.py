@@ -1,0 +1,114 @@
+"""The layout of every vector signal and state vector the systems exchange, each defined once
+as a pydrake namedview (the `manipulation` course's idiom): the producer, every consumer, the
+monitor and the tests name the entries through these, never by index.
+
+- ObstacleReport: `obstacle_W`, what the camera module sends the robot module — the frame
+  time, how many obstacle points were found, then up to `max_points` points (x, y, z in W and
+  their distance from the protected point, nearest first). One layout carries one point or
+  several.
+- StateCommand: a joint-space desired state [q, v] (`state_command`, the servo's
+  `desired_state`).
+- PendingFrame: the camera frame in process, [frame_time, q].
+- ControllerState: the arm-angle controller's discrete state — the law's state
+  (control.ArmAngleState), then the feasible interval's cache: the pose it was computed at
+  (16 entries, row-major) and the interval's ends.
+- MonitorSample: what the monitor records at each sample (MONITOR_SIGNALS, in order).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.containers import namedview
+
+from drake_srs.control import ArmAngleState
+from drake_srs.kinematics import PA10
+
+JOINTS = PA10.joint_names
+
+
+def fields_slice(view_class, first: str, count: int = 1) -> slice:
+    """The slice of `count` entries of a namedview layout from the field `first` on: for the
+    blocks a hot loop copies at once (the controller's cached pose, a recorded obstacle report)."""
+    start = view_class.get_fields().index(first)
+    return slice(start, start + count)
+
+
+ObstacleHeader = namedview("ObstacleHeader", ["frame_time", "count"])
+"""frame_time: when the frame was taken (s; NaN before the first frame); count: the number of
+obstacle points found in it (0: none seen)."""
+ObstaclePoint = namedview("ObstaclePoint", ["x", "y", "z", "distance"])
+"""An obstacle point in W (m) and its distance (m) from the protected point (the elbow)."""
+
+
+class ObstacleReport:
+    """The layout of obstacle_W for up to max_points obstacle points: ObstacleHeader, then
+    max_points ObstaclePoints (unused ones NaN, distance inf)."""
+
+    def __init__(self, max_points: int = 1):
+        if not max_points >= 1:
+            raise ValueError(f"an obstacle report carries at least one point, got {max_points}")
+        self.max_points = int(max_points)
+        self.size = len(ObstacleHeader.get_fields()) + self.max_points * len(ObstaclePoint.get_fields())
+        self.fields = (*ObstacleHeader.get_fields(), *(
+            f"{field}_{i}" for i in range(self.max_points) for field in ObstaclePoint.get_fields()))
+        self.count_index = self.fields.index("count")
+        self._empty = self.of(np.nan, np.zeros((0, 3)), np.zeros(0))
+
+    def empty(self) -> np.ndarray:
+        """No frame yet: frame_time NaN, no points."""
+        return self._empty.copy()
+
+    def of(self, frame_time: float, points_W, distances) -> np.ndarray:
+        """The report of a frame taken at frame_time with obstacle points (k, 3) in W and their
+        distances (k,), nearest first; the nearest max_points are kept."""
+        points_W = np.asarray(points_W, dtype=float).reshape(-1, 3)[: self.max_points]
+        distances = np.asarray(distances, dtype=float).reshape(-1)[: self.max_points]
+        vector = np.empty(self.size)
+        header = self.header(vector)
+        header.frame_time, header.count = frame_time, len(points_W)
+        rows = vector[len(ObstacleHeader.get_fields()):].reshape(self.max_points, len(ObstaclePoint.get_fields()))
+        rows[:] = (np.nan, np.nan, np.nan, np.inf)
+        rows[: len(points_W), :3], rows[: len(points_W), 3] = points_W, distances
+        return vector
+
+    def header(self, vector) -> ObstacleHeader:
+        return ObstacleHeader(vector[: len(ObstacleHeader.get_fields())])
+
+    def position_slice(self, i: int) -> slice:
+        """Where x, y, z of point i lie in the vector."""
+        start = self.fields.index(f"x_{i}")
+        return slice(start, start + 3)
+
+    def point(self, vector, i: int) -> ObstaclePoint:
+        """Point i (a view: writes go to vector)."""
+        if not 0 <= i < self.max_points:
+            raise IndexError(f"obstacle point {i} of {self.max_points}")
+        start = len(ObstacleHeader.get_fields()) + i * len(ObstaclePoint.get_fields())
+        return ObstaclePoint(vector[start : start + len(ObstaclePoint.get_fields())])
+
+
+OBSTACLE_REPORT = ObstacleReport(1)
+"""The layout the camera module sends today: the obstacle nearest the elbow."""
+
+StateCommand = namedview("StateCommand", [*(f"q_{j}" for j in JOINTS), *(f"v_{j}" for j in JOINTS)])
+STATE_Q = fields_slice(StateCommand, f"q_{JOINTS[0]}", len(JOINTS))
+STATE_V = fields_slice(StateCommand, f"v_{JOINTS[0]}", len(JOINTS))
+"""The positions and the velocities in a StateCommand."""
+PendingFrame = namedview("PendingFrame", ["frame_time", *(f"q_{j}" for j in JOINTS)])
+ControllerState = namedview("ControllerState", [
+    *ArmAngleState._fields, *(f"X_WE_{i}{j}" for i in range(4) for j in range(4)), "interval_lo", "interval_hi"])
+
+MONITOR_SIGNALS = {
+    "q": tuple(f"q_{j}" for j in JOINTS),
+    "psi_command": ("psi_command",),
+    "intrusion": ("intrusion",),
+    "ik_status": ("ik_status",),
+    "controller_compute_s": ("controller_compute_s",),
+    "ik_compute_s": ("ik_compute_s",),
+    "camera_cycle_s": ("camera_cycle_s",),
+    "obstacle_W": tuple(f"obstacle_{f}" for f in OBSTACLE_REPORT.fields),
+}
+"""The signals the monitor records, in order, and their entries: q (rad), the commanded ψ
+(rad), C_f (m), the IK status, the wall seconds of the controller's and the IK's last tick and
+of the camera module's last frame, and the camera module's report (ObstacleReport)."""
+MonitorSample = namedview("MonitorSample", [field for fields in MONITOR_SIGNALS.values() for field in fields])

@@ -1,0 +1,132 @@
+"""The camera module's held boundary (DESIGN.md, "How the two rates must work in Drake"): once
+per camera tick T_c it takes a frame's obstacle report, holds it in a drake_srs.frame_buffer
+and, after the delay, shows it on `obstacle_W` as discrete state — so the robot module reads it
+at every tick at no cost, and the camera chain is computed once per frame.
+
+- ObstacleHold: the boundary of a camera chain in the same diagram (add_camera_module): at
+  t_k it pulls the chain's report of the frame taken at t_k and shows it from t_k + L on.
+- CameraModule: the boundary of the paper's diagram, pipelined like a camera module on its own
+  computer: the frame of t_k (with the joints q_k of that instant) is computed by a FrameSource
+  (the camera chain on the module's own copy of the scene) during its cycle, collected at
+  t_{k+1} and shown from t_k + T_c + L on.
+
+Both show a frame by a discrete update at the instant it becomes visible: at the tick when
+the delay is a whole number of periods, else by an event of its own at each t_k + delay.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+from drake_srs.frame_buffer import FrameBuffer
+from drake_srs.frame_source import CameraFrame, FrameSource
+from drake_srs.signals import JOINTS, OBSTACLE_REPORT, ObstacleReport, PendingFrame, fields_slice
+
+_PENDING_Q = fields_slice(PendingFrame, f"q_{JOINTS[0]}", len(JOINTS))
+
+
+class _HeldObstacle(LeafSystem):
+    """What both boundaries share: the frame buffer, the shown report and the tick / show events.
+    Subclasses give the frame to push at each tick (_take)."""
+
+    def __init__(self, name: str, period_s: float, offset_s: float, latency_s: float, delay_s: float,
+                 report: ObstacleReport):
+        super().__init__()
+        self.set_name(name)
+        if not period_s > 0:
+            raise ValueError(f"{type(self).__name__}.period_s must be > 0, got {period_s}")
+        if not latency_s >= 0:
+            raise ValueError(f"{type(self).__name__}.latency_s must be >= 0, got {latency_s}")
+        self._report, self._delay = report, float(delay_s)
+        self._buffer = FrameBuffer.for_latency(report.empty(), latency_s, period_s)
+        periods = self._delay / period_s
+        self._show_at_tick = abs(periods - round(periods)) < 1e-9
+        self._frames = self.DeclareDiscreteState(self._buffer.empty())
+        self._cycle = self.DeclareDiscreteState(np.array([np.nan]))
+        self._shown = self.DeclareDiscreteState(report.empty())
+        self.DeclareStateOutputPort("obstacle_W", self._shown)
+        self.DeclareStateOutputPort("camera_cycle_s", self._cycle)
+        self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), float(offset_s), self._tick)
+        if not self._show_at_tick:
+            self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), float(offset_s) + self._delay, self._show)
+
+    def _take(self, context, discrete_state) -> CameraFrame | None:
+        raise NotImplementedError
+
+    def _tick(self, context, discrete_state):
+        frames = context.get_discrete_state(self._frames).value()
+        newest = self._take(context, discrete_state)
+        if newest is not None:
+            frames = self._buffer.pushed(frames, newest.obstacle_W)
+            discrete_state.set_value(self._frames, frames)
+            discrete_state.get_mutable_vector(self._cycle).SetAtIndex(0, newest.compute_s)
+        if self._show_at_tick:
+            discrete_state.set_value(self._shown, self._buffer.visible(frames, context.get_time(), self._delay))
+        return EventStatus.Succeeded()
+
+    def _show(self, context, discrete_state):
+        frames = context.get_discrete_state(self._frames).value()
+        discrete_state.set_value(self._shown, self._buffer.visible(frames, context.get_time(), self._delay))
+        return EventStatus.Succeeded()
+
+
+class ObstacleHold(_HeldObstacle):
+    """The held boundary of a camera chain in the same diagram.
+
+    period_s, offset_s: the camera tick T_c (s) and the time of the first frame. latency_s:
+    L >= 0, the delay from a frame to obstacle_W. report: the layout of obstacle_W.
+    Input: frame_obstacle_W (report.size), the chain's report of the frame taken now
+    (ObstacleExtractor's obstacle_W), pulled once per tick — which renders and processes the
+    frame.
+    Outputs (state): obstacle_W, the newest frame taken at t_k with t_k + L <= t (frame_time
+    NaN and count 0 before the first); camera_cycle_s (1,), the wall seconds the last tick's
+    pull of the chain took (a measurement: not reproducible; NaN before the first).
+    """
+
+    def __init__(self, *, period_s: float = 0.020, offset_s: float = 0.0, latency_s: float = 0.0,
+                 report: ObstacleReport = OBSTACLE_REPORT):
+        super().__init__("obstacle_hold", period_s, offset_s, latency_s, latency_s, report)
+        self._frame_port = self.DeclareVectorInputPort("frame_obstacle_W", report.size)
+
+    def _take(self, context, discrete_state) -> CameraFrame:
+        start = time.perf_counter()
+        obstacle_W = self._frame_port.Eval(context)
+        return CameraFrame(obstacle_W, time.perf_counter() - start)
+
+
+class CameraModule(_HeldObstacle):
+    """The camera module of the paper's diagram as one held boundary, pipelined by one cycle.
+
+    frames: the FrameSource that computes a frame (drake_srs.camera_scene.InProcessFrames or
+    drake_srs.camera_worker.WorkerFrames); a frame is a function of (t, q) alone, so where it
+    is computed does not change the outputs. period_s, offset_s: the camera tick T_c (s) and
+    the time of the first frame. latency_s: L >= 0, transport delay on top of the cycle (the
+    paper's slow camera PC). report: the layout of obstacle_W.
+    Input: q (7,) rad, read at each tick. Outputs (state): obstacle_W, shown for
+    t >= t_k + T_c + L, and camera_cycle_s (the wall seconds of the newest collected frame,
+    wherever it ran), as ObstacleHold's.
+    Discrete state: the frame buffer, camera_cycle_s, the shown obstacle_W, and the frame in
+    process (signals.PendingFrame; frame_time NaN: none).
+    """
+
+    def __init__(self, frames: FrameSource, *, period_s: float = 0.020, offset_s: float = 0.0,
+                 latency_s: float = 0.0, report: ObstacleReport = OBSTACLE_REPORT):
+        super().__init__("camera_module", period_s, offset_s, latency_s, period_s + latency_s, report)
+        self.frame_source = frames
+        self._q_port = self.DeclareVectorInputPort("q", 7)
+        self._pending = self.DeclareDiscreteState(np.full(len(PendingFrame.get_fields()), np.nan))
+
+    def _take(self, context, discrete_state) -> CameraFrame | None:
+        pending = context.get_discrete_state(self._pending).value()
+        frame_time = PendingFrame(pending).frame_time
+        newest = None if math.isnan(frame_time) else self.frame_source.result(float(frame_time), pending[_PENDING_Q])
+        now, q = context.get_time(), self._q_port.Eval(context)
+        self.frame_source.submit(now, q)
+        started = discrete_state.get_mutable_value(self._pending)
+        PendingFrame(started).frame_time = now
+        started[_PENDING_Q] = q
+        return newest

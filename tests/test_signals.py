@@ -1,0 +1,58 @@
+"""The signal layouts: an obstacle report carries one point or several by name, and every
+layout's size is the sum of its parts."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_srs.control import ArmAngleState
+from drake_srs.signals import (
+    MONITOR_SIGNALS,
+    OBSTACLE_REPORT,
+    STATE_Q,
+    STATE_V,
+    ControllerState,
+    MonitorSample,
+    ObstacleReport,
+    StateCommand,
+)
+
+
+def test_an_empty_report_has_no_frame_and_no_points():
+    empty = OBSTACLE_REPORT.empty()
+    assert empty.shape == (OBSTACLE_REPORT.size,)
+    assert math.isnan(OBSTACLE_REPORT.header(empty).frame_time) and OBSTACLE_REPORT.header(empty).count == 0
+    point = OBSTACLE_REPORT.point(empty, 0)
+    assert math.isnan(point.x) and point.distance == math.inf
+
+
+def test_a_report_of_several_points_keeps_the_nearest_in_order():
+    report = ObstacleReport(3)
+    points = np.arange(12.0).reshape(4, 3)
+    vector = report.of(0.5, points, [0.1, 0.2, 0.3, 0.4])
+    assert report.size == 2 + 3 * 4 and len(report.fields) == report.size
+    assert report.header(vector).frame_time == 0.5 and report.header(vector).count == 3
+    for i in range(3):
+        assert vector[report.position_slice(i)].tolist() == points[i].tolist()
+        assert report.point(vector, i).distance == pytest.approx(0.1 * (i + 1))
+    with pytest.raises(IndexError):
+        report.point(vector, 3)
+    few = report.of(0.5, points[:1], [0.1])
+    assert report.header(few).count == 1 and math.isnan(report.point(few, 1).x)
+    assert vector[report.count_index] == 3
+    with pytest.raises(ValueError):
+        ObstacleReport(0)
+
+
+def test_the_views_write_through_to_the_vector():
+    vector = OBSTACLE_REPORT.empty()
+    OBSTACLE_REPORT.point(vector, 0).z = 1.25
+    assert vector[OBSTACLE_REPORT.position_slice(0)][2] == 1.25
+
+
+def test_layout_sizes():
+    assert len(StateCommand.get_fields()) == 14 and STATE_Q == slice(0, 7) and STATE_V == slice(7, 14)
+    assert len(ControllerState.get_fields()) == len(ArmAngleState._fields) + 16 + 2
+    assert len(MonitorSample.get_fields()) == sum(len(fields) for fields in MONITOR_SIGNALS.values())
+    assert len(MONITOR_SIGNALS["obstacle_W"]) == OBSTACLE_REPORT.size
