@@ -1,9 +1,9 @@
 """The PA-10's joint servos: PD position control with velocity feed-forward, integrated
-implicitly like the PD-controlled actuators of Drake's SAP solver, at less than half the cost.
+implicitly like the PD-controlled actuators of Drake's SAP solver, without their constrained
+solve (bench/ measures the plant's step both ways).
 
 SAP's PD actuator applies u = -Kp (q⁺ - q_d) - Kd (v⁺ - v_d) with q⁺ = q + h v⁺ at the end of
-the step h, which makes every step a constrained solve (the plant stepped in 121-151 µs here
-with them, 51 µs without).
+the step h, which makes every step a constrained solve.
 Expanded, the same law is an explicit part and a viscous part on v⁺:
 
     u = [Kp (q_d - q) + Kd v_d]  -  (Kd + h Kp) v⁺
