@@ -1,6 +1,6 @@
 """The PA-10's joint servos: PD position control with velocity feed-forward, integrated
 implicitly like the PD-controlled actuators of Drake's SAP solver, without their constrained
-solve (bench/ measures the plant's step both ways).
+solve at every step.
 
 SAP's PD actuator applies u = -Kp (q⁺ - q_d) - Kd (v⁺ - v_d) with q⁺ = q + h v⁺ at the end of
 the step h, which makes every step a constrained solve.
