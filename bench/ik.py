@@ -5,18 +5,18 @@ forms at N = 10 000, and the pose-only use (feasible arm angles, then a solve). 
 random reachable poses it runs Drake's InverseKinematics (position and orientation equality
 constraints, its default solver, its default start) and compares speed, success and pose error.
 
-    python bench/ik.py [--out bench/results]
+    python bench/ik.py [--out bench/results] [--quick]
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import time
 
 import numpy as np
 
-from common import print_table, stats_us, time_calls, write_json
+import harness
+from harness import print_table, stats_us, time_calls
 from drake_srs.kinematics import (
     PA10,
     arm_angle,
@@ -30,7 +30,10 @@ from drake_srs.kinematics import (
     solve_ik_batch,
 )
 
+NAME = "ik"
 N_POSES = 200
+N_FRESH = 5000
+"""New random poses for the single-call timings."""
 N_BATCH = 10_000
 SEED = 0
 
@@ -93,6 +96,7 @@ def summary(name, seconds, solutions, poses, success=None):
 
 
 def run(out_dir: str) -> dict:
+    bench = harness.BenchRun(NAME)
     rng = np.random.default_rng(SEED)
     q_gen = rng.uniform(PA10.lower, PA10.upper, (N_POSES, 7))
     poses = forward_kinematics(PA10, q_gen)
@@ -104,22 +108,23 @@ def run(out_dir: str) -> dict:
         return solve_ik(PA10, X, psi, config)
 
     # A new pose each call (solve_ik remembers the last 1024 poses' geometry, so repeats
-    # of the 200 would time the cache): 5 000 more random poses. Then the robot module's use:
+    # of the 200 would time the cache): N_FRESH more random poses. Then the robot module's use:
     # one held pose at a new arm angle each call.
-    q_fresh = rng.uniform(PA10.lower, PA10.upper, (5000, 7))
+    n_fresh = harness.reps(N_FRESH)
+    q_fresh = rng.uniform(PA10.lower, PA10.upper, (n_fresh, 7))
     fresh = list(zip(forward_kinematics(PA10, q_fresh), arm_angle(PA10, q_fresh), [config_of(q) for q in q_fresh]))
     single = time_calls(ik_at, fresh)
     held_pose, _, held_config = cases[0]
-    held = time_calls(ik_at, [(held_pose, psi, held_config) for psi in np.linspace(-0.5, 0.5, 5000) + psis[0]])
-    feasible = time_calls(lambda X, psi, config: feasible_arm_angles(PA10, X, config), cases, repeats=10)
-    pose_only = time_calls(lambda X, psi, config: solve_from_pose(X, config), cases, repeats=5)
+    held = time_calls(ik_at, [(held_pose, psi, held_config) for psi in np.linspace(-0.5, 0.5, n_fresh) + psis[0]])
+    feasible = time_calls(lambda X, psi, config: feasible_arm_angles(PA10, X, config), cases, repeats=harness.reps(10))
+    pose_only = time_calls(lambda X, psi, config: solve_from_pose(X, config), cases, repeats=harness.reps(5))
 
     q_batch = rng.uniform(PA10.lower, PA10.upper, (N_BATCH, 7))
     q_batch[:, [1, 3, 5]] = np.abs(q_batch[:, [1, 3, 5]])  # one configuration for the batch
     poses_batch, psi_batch = forward_kinematics(PA10, q_batch), arm_angle(PA10, q_batch)
-    batch = time_calls(lambda: solve_ik_batch(PA10, poses_batch, psi_batch), [()] * 7) / N_BATCH
+    batch = time_calls(lambda: solve_ik_batch(PA10, poses_batch, psi_batch), [()] * harness.reps(7)) / N_BATCH
     _, batch_ok = solve_ik_batch(PA10, poses_batch, psi_batch)
-    feasible_batch = time_calls(lambda: feasible_arm_angles_batch(PA10, poses_batch[:1000]), [()] * 3) / 1000
+    feasible_batch = time_calls(lambda: feasible_arm_angles_batch(PA10, poses_batch[:1000]), [()] * harness.reps(3)) / 1000
 
     drake_seconds, drake_success, drake_q, solver = drake_ik(poses)
 
@@ -162,14 +167,11 @@ def run(out_dir: str) -> dict:
         ("pose only (feasible + solve)", f"{results['speedup_pose_only']:.0f}x"),
         ("solve_ik_batch per pose", f"{results['speedup_batch_per_pose']:.0f}x"),
     ], ("form", "speed-up"))
-    write_json(out_dir, "ik", results)
-    return results
+    return bench.finish(out_dir, results)
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="bench/results", help="folder for ik.json")
-    run(parser.parse_args(argv).out)
+    harness.main(run, __doc__, argv)
 
 
 if __name__ == "__main__":
