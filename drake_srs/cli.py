@@ -13,8 +13,8 @@ from drake_srs.models import MODELS_DIR
 from drake_srs.scenario import DEFAULT_FILE, DEFAULT_SCENARIO, ScenarioError, load_scenario, scenario_names
 
 BENCH_DIR = MODELS_DIR.parent / "bench"
-BENCHMARKS = ("ik", "camera", "robot")
-"""Scripts in bench/, each with run(out_dir) -> dict."""
+BENCHMARKS = ("ik", "camera_stages", "camera_tables", "camera_render", "robot")
+"""Scripts in bench/, each with run(out_dir) -> dict (bench/harness.py is what they share)."""
 SUMMARY_KEYS = ("collision", "min_clearance_m", "min_elbow_clearance_m", "ee_position_error_max_m",
                 "ee_orientation_error_max_rad", "joint_limit_violation", "realtime_factor", "stopped_at_contact_s")
 
@@ -61,6 +61,10 @@ def _bench(args) -> int:
         print(f"drake-srs bench: no bench/ folder at {BENCH_DIR} (it runs from a source checkout)", file=sys.stderr)
         return 2
     sys.path.insert(0, str(BENCH_DIR))
+    if args.quick:
+        import os
+
+        os.environ["DRAKE_SRS_BENCH_QUICK"] = "1"  # bench/harness.py's QUICK_ENV
     for name in args.only or BENCHMARKS:
         importlib.import_module(name).run(args.out)
     return 0
@@ -100,6 +104,8 @@ def parser() -> argparse.ArgumentParser:
     bench = commands.add_parser("bench", help="run every benchmark, print tables, write JSON")
     bench.add_argument("--out", default="bench/results", help="folder for the JSON results")
     bench.add_argument("--only", nargs="*", choices=BENCHMARKS, help="run only these benchmarks")
+    bench.add_argument("--quick", action="store_true",
+                       help="fewer repeats, to check that the benchmarks run (their figures are not the reported ones)")
     bench.set_defaults(run=_bench)
     return main_parser
 
