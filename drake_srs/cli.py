@@ -13,7 +13,8 @@ from drake_srs.models import MODELS_DIR
 from drake_srs.scenario import DEFAULT_FILE, DEFAULT_SCENARIO, ScenarioError, load_scenario, scenario_names
 
 BENCH_DIR = MODELS_DIR.parent / "bench"
-BENCHMARKS = ("ik", "camera_stages", "camera_tables", "camera_render", "robot")
+BENCHMARKS = ("ik", "camera_stages", "camera_tables", "camera_render", "robot_module", "simulation",
+              "simulation_profile", "plant_floor")
 """Scripts in bench/, each with run(out_dir) -> dict (bench/harness.py is what they share)."""
 SUMMARY_KEYS = ("collision", "min_clearance_m", "min_elbow_clearance_m", "ee_position_error_max_m",
                 "ee_orientation_error_max_rad", "joint_limit_violation", "realtime_factor", "stopped_at_contact_s")
