@@ -1,6 +1,7 @@
 """The camera module of the paper's diagram: CameraModule (the held boundary, pipelined: a frame
-taken at t_k is shown after t_k + T_c + L) on a fake frame source, the camera's own copy of the
-scene (build_camera_scene), and the worker process computing the very same frames."""
+taken at t_k is shown from t_k + T_c + L on) on a fake frame source, the camera's own copy of the
+scene (build_camera_scene, whose frames are CameraFrames), and the worker process computing the
+very same frames."""
 
 import dataclasses
 import math
@@ -9,17 +10,30 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from drake_srs.camera_worker import InProcessFrames, WorkerFrames
-from drake_srs.diagram import build_camera_scene, initial_configuration
+from drake_srs.camera_scene import InProcessFrames, build_camera_scene
+from drake_srs.camera_worker import WorkerFrames
+from drake_srs.diagram import initial_configuration
+from drake_srs.frame_source import CameraFrame
+from drake_srs.kinematics import PA10, elbow_position
 from drake_srs.scenario import load_scenario
-from drake_srs.systems.camera import OBSTACLE_FRAME_TIME, OBSTACLE_VALID, CameraModule
+from drake_srs.signals import OBSTACLE_REPORT
+from drake_srs.systems import CameraModule
 
 T_C = 0.020
 Q = np.array([0.3, 0.6, 0.0, 1.2, 0.0, 0.5, 0.0])
 
 
+FAKE_DISTANCE_M = 0.5
+FAKE_COMPUTE_S = 0.001
+
+
+def fake_report(t, q):
+    """The fake frame of (t, q): one point (t, q[0], 0) at FAKE_DISTANCE_M."""
+    return OBSTACLE_REPORT.of(t, [[t, float(q[0]), 0.0]], [FAKE_DISTANCE_M])
+
+
 class FakeFrames:
-    """A frame source whose frame at (t, q) is [t, t, q[0], 0, 1, 0.5]; it records the calls."""
+    """A frame source whose frame at (t, q) is fake_report(t, q); it records the calls."""
 
     def __init__(self):
         self.submitted, self.collected = [], []
@@ -29,7 +43,7 @@ class FakeFrames:
 
     def result(self, t, q):
         self.collected.append(t)
-        return [t, t, float(q[0]), 0.0, 1.0, 0.5], 0.001
+        return CameraFrame(fake_report(t, q), FAKE_COMPUTE_S)
 
 
 def module_simulator(latency_s=0.0, offset_s=0.0):
@@ -42,18 +56,24 @@ def module_simulator(latency_s=0.0, offset_s=0.0):
 
 def shown_frame_time(module, simulator, t):
     simulator.AdvanceTo(t)
-    return module.GetOutputPort("obstacle_W").Eval(simulator.get_context())[OBSTACLE_FRAME_TIME]
+    return OBSTACLE_REPORT.header(module.GetOutputPort("obstacle_W").Eval(simulator.get_context())).frame_time
 
 
 @pytest.mark.parametrize("latency_s", [0.0, 0.005, 0.040, 0.050])
 def test_a_frame_is_shown_one_cycle_plus_the_latency_after_it_was_taken(latency_s):
+    """Shown from the update at exactly t_k + T_c + L on: at that instant, before the update,
+    the frame before; right after it, the frame of t_k."""
     module, _, simulator = module_simulator(latency_s)
     delay = T_C + latency_s
-    assert math.isnan(shown_frame_time(module, simulator, delay - 1e-6))  # just before t_0 + T_c + L
-    assert shown_frame_time(module, simulator, delay + 1e-6) == 0.0
-    for k in range(1, 6):
-        t_k = k * T_C
-        assert shown_frame_time(module, simulator, t_k + delay - 1e-6) == pytest.approx((k - 1) * T_C)
+    periods = round(delay / T_C)
+    whole = math.isclose(periods * T_C, delay)
+    for k in range(6):
+        t_k, previous = k * T_C, ((k - 1) * T_C if k else math.nan)
+        assert shown_frame_time(module, simulator, t_k + delay - 1e-6) == pytest.approx(previous, nan_ok=True)
+        instant = (k + periods) * T_C if whole else delay + k * T_C  # the show event's own time
+        assert shown_frame_time(module, simulator, instant) == pytest.approx(previous, nan_ok=True)
+        simulator.AdvancePendingEvents()
+        assert shown_frame_time(module, simulator, instant) == pytest.approx(t_k)
         assert shown_frame_time(module, simulator, t_k + delay + 1e-6) == pytest.approx(t_k)
 
 
@@ -65,9 +85,10 @@ def test_each_frame_is_started_at_its_tick_and_collected_once_at_the_next():
     assert frames.collected == pytest.approx(ticks[:-1])
     context = simulator.get_context()
     obstacle = module.GetOutputPort("obstacle_W").Eval(context)
-    assert obstacle[OBSTACLE_VALID] == 1.0 and obstacle[1] == Q[0]
-    assert module.GetOutputPort("obstacle_distance").Eval(context)[0] == 0.5
-    assert module.GetOutputPort("camera_cycle_s").Eval(context)[0] == 0.001
+    np.testing.assert_array_equal(obstacle, fake_report(ticks[-2], Q))  # shown from ticks[-1]
+    assert OBSTACLE_REPORT.header(obstacle).count == 1 and OBSTACLE_REPORT.point(obstacle, 0).y == Q[0]
+    assert OBSTACLE_REPORT.point(obstacle, 0).distance == FAKE_DISTANCE_M
+    assert module.GetOutputPort("camera_cycle_s").Eval(context)[0] == FAKE_COMPUTE_S
 
 
 def test_camera_module_holds_state_only_and_checks_its_arguments():
@@ -102,11 +123,21 @@ def test_camera_scene_finds_the_hand_where_it_is_at_the_frame_time(scenario, in_
     q = initial_configuration(scenario)
     times = [w.time_s for w in scenario.obstacle.waypoints]
     t = 0.5 * (times[0] + times[-1])
-    row, elapsed = in_process.result(t, q)
-    assert row[0] == t and row[4] == 1.0 and elapsed > 0
+    frame = in_process.scene.frame(t, q)
+    assert isinstance(frame, CameraFrame) and frame.obstacle_W.shape == (OBSTACLE_REPORT.size,)
+    header, nearest = OBSTACLE_REPORT.header(frame.obstacle_W), OBSTACLE_REPORT.point(frame.obstacle_W, 0)
+    assert header.frame_time == t and header.count == 1 and frame.compute_s > 0
     # The cube centroid is on the hand's visible side, within a cube of its centre.
-    assert abs(row[2] - hand_at(scenario, t)) < scenario.obstacle.radius_m + scenario.perception.cube_size_m
-    assert in_process.result(t, q)[0] == row  # the same frame again
+    assert abs(nearest.y - hand_at(scenario, t)) < scenario.obstacle.radius_m + scenario.perception.cube_size_m
+    p_WO = frame.obstacle_W[OBSTACLE_REPORT.position_slice(0)]
+    assert nearest.distance == pytest.approx(np.linalg.norm(p_WO - elbow_position(PA10, q)))
+    again = in_process.result(t, q)  # the same frame again, through the FrameSource
+    assert isinstance(again, CameraFrame)
+    np.testing.assert_array_equal(again.obstacle_W, frame.obstacle_W)
+    later = in_process.scene.frame(times[-1], q)  # another frame does not overwrite the first
+    assert OBSTACLE_REPORT.header(later.obstacle_W).frame_time == times[-1]
+    np.testing.assert_array_equal(again.obstacle_W, frame.obstacle_W)
+    assert OBSTACLE_REPORT.header(frame.obstacle_W).frame_time == t
 
 
 def test_worker_process_computes_the_same_frames(scenario, in_process):
@@ -118,9 +149,11 @@ def test_worker_process_computes_the_same_frames(scenario, in_process):
         for t, q_k in requests:
             worker.submit(t, q_k)
         for t, q_k in reversed(requests):  # collected in any order
-            assert worker.result(t, q_k)[0] == in_process.result(t, q_k)[0]
+            np.testing.assert_array_equal(worker.result(t, q_k).obstacle_W, in_process.result(t, q_k).obstacle_W)
         t, q_k = requests[3]
-        assert worker.result(t, q_k)[0] == in_process.result(t, q_k)[0]  # not submitted first
+        frame = worker.result(t, q_k)  # not submitted first
+        assert isinstance(frame, CameraFrame) and frame.compute_s > 0
+        np.testing.assert_array_equal(frame.obstacle_W, in_process.result(t, q_k).obstacle_W)
         assert worker.peak_memory_mb() > 50
     finally:
         worker.close()

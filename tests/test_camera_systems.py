@@ -1,6 +1,7 @@
 """The camera module's systems: each alone against its pure function (context, FixValue, Eval),
-the TofCamera on a scene rendered by Drake's VTK renderer, bad frames, deterministic noise, and
-the two-rate rule: one render per camera tick, and a latency L that delays the obstacle by L."""
+the TofCamera on a scene rendered by Drake's VTK renderer, bad frames, deterministic noise, the
+held boundary (ObstacleHold) alone, and the two-rate rule: one render per camera tick, and a
+latency L that delays the obstacle by exactly L."""
 
 import math
 
@@ -9,11 +10,12 @@ import pytest
 from pydrake.geometry import SceneGraph
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, LogVectorOutput
 from pydrake.systems.sensors import ImageDepth32F
 
-import drake_srs.systems.camera as camera_module
+import drake_srs.systems.tof_camera as tof_camera
+from drake_srs.camera_scene import add_camera_module
 from drake_srs.kinematics import PA10, capsules_in_world, elbow_position
 from drake_srs.perception import (
     CameraIntrinsics,
@@ -33,20 +35,19 @@ from drake_srs.perception import (
 )
 from drake_srs.perception.frames import inverse_pose
 from drake_srs.perception.scenes import look_at, render_depth
+from drake_srs.signals import OBSTACLE_REPORT
 from drake_srs.station import add_pa10, add_room
-from drake_srs.systems.camera import (
-    OBSTACLE_FRAME_TIME,
-    OBSTACLE_VALID,
+from drake_srs.systems import (
     CubeWorldBuilder,
     JumpEdgeFilter,
     ObstacleExtractor,
+    ObstacleHold,
+    ObstacleMotion,
     SelfFilter,
     Sr4000Emulator,
     TofCamera,
-    add_camera_module,
     add_renderer,
 )
-from drake_srs.systems.world import ObstacleMotion
 
 CAMERA = CameraIntrinsics()
 T_C = 0.020
@@ -178,54 +179,138 @@ def test_self_filter_system_equals_the_function():
     np.testing.assert_array_equal(kept, keep & ~on_arm)
 
 
-def test_obstacle_extractor_holds_the_nearest_obstacle_from_its_tick_on():
-    free = free_frame_cubes()
-    extractor = ObstacleExtractor(X_WC, params=ObstacleParams(search_distance_m=0.8), period_s=T_C, offset_s=0.005)
-    simulator = Simulator(extractor, context_with(extractor, free_cubes=free, q=Q))
-    context = simulator.get_context()
-    before = extractor.GetOutputPort("obstacle_W").Eval(context)
-    assert before[OBSTACLE_VALID] == 0 and np.isnan(before[OBSTACLE_FRAME_TIME]) and np.isnan(before[:3]).all()
-    assert extractor.GetOutputPort("obstacle_distance").Eval(context)[0] == math.inf
-    assert np.isnan(extractor.GetOutputPort("camera_cycle_s").Eval(context)[0])
+def header(report):
+    """The frame time and count of a report (or of reports as columns)."""
+    return OBSTACLE_REPORT.header(report)
 
-    simulator.AdvanceTo(0.006)  # the tick at 5 ms has run
-    expected = nearest_obstacle(free, X_WC, Q, params=ObstacleParams(search_distance_m=0.8))
+
+def test_obstacle_extractor_reports_the_nearest_obstacle_of_the_frame_taken_now():
+    free = free_frame_cubes()
+    params = ObstacleParams(search_distance_m=0.8)
+    extractor = ObstacleExtractor(X_WC, params=params)
+    context = context_with(extractor, 0.037, free_cubes=free, q=Q)
+    expected = nearest_obstacle(free, X_WC, Q, params=params)
     assert expected.found
-    obstacle = extractor.GetOutputPort("obstacle_W").Eval(context)
-    np.testing.assert_allclose(obstacle, [*expected.p_WO, 1.0, 0.005])
-    assert extractor.GetOutputPort("obstacle_distance").Eval(context)[0] == pytest.approx(expected.distance_m)
-    assert 0 < extractor.GetOutputPort("camera_cycle_s").Eval(context)[0] < 0.5
+    report = extractor.GetOutputPort("obstacle_W").Eval(context)
+    np.testing.assert_array_equal(report, OBSTACLE_REPORT.of(0.037, [expected.p_WO], [expected.distance_m]))
+    assert header(report).frame_time == 0.037 and header(report).count == 1
+    nearest = OBSTACLE_REPORT.point(report, 0)
+    np.testing.assert_array_equal([nearest.x, nearest.y, nearest.z], expected.p_WO)
+    assert nearest.distance == pytest.approx(np.linalg.norm(expected.p_WO - ELBOW))
+    context.SetTime(0.5)  # a later frame in the same context: the report is of the new time
+    assert header(extractor.GetOutputPort("obstacle_W").Eval(context)).frame_time == 0.5
 
 
-def test_extractor_shows_the_newest_frame_older_than_the_latency_before_and_after_an_update():
-    latency_s = 2 * T_C
+def test_obstacle_extractor_reports_a_frame_with_no_point_beyond_the_search_distance():
     free = free_frame_cubes()
-    extractor = ObstacleExtractor(X_WC, period_s=T_C, latency_s=latency_s)
-    simulator = Simulator(extractor, context_with(extractor, free_cubes=free, q=Q))
-    context = simulator.get_context()
-    for tick in range(1, 8):
-        simulator.AdvanceTo(tick * T_C)  # before this instant's update ...
-        seen_before = extractor.GetOutputPort("obstacle_W").Eval(context)[OBSTACLE_FRAME_TIME]
-        simulator.AdvancePendingEvents()  # ... and after it: the same frame
-        seen_after = extractor.GetOutputPort("obstacle_W").Eval(context)[OBSTACLE_FRAME_TIME]
-        expected = (tick - 3) * T_C if tick >= 3 else np.nan  # the newest t_k with t_k + L < t
-        np.testing.assert_allclose([seen_before, seen_after], [expected, expected])
+    nearest_m = nearest_obstacle(free, X_WC, Q, params=ObstacleParams(search_distance_m=0.8)).distance_m
+    extractor = ObstacleExtractor(X_WC, params=ObstacleParams(search_distance_m=0.5 * nearest_m))
+    report = extractor.GetOutputPort("obstacle_W").Eval(context_with(extractor, 0.04, free_cubes=free, q=Q))
+    assert header(report).frame_time == 0.04 and header(report).count == 0  # a frame was taken, nothing in it
+    np.testing.assert_array_equal(report, OBSTACLE_REPORT.of(0.04, np.zeros((0, 3)), []))
+    assert np.isnan(report[OBSTACLE_REPORT.position_slice(0)]).all()
+    assert OBSTACLE_REPORT.point(report, 0).distance == math.inf
 
 
-def test_only_the_extractor_holds_state_and_its_outputs_do_not_feed_through():
-    stateless = [Sr4000Emulator(), TofCamera(X_WC), JumpEdgeFilter(), CubeWorldBuilder(), SelfFilter(X_WC)]
+class FrameClock(LeafSystem):
+    """A stand-in for the camera chain: the report of the frame taken at t has one point
+    (t, 2t, 0) at distance t, so the whole report tells which frame it is."""
+
+    def __init__(self):
+        super().__init__()
+        self.DeclareVectorOutputPort("obstacle_W", OBSTACLE_REPORT.size, self._calc, {self.time_ticket()})
+
+    def _calc(self, context, output):
+        t = context.get_time()
+        output.SetFromVector(OBSTACLE_REPORT.of(t, [[t, 2 * t, 0.0]], [t]))
+
+
+class UpdateReader(LeafSystem):
+    """Reads obstacle_W's frame time in a discrete update of its own (period_s, offset_s), as the
+    robot module does, into its state."""
+
+    def __init__(self, period_s, offset_s):
+        super().__init__()
+        self._port = self.DeclareVectorInputPort("obstacle_W", OBSTACLE_REPORT.size)
+        self._seen = self.DeclareDiscreteState(np.array([np.nan]))
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, offset_s, self._read)
+
+    def seen(self, context):
+        return context.get_discrete_state(self._seen).value()[0]
+
+    def _read(self, context, discrete_state):
+        discrete_state.get_mutable_value(self._seen)[0] = header(self._port.Eval(context)).frame_time
+        return EventStatus.Succeeded()
+
+
+def test_obstacle_hold_shows_nothing_before_its_tick_then_holds_the_frame():
+    hold = ObstacleHold(period_s=T_C, offset_s=0.005)
+    frame = OBSTACLE_REPORT.of(0.005, [[0.3, -0.2, 0.7]], [0.4])
+    context = context_with(hold, frame_obstacle_W=frame)
+    np.testing.assert_array_equal(hold.GetOutputPort("obstacle_W").Eval(context), OBSTACLE_REPORT.empty())
+    assert np.isnan(hold.GetOutputPort("camera_cycle_s").Eval(context)[0])
+    simulator = Simulator(hold, context)
+    simulator.AdvanceTo(0.005)  # at the tick, before its update: still nothing
+    assert math.isnan(header(hold.GetOutputPort("obstacle_W").Eval(context)).frame_time)
+    simulator.AdvancePendingEvents()  # ... and from its update on, the frame
+    np.testing.assert_array_equal(hold.GetOutputPort("obstacle_W").Eval(context), frame)
+    simulator.AdvanceTo(0.005 + T_C - 1e-6)  # held until the next tick
+    np.testing.assert_array_equal(hold.GetOutputPort("obstacle_W").Eval(context), frame)
+    assert 0 <= hold.GetOutputPort("camera_cycle_s").Eval(context)[0] < 0.5
+
+
+@pytest.mark.parametrize("latency_s", [0.0, 0.005, 2 * T_C])
+def test_obstacle_hold_delays_each_frame_by_exactly_the_latency(latency_s):
+    """The frame of t_k shows from the update at t_k + L on (an Eval after it sees it); a discrete
+    update at that same instant, like the robot module's, still reads the frame before."""
+    builder = DiagramBuilder()
+    clock = builder.AddSystem(FrameClock())
+    hold = builder.AddSystem(ObstacleHold(period_s=T_C, latency_s=latency_s))
+    periods = round(latency_s / T_C)
+    whole = math.isclose(periods * T_C, latency_s)
+    reader = builder.AddSystem(UpdateReader(T_C, 0.0 if whole else latency_s))  # at every show instant
+    builder.Connect(clock.get_output_port(), hold.GetInputPort("frame_obstacle_W"))
+    builder.Connect(hold.GetOutputPort("obstacle_W"), reader.get_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.Initialize()  # at 0, the updates of 0 pending
+    hold_context = hold.GetMyContextFromRoot(simulator.get_context())
+    reader_context = reader.GetMyContextFromRoot(simulator.get_context())
+    shown = hold.GetOutputPort("obstacle_W")
+    for k in range(6):
+        t_k = k * T_C
+        instant = (k + periods) * T_C if whole else latency_s + k * T_C  # the event's own time
+        if instant > simulator.get_context().get_time():
+            simulator.AdvanceTo(instant)  # ends at the instant, its updates pending
+        before = header(shown.Eval(hold_context)).frame_time
+        simulator.AdvancePendingEvents()
+        previous = (k - 1) * T_C if k else np.nan
+        np.testing.assert_allclose([before, reader.seen(reader_context)], [previous, previous], rtol=0, atol=1e-12)
+        report = shown.Eval(hold_context)
+        np.testing.assert_allclose(report, OBSTACLE_REPORT.of(t_k, [[t_k, 2 * t_k, 0.0]], [t_k]), rtol=0, atol=1e-12)
+
+
+def test_only_the_hold_has_state_and_its_outputs_do_not_feed_through():
+    stateless = [Sr4000Emulator(), TofCamera(X_WC), JumpEdgeFilter(), CubeWorldBuilder(), SelfFilter(X_WC),
+                 ObstacleExtractor(X_WC)]
     for system in stateless:
         context = system.CreateDefaultContext()
         assert context.num_total_states() == 0, system.get_name()
         assert system.GetUniquePeriodicDiscreteUpdateAttribute() is None, system.get_name()
-    extractor = ObstacleExtractor(X_WC, period_s=T_C, offset_s=0.003)
-    attribute = extractor.GetUniquePeriodicDiscreteUpdateAttribute()
+    extractor = stateless[-1]
+    assert all(extractor.HasDirectFeedthrough(i, 0) for i in range(extractor.num_input_ports()))
+    hold = ObstacleHold(period_s=T_C, offset_s=0.003, latency_s=2 * T_C)
+    attribute = hold.GetUniquePeriodicDiscreteUpdateAttribute()  # the show is the tick's own update
     assert (attribute.period_sec(), attribute.offset_sec()) == (T_C, 0.003)
-    for i in range(extractor.num_input_ports()):
-        for j in range(extractor.num_output_ports()):
-            assert not extractor.HasDirectFeedthrough(i, j)
-    with pytest.raises(ValueError, match="latency"):
-        ObstacleExtractor(X_WC, latency_s=-0.01)
+    assert [hold.get_output_port(j).get_name() for j in range(hold.num_output_ports())] == [
+        "obstacle_W", "camera_cycle_s"]
+    for j in range(hold.num_output_ports()):
+        assert not hold.HasDirectFeedthrough(0, j)
+    assert hold.CreateDefaultContext().num_continuous_states() == 0
+    with pytest.raises(ValueError, match="period_s"):
+        ObstacleHold(period_s=0.0)
+    with pytest.raises(ValueError, match="latency_s"):
+        ObstacleHold(latency_s=-0.01)
 
 
 # ---- the camera module in a diagram ------------------------------------------------------------
@@ -270,41 +355,46 @@ def station_after_two_ticks():
 
 def test_tof_camera_renders_the_sphere_where_it_is(station_after_two_ticks):
     simulator, ports = station_after_two_ticks
-    ideal = evaluate(ports.camera.GetOutputPort("depth_image_ideal"), ports.camera, simulator).data[:, :, 0]
+    camera = ports.chain.camera
+    ideal = evaluate(camera.GetOutputPort("depth_image_ideal"), camera, simulator).data[:, :, 0]
     p_CB = transform_points(inverse_pose(X_WC), BALL[0])
     u = round(CAMERA.fx * p_CB[0] / p_CB[2] + CAMERA.cx)
     v = round(CAMERA.fy * p_CB[1] / p_CB[2] + CAMERA.cy)
     assert ideal[v, u] == pytest.approx(p_CB[2] - BALL[1], abs=0.01)  # the sphere's front, at its pixel
-    measured = evaluate(ports.camera.GetOutputPort("depth_image"), ports.camera, simulator).data[:, :, 0]
+    measured = evaluate(camera.GetOutputPort("depth_image"), camera, simulator).data[:, :, 0]
     assert measured.shape == CAMERA.shape and np.isfinite(measured).mean() > 0.9  # the room fills the view
 
 
-def test_extractor_finds_the_sphere_within_a_cube_with_the_arm_removed(station_after_two_ticks):
+def test_the_module_finds_the_sphere_within_a_cube_with_the_arm_removed(station_after_two_ticks):
     simulator, ports = station_after_two_ticks
-    obstacle = evaluate(ports.obstacle_W, ports.obstacle_extractor, simulator)
-    assert obstacle[OBSTACLE_VALID] == 1.0 and obstacle[OBSTACLE_FRAME_TIME] == pytest.approx(T_C)
-    assert np.linalg.norm(obstacle[:3] - BALL[0]) < BALL[1] + CubeWorldParams().cube_size_m
-    distance = evaluate(ports.obstacle_distance, ports.obstacle_extractor, simulator)[0]
-    assert distance == pytest.approx(np.linalg.norm(obstacle[:3] - ELBOW))
+    chain = ports.chain
+    obstacle = evaluate(ports.obstacle_W, ports.hold, simulator)
+    assert header(obstacle).count == 1 and header(obstacle).frame_time == pytest.approx(T_C)  # the tick at 20 ms
+    p_WO = obstacle[OBSTACLE_REPORT.position_slice(0)]
+    assert np.linalg.norm(p_WO - BALL[0]) < BALL[1] + CubeWorldParams().cube_size_m
+    assert OBSTACLE_REPORT.point(obstacle, 0).distance == pytest.approx(np.linalg.norm(p_WO - ELBOW))
+    # the chain itself is stateless: what it reports now is the frame of now
+    assert header(evaluate(chain.frame_obstacle_W, chain.obstacle_extractor, simulator)).frame_time == 0.03
     capsules = capsules_in_world(PA10, Q)
-    points = evaluate(ports.camera.GetOutputPort("points_C"), ports.camera, simulator)
-    jump_edge_keep = evaluate(ports.jump_edge_filter.GetOutputPort("keep_mask"), ports.jump_edge_filter, simulator)
+    points = evaluate(chain.camera.GetOutputPort("points_C"), chain.camera, simulator)
+    jump_edge_keep = evaluate(chain.jump_edge_filter.GetOutputPort("keep_mask"), chain.jump_edge_filter, simulator)
     cubes = build_cube_world(points, jump_edge_keep)  # what the module would count without the self filter
-    free = evaluate(ports.cube_world_builder.GetOutputPort("cubes"), ports.cube_world_builder, simulator)
+    free = evaluate(chain.cube_world_builder.GetOutputPort("cubes"), chain.cube_world_builder, simulator)
     on_arm = [capsule_clearance(transform_points(X_WC, c.centroids), *capsules) < 0.03 for c in (cubes, free)]
     assert on_arm[0].sum() >= 10 and on_arm[1].sum() == 0  # the arm was seen, and removed
-    assert 0 < evaluate(ports.camera_cycle_s, ports.obstacle_extractor, simulator)[0] < 0.5
+    assert 0 < evaluate(ports.camera_cycle_s, ports.hold, simulator)[0] < 0.5
 
 
 def processing_diagram(ideal_frame):
     """Sr4000Emulator -> JumpEdgeFilter -> SelfFilter -> CubeWorldBuilder -> ObstacleExtractor
-    on a fixed ideal frame, in a Simulator."""
+    -> ObstacleHold on a fixed ideal frame, in a Simulator."""
     builder = DiagramBuilder()
     emulator = builder.AddSystem(Sr4000Emulator(frame_period_s=T_C))
     jump_edge = builder.AddSystem(JumpEdgeFilter())
     cube_world = builder.AddSystem(CubeWorldBuilder())
     self_filter = builder.AddSystem(SelfFilter(X_WC))
-    extractor = builder.AddSystem(ObstacleExtractor(X_WC, period_s=T_C))
+    extractor = builder.AddSystem(ObstacleExtractor(X_WC))
+    hold = builder.AddSystem(ObstacleHold(period_s=T_C))
     q = builder.AddSystem(ConstantVectorSource(Q))
     for source, destination, name in [
         (emulator, jump_edge, "points_C"), (emulator, jump_edge, "amplitude_image"),
@@ -313,10 +403,11 @@ def processing_diagram(ideal_frame):
     ]:
         builder.Connect(source.GetOutputPort(name), destination.GetInputPort(name))
     builder.Connect(cube_world.GetOutputPort("cubes"), extractor.GetInputPort("free_cubes"))
+    builder.Connect(extractor.GetOutputPort("obstacle_W"), hold.GetInputPort("frame_obstacle_W"))
     for system in (self_filter, extractor):
         builder.Connect(q.get_output_port(), system.GetInputPort("q"))
     builder.ExportInput(emulator.GetInputPort("depth_image_ideal"), "depth_image_ideal")
-    builder.ExportOutput(extractor.GetOutputPort("obstacle_W"), "obstacle_W")
+    builder.ExportOutput(hold.GetOutputPort("obstacle_W"), "obstacle_W")
     diagram = builder.Build()
     simulator = Simulator(diagram)
     diagram.GetInputPort("depth_image_ideal").FixValue(simulator.get_mutable_context(), image(ideal_frame))
@@ -337,15 +428,16 @@ def test_bad_frames_give_no_obstacle_inside_a_simulation(name):
     simulator, diagram = processing_diagram(BAD_FRAMES[name])
     simulator.AdvanceTo(0.05)
     obstacle = diagram.GetOutputPort("obstacle_W").Eval(simulator.get_context())
-    assert obstacle[OBSTACLE_VALID] == 0.0 and obstacle[OBSTACLE_FRAME_TIME] == pytest.approx(2 * T_C)
+    assert header(obstacle).count == 0 and header(obstacle).frame_time == pytest.approx(2 * T_C)
 
 
 def test_a_good_frame_through_the_same_diagram_gives_the_sphere():
     simulator, diagram = processing_diagram(ideal_depth())
     simulator.AdvanceTo(0.03)
     obstacle = diagram.GetOutputPort("obstacle_W").Eval(simulator.get_context())
-    assert obstacle[OBSTACLE_VALID] == 1.0
-    assert np.linalg.norm(obstacle[:3] - BALL[0]) < BALL[1] + CubeWorldParams().cube_size_m
+    assert header(obstacle).count == 1
+    p_WO = obstacle[OBSTACLE_REPORT.position_slice(0)]
+    assert np.linalg.norm(p_WO - BALL[0]) < BALL[1] + CubeWorldParams().cube_size_m
 
 
 def test_a_frame_of_the_wrong_shape_stops_the_simulation_with_a_clear_error():
@@ -362,10 +454,10 @@ def test_an_empty_scene_gives_no_obstacle():
     ports = add_camera_module(builder, scene_graph, X_WC, period_s=T_C, q_source=q.get_output_port())
     simulator = Simulator(builder.Build())
     simulator.AdvanceTo(0.05)
-    context = ports.obstacle_extractor.GetMyContextFromRoot(simulator.get_context())
-    assert ports.obstacle_W.Eval(context)[OBSTACLE_VALID] == 0.0
-    ideal = ports.camera.GetOutputPort("depth_image_ideal").Eval(ports.camera.GetMyContextFromRoot(simulator.get_context()))
-    assert np.isinf(ideal.data).all()
+    obstacle = evaluate(ports.obstacle_W, ports.hold, simulator)
+    assert header(obstacle).count == 0 and header(obstacle).frame_time == pytest.approx(2 * T_C)
+    camera = ports.chain.camera
+    assert np.isinf(evaluate(camera.GetOutputPort("depth_image_ideal"), camera, simulator).data).all()
 
 
 def test_the_module_refuses_a_missing_renderer():
@@ -383,15 +475,15 @@ PASSING_BALL = ((0.0, ELBOW + [0.1, -0.35, 0.1]), (DURATION_S, ELBOW + [-0.1, -0
 
 
 def run_with_latency(latency_s, monkeypatch):
-    """(frames rendered, robot-rate log of obstacle_W) over DURATION_S, counting the error
-    model's calls: the emulator is the one reader of the render."""
+    """(frames rendered, robot-rate log of obstacle_W: a row per sample) over DURATION_S,
+    counting the error model's calls: the emulator is the one reader of the render."""
     renders = []
 
     def counted(*args, **kwargs):
         renders.append(1)
         return apply_sr4000_errors(*args, **kwargs)
 
-    monkeypatch.setattr(camera_module, "apply_sr4000_errors", counted)
+    monkeypatch.setattr(tof_camera, "apply_sr4000_errors", counted)
     simulator, _, log = build_station(PASSING_BALL, latency_s=latency_s)
     simulator.AdvanceTo(DURATION_S)
     samples = log.FindLog(simulator.get_context())
@@ -399,6 +491,9 @@ def run_with_latency(latency_s, monkeypatch):
 
 
 def test_renders_once_per_camera_tick_and_latency_delays_by_exactly_l(monkeypatch):
+    """The log publishes at the end of each 1 ms step, before the discrete updates of that
+    instant: at t it shows the newest frame t_k with t_k + L < t (the update at t_k + L comes
+    right after the publish; ObstacleHold's own test shows it from that update on)."""
     latency_s = 3 * T_C
     renders, times, without = run_with_latency(0.0, monkeypatch)
     renders_late, times_late, late = run_with_latency(latency_s, monkeypatch)
@@ -406,19 +501,19 @@ def test_renders_once_per_camera_tick_and_latency_delays_by_exactly_l(monkeypatc
     assert len(times) >= 200  # the reader ran every millisecond
     assert renders == renders_late == len(ticks) == 10
 
-    for t, obstacle in zip(times, without):  # the frame of t_k is seen just after t_k
+    frame_times = header(without.T).frame_time
+    for t, frame_time in zip(times, frame_times):  # the frame of t_k is logged from just after t_k
         seen = ticks[ticks < t - 1e-9]
-        expected_time = seen[-1] if len(seen) else np.nan
-        np.testing.assert_equal(obstacle[OBSTACLE_FRAME_TIME], expected_time)
-    found = without[np.isfinite(without[:, OBSTACLE_FRAME_TIME])]
-    assert (found[:, OBSTACLE_VALID] == 1.0).all()
-    assert np.ptp(found[:, 1]) > 0.05  # the obstacle moved from frame to frame
+        np.testing.assert_equal(frame_time, seen[-1] if len(seen) else np.nan)
+    found = without[np.isfinite(frame_times)]
+    assert (header(found.T).count == 1).all()
+    assert np.ptp(OBSTACLE_REPORT.point(found.T, 0).y) > 0.05  # the obstacle moved from frame to frame
 
     by_millisecond = {round(t * 1000): obstacle for t, obstacle in zip(times, without)}
     compared = 0
     for t, obstacle in zip(times_late, late):
         if t <= latency_s + 1e-9:
-            assert obstacle[OBSTACLE_VALID] == 0.0 and np.isnan(obstacle[OBSTACLE_FRAME_TIME])
+            np.testing.assert_array_equal(obstacle, OBSTACLE_REPORT.empty())
         else:
             np.testing.assert_array_equal(obstacle, by_millisecond[round((t - latency_s) * 1000)])
             compared += 1

@@ -13,6 +13,7 @@ from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_srs.control import (
+    ArmAngleState,
     AvoidanceParams,
     IkStatus,
     RobotModuleInputs,
@@ -25,6 +26,7 @@ from drake_srs.control import (
     rotation_from_rpy,
 )
 from drake_srs.kinematics import PA10, arm_angle, config_of, elbow_position, forward_kinematics, solve_ik
+from drake_srs.signals import OBSTACLE_REPORT, STATE_Q, STATE_V, ControllerState, StateCommand, fields_slice
 from drake_srs.systems import AnalyticIk, ArmAngleController, TrajectoryGenerator
 
 T_R = 1e-3
@@ -34,11 +36,18 @@ PSI0 = arm_angle(PA10, Q0)
 CONFIG = config_of(Q0)
 CIRCLE = redundancy_circle(PA10, X0, PSI0, CONFIG)
 NEAR_ELBOW = CIRCLE.p_elbow + 0.1 * CIRCLE.tangent / np.linalg.norm(CIRCLE.tangent)
-NO_OBSTACLE = np.array([0.0, 0.0, 0.0, 0.0, 0.0])
+NO_OBSTACLE = OBSTACLE_REPORT.empty()
 
 
-def obstacle(p_W, valid=True, frame_time=0.0):
-    return np.array([*p_W, 1.0 if valid else 0.0, frame_time])
+def obstacle(p_W, frame_time=0.0):
+    """The report of one obstacle point p_W seen in the frame of frame_time."""
+    return OBSTACLE_REPORT.of(frame_time, [p_W], [np.linalg.norm(np.subtract(p_W, CIRCLE.p_elbow))])
+
+
+def law_state(system, context):
+    """The arm-angle law's state (ArmAngleState) in a controller's context."""
+    stored = ControllerState(system.GetMyContextFromRoot(context).get_discrete_state(0).value())
+    return ArmAngleState(*(getattr(stored, field) for field in ArmAngleState._fields))
 
 
 def controller_with_inputs(obstacle_W, X_WE=X0, psi_nominal=PSI0):
@@ -85,11 +94,16 @@ def test_trajectory_generator_outputs_poses_over_time():
 def test_controller_keeps_nominal_psi_without_obstacle():
     controller, context = controller_with_inputs(NO_OBSTACLE, psi_nominal=PSI0 + 0.0)
     assert controller.get_name() == "arm_angle_controller"
+    assert controller.GetInputPort("obstacle_W").size() == OBSTACLE_REPORT.size
+    assert context.get_discrete_state(0).size() == len(ControllerState.get_fields())
     tick(controller, context, 200)
     assert controller.GetOutputPort("psi_command").Eval(context)[0] == pytest.approx(PSI0, abs=1e-15)
     assert math.isnan(controller.GetOutputPort("intrusion").Eval(context)[0])
     assert controller.GetOutputPort("clamped").Eval(context)[0] == 0.0
-    np.testing.assert_array_equal(context.get_discrete_state(0).value()[:4], [0.0, 0.0, PSI0, PSI0])
+    assert law_state(controller, context) == ArmAngleState(0.0, 0.0, PSI0, PSI0)
+    stored = ControllerState(context.get_discrete_state(0).value())  # the interval's cache: at X0, holding ψ
+    np.testing.assert_array_equal(np.asarray(stored)[fields_slice(ControllerState, "X_WE_00", 16)], X0.ravel())
+    assert stored.interval_lo <= PSI0 <= stored.interval_hi
 
 
 def test_controller_moves_psi_away_from_an_obstacle_near_the_elbow():
@@ -101,8 +115,8 @@ def test_controller_moves_psi_away_from_an_obstacle_near_the_elbow():
     for _ in range(300):
         announced = psi_port.Eval(context)[0]
         tick(controller, context)
-        assert context.get_discrete_state(0).value()[2] == announced
-    psi = context.get_discrete_state(0).value()[2]
+        assert law_state(controller, context).psi_command_rad == announced
+    psi = law_state(controller, context).psi_command_rad
     assert psi < PSI0 - 0.1
     elbow = redundancy_circle(PA10, X0, psi, CONFIG).p_elbow
     assert np.linalg.norm(elbow - NEAR_ELBOW) > np.linalg.norm(CIRCLE.p_elbow - NEAR_ELBOW) + 0.05
@@ -122,7 +136,10 @@ def test_analytic_ik_solves_then_holds_an_unreachable_pose():
     np.testing.assert_allclose(forward_kinematics(PA10, q), moved, atol=1e-9)
     assert arm_angle(PA10, q) == pytest.approx(PSI0, abs=1e-9)
     assert ik.GetOutputPort("ik_status").Eval(context)[0] == IkStatus.OK
-    np.testing.assert_allclose(ik.GetOutputPort("state_command").Eval(context), np.r_[q, (q - Q0) / T_R], atol=1e-9)
+    command = ik.GetOutputPort("state_command").Eval(context)
+    assert len(command) == len(StateCommand.get_fields())
+    np.testing.assert_allclose(command[STATE_Q], q, atol=1e-9)
+    np.testing.assert_allclose(command[STATE_V], (q - Q0) / T_R, atol=1e-9)
 
     unreachable = X0.copy()
     unreachable[:3, 3] = [2.0, 0.0, 0.3]
@@ -130,7 +147,9 @@ def test_analytic_ik_solves_then_holds_an_unreachable_pose():
     tick(ik, context, 3)
     np.testing.assert_array_equal(ik.GetOutputPort("q_command").Eval(context), q)
     assert ik.GetOutputPort("ik_status").Eval(context)[0] == IkStatus.NO_SOLUTION
-    np.testing.assert_array_equal(ik.GetOutputPort("state_command").Eval(context)[7:], np.zeros(7))
+    command = ik.GetOutputPort("state_command").Eval(context)
+    np.testing.assert_array_equal(command[STATE_Q], q)
+    np.testing.assert_array_equal(command[STATE_V], np.zeros(7))
 
 
 def test_analytic_ik_checks_its_initial_q():
@@ -179,8 +198,7 @@ def test_one_update_per_tick_and_the_same_cycle_as_the_plain_function():
         inputs = RobotModuleInputs(X_WE, PSI0, NEAR_ELBOW, True)
         state = robot_module_step(PA10, CONFIG, state, inputs, AvoidanceParams(), T_R).state
     np.testing.assert_array_equal(ik.GetOutputPort("q_command").Eval(ik.GetMyContextFromRoot(context)), state.q_command)
-    controller_state = controller.GetMyContextFromRoot(context).get_discrete_state(0).value()
-    np.testing.assert_array_equal(controller_state[:4], state.arm_angle)
+    assert law_state(controller, context) == state.arm_angle
     assert np.linalg.norm(elbow_position(PA10, state.q_command) - NEAR_ELBOW) > 0.15
 
 
@@ -218,14 +236,13 @@ def test_a_step_reaches_q_command_at_the_next_tick():
     simulator = Simulator(diagram)
     q_port = ik.GetOutputPort("q_command")
     ik_context = ik.GetMyContextFromRoot(simulator.get_context())
-    controller_context = controller.GetMyContextFromRoot(simulator.get_context())
 
     simulator.AdvanceTo(0.1009)  # ticks up to 100 ms taken
     q_before = q_port.Eval(ik_context)
     np.testing.assert_allclose(forward_kinematics(PA10, q_before), X0, atol=1e-9)
     assert arm_angle(PA10, q_before) == pytest.approx(PSI0, abs=1e-9)
     simulator.AdvanceTo(0.1011)  # and the tick at 101 ms
-    psi = controller_context.get_discrete_state(0).value()[2]
+    psi = law_state(controller, simulator.get_context()).psi_command_rad
     # the first step away, as large as the acceleration limit lets it be after rest
     assert abs(psi - PSI0) == pytest.approx(AvoidanceParams().max_acceleration_rad_s2 * T_R**2, rel=1e-6)
     q = q_port.Eval(ik_context)
