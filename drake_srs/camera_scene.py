@@ -103,15 +103,15 @@ class CameraModulePorts(NamedTuple):
 
 
 def add_camera_module(
-    builder: DiagramBuilder, scene_graph: SceneGraph, X_WC, *, latency_s: float = 0.0, **chain_arguments,
+    builder: DiagramBuilder, scene_graph: SceneGraph, X_WC, *, period_s: float = 0.020, offset_s: float = 0.0,
+    latency_s: float = 0.0, report: ObstacleReport = OBSTACLE_REPORT, **chain_arguments,
 ) -> CameraModulePorts:
-    """The camera module inside one diagram: add_camera_chain (chain_arguments are its
-    arguments) and its held boundary, an ObstacleHold that pulls the chain once per tick and
-    shows each frame latency_s after it was taken."""
-    chain = add_camera_chain(builder, scene_graph, X_WC, **chain_arguments)
-    hold = builder.AddSystem(ObstacleHold(
-        period_s=chain_arguments.get("period_s", 0.020), offset_s=chain_arguments.get("offset_s", 0.0),
-        latency_s=latency_s, report=chain_arguments.get("report", OBSTACLE_REPORT)))
+    """The camera module inside one diagram: add_camera_chain (chain_arguments are its other
+    arguments) and its held boundary, an ObstacleHold that pulls the chain once per camera tick
+    (period_s, offset_s) and shows each frame latency_s after it was taken."""
+    chain = add_camera_chain(builder, scene_graph, X_WC, period_s=period_s, offset_s=offset_s, report=report,
+                             **chain_arguments)
+    hold = builder.AddSystem(ObstacleHold(period_s=period_s, offset_s=offset_s, latency_s=latency_s, report=report))
     builder.Connect(chain.frame_obstacle_W, hold.GetInputPort("frame_obstacle_W"))
     return CameraModulePorts(chain, hold, hold.GetOutputPort("obstacle_W"), hold.GetOutputPort("camera_cycle_s"))
 
