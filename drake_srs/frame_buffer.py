@@ -3,9 +3,10 @@
 A boundary keeps the last few frames, each a row whose first entry is the time the frame was
 taken, newest first, in one flat vector (a Drake discrete state). At time `now` it shows the
 newest frame taken at t_k with t_k + delay <= now; frames not yet old enough wait in the
-buffer. The boundary writes what it shows in a discrete update at t_k + delay, so it is seen
-from that instant on (a discrete update at the same instant still sees the frame before, by
-Drake's semantics of simultaneous updates): the delay is exactly `delay`.
+buffer. The boundary writes what it shows in a discrete update at t_k + delay, so it holds from
+that instant on; what else reads it at that very instant (another discrete update, or a
+publish such as a logger, which Drake runs before the instant's updates) still sees the frame
+before, and every later reader the new one: the delay is exactly `delay`.
 """
 
 from __future__ import annotations
