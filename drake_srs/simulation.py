@@ -70,13 +70,14 @@ def replacing_folder(out_dir: str | Path) -> Iterator[Path]:
     target = out_dir.resolve()  # through a symbolic link, and never "." itself
     target.parent.mkdir(parents=True, exist_ok=True)
     token = secrets.token_hex(4)
-    staging = target.with_name(f".{target.name}.partial-{token}")
+    name = target.name.encode()[:200].decode(errors="ignore")  # room for the suffix in NAME_MAX (255)
+    staging = target.with_name(f".{name}.partial-{token}")
     staging.mkdir()
     try:
         yield staging
         check_output_folder(target)
         if target.exists():
-            old = target.with_name(f".{target.name}.old-{token}")
+            old = target.with_name(f".{name}.old-{token}")
             os.replace(target, old)
             try:
                 os.replace(staging, target)
