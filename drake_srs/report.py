@@ -132,13 +132,17 @@ def write_system_graph(diagram, path: Path) -> Path:
     return path
 
 
-def write_outputs(out_dir: Path, scenario, times, data, figures: dict, diagram, meshcat=None) -> list[Path]:
-    """Everything into out_dir; returns the files written."""
+def write_outputs(out_dir: Path, scenario, times, data, figures: dict, diagram, meshcat=None,
+                  plots: bool = True) -> list[Path]:
+    """Everything into out_dir (plots.png only with plots, replay.html only with meshcat);
+    returns the files written."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    written = [out_dir / "metrics.json", out_dir / "timeseries.csv", out_dir / "plots.png"]
+    written = [out_dir / "metrics.json", out_dir / "timeseries.csv"]
     written[0].write_text(json.dumps(figures, indent=2) + "\n")
     write_timeseries(written[1], times, data)
-    write_plots(written[2], times, data, f"{scenario.name}: avoidance {'on' if scenario.avoidance else 'off'}")
+    if plots:
+        written.append(out_dir / "plots.png")
+        write_plots(written[-1], times, data, f"{scenario.name}: avoidance {'on' if scenario.avoidance else 'off'}")
     written.append(write_system_graph(diagram, out_dir / "system.svg"))
     if meshcat is not None:
         replay = out_dir / "replay.html"

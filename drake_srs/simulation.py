@@ -94,13 +94,13 @@ def replacing_folder(out_dir: str | Path) -> Iterator[Path]:
 
 def simulate(
     scenario: Scenario, out_dir: str | Path, *, replay: bool = True, progress=sys.stderr, camera_worker: bool = True,
-    stop_at_contact: bool = False,
+    stop_at_contact: bool = False, plots: bool = True,
 ) -> dict:
-    """Simulates the scenario, writes metrics.json, timeseries.csv, plots.png, system.svg (or
-    .dot) and, with replay, replay.html (a Meshcat recording) into out_dir (see the module's
-    docstring: it replaces an earlier run's folder, whole); returns the metrics. progress: a
-    stream for the progress bar, or None. camera_worker: the camera frames in a worker process
-    (see build_diagram; the results are the same either way).
+    """Simulates the scenario, writes metrics.json, timeseries.csv, system.svg (or .dot), with
+    plots plots.png and with replay replay.html (a Meshcat recording) into out_dir (see the
+    module's docstring: it replaces an earlier run's folder, whole); returns the metrics.
+    progress: a stream for the progress bar, or None. camera_worker: the camera frames in a
+    worker process (see build_diagram; the results are the same either way).
 
     stop_at_contact: end the run at the first STEP_S step after which the obstacle touches or
     penetrates an arm link (for blind runs that only need to show the collision). The metrics
@@ -147,7 +147,7 @@ def simulate(
     if stopped_at is not None:
         figures["realtime_factor"] = float(stopped_at / wall_s)
     with replacing_folder(out_dir) as staging:
-        written = write_outputs(staging, scenario, times, data, figures, built.diagram, meshcat)
+        written = write_outputs(staging, scenario, times, data, figures, built.diagram, meshcat, plots=plots)
     files = [Path(out_dir) / path.name for path in written]
     figures["files"] = [str(f) for f in files]
     return figures
