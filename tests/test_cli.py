@@ -12,7 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from drake_srs.cli import main
+import drake_srs.simulation
+from drake_srs.cli import SUMMARY_KEYS, main
 from drake_srs.scenario import DEFAULT_FILE
 
 SCENARIOS = ("fig7_from_right", "fig8_from_left", "line_with_crossing_forearm", "fig7_slow_camera")
@@ -131,16 +132,16 @@ def test_graph_writes_an_svg(capsys, tmp_path):
 # --- simulate: a short run -------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("avoidance", [True, False], ids=["avoidance", "no-avoidance"])
-def test_short_simulate_writes_metrics(capsys, tmp_path, avoidance):
+def test_short_simulate_writes_metrics(capsys, tmp_path):
     out_dir = tmp_path / "run"
-    extra = [] if avoidance else ["--no-avoidance"]
-    code, out, err = run_cli(capsys, "simulate", "--scenario", "fig7_from_right", *SHORT, *extra, "--out", out_dir)
+    code, out, err = run_cli(capsys, "simulate", "--scenario", "fig7_from_right", *SHORT, "--camera-in-process",
+                             "--out", out_dir)
     assert code == 0, err
     written = json.loads((out_dir / "metrics.json").read_text())
-    assert written["avoidance"] is avoidance
+    assert written["avoidance"] is True
     assert written["scenario"] == "fig7_from_right"
     assert written["duration_s"] == pytest.approx(0.2)
+    assert written["stopped_at_contact_s"] is None  # not asked to
     assert (out_dir / "timeseries.csv").is_file() and (out_dir / "plots.png").is_file()
     assert (out_dir / "system.svg").is_file() or (out_dir / "system.dot").is_file()
     assert not (out_dir / "replay.html").exists()  # --no-replay
@@ -148,5 +149,48 @@ def test_short_simulate_writes_metrics(capsys, tmp_path, avoidance):
     summary = json.loads(out[: out.rindex("}") + 1])
     assert summary["collision"] == written["collision"]
     assert summary["min_clearance_m"] == pytest.approx(written["min_clearance_m"])
+    assert summary["stopped_at_contact_s"] is None
     assert str(out_dir / "metrics.json") in out
     assert "%" not in err and "#" not in err
+
+
+@pytest.fixture
+def fake_simulate(monkeypatch):
+    """simulate() replaced by a recorder of what the command line asked of it (the run itself
+    is test_diagram.py's: blind runs, stop_at_contact, the camera in a worker or in process)."""
+    calls = []
+
+    def simulate(scenario, out_dir, **options):
+        calls.append((scenario, Path(out_dir), options))
+        return {**{key: None for key in SUMMARY_KEYS}, "files": [str(Path(out_dir) / "metrics.json")]}
+
+    monkeypatch.setattr(drake_srs.simulation, "simulate", simulate)
+    return calls
+
+
+def test_simulate_options_reach_simulate(capsys, fake_simulate, monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run_cli(capsys, "simulate", "--no-avoidance", "--stop-at-contact", "--no-replay", "--quiet")
+    assert code == 0, err
+    (scenario, out_dir, options), = fake_simulate
+    assert scenario.name == "fig7_from_right" and scenario.avoidance is False
+    assert out_dir == Path("out/fig7_from_right_no_avoidance")
+    assert options == {"replay": False, "progress": None, "camera_worker": True, "stop_at_contact": True}
+    assert json.loads(out[: out.rindex("}") + 1]) == {key: None for key in SUMMARY_KEYS}
+    # And by default: avoidance on, the whole run, a replay, a progress bar, the camera worker.
+    fake_simulate.clear()
+    code, out, err = run_cli(capsys, "simulate", "--camera-in-process")
+    (scenario, out_dir, options), = fake_simulate
+    assert scenario.avoidance is True and out_dir == Path("out/fig7_from_right")
+    assert options["stop_at_contact"] is False and options["replay"] is True and options["progress"] is not None
+    assert options["camera_worker"] is False
+
+
+def test_simulate_refuses_a_folder_holding_other_files(capsys, tmp_path):
+    out_dir = tmp_path / "mine"
+    out_dir.mkdir()
+    (out_dir / "notes.txt").write_text("not a run's")
+    code, out, err = run_cli(capsys, "simulate", *SHORT, "--out", out_dir)
+    assert code == 2
+    assert err.startswith("drake-srs simulate: ") and "notes.txt" in err and "Traceback" not in err, err
+    assert [path.name for path in out_dir.iterdir()] == ["notes.txt"]

@@ -1,7 +1,10 @@
 """The whole diagram end to end on the paper's scenarios (issue 4, deliverable 6 and Targets).
 
 Each full scenario is simulated at most once per avoidance setting (module-scoped fixtures,
-replay off, no progress bar) and its results are shared by the tests below:
+replay off, no progress bar) and its results are shared by the tests below; a blind run whose
+flange holds one pose stops at contact (simulate's stop_at_contact: after it nothing the arm
+reads changes, so the rest would check nothing new), and the short runs that are the start of
+a full run are read from that run:
 
 - with avoidance the obstacle never touches the arm, the flange holds its pose, the joints
   stay inside their limits and the elbow moves away to the side opposite the obstacle;
@@ -27,7 +30,7 @@ from drake_srs.diagram import build_diagram
 from drake_srs.kinematics import PA10, Config, elbow_position, feasible_arm_angles_batch, in_intervals
 from drake_srs.report import distinct_runs
 from drake_srs.scenario import ScenarioError, load_scenario
-from drake_srs.simulation import simulate
+from drake_srs.simulation import RUN_FILES, STEP_S, simulate
 from drake_srs.ground_truth import COLUMNS
 
 EE_POSITION_ERROR_BOUND_M = 1e-3
@@ -46,12 +49,15 @@ CROSSING = (*PAPER, "line_with_crossing_forearm", "fig7_slow_camera")
 """Those, the flange moving along a line while a forearm crosses the elbow's path, and Fig. 7
 with the paper's slow camera module."""
 FULL_RUNS = [(name, avoidance) for name in CROSSING for avoidance in (True, False)]
+PLOTTED = FULL_RUNS[:2]
+"""The runs that draw plots.png (Fig. 7 with and without avoidance); the others skip it
+(simulate's plots=False, as every run here skips replay.html): nothing reads their plots."""
 AVOIDANCE_SIDE = {"fig7_from_right": +1.0, "fig8_from_left": -1.0}
 """Which way the elbow's y must go: Fig 7's obstacle comes from -y, Fig 8's from +y."""
 METRICS_KEYS = (
     "scenario", "avoidance", "duration_s", "collision", "min_clearance_m", "min_elbow_clearance_m",
     "ee_position_error_max_m", "ee_orientation_error_max_rad", "joint_limit_violation",
-    "camera_cycle_ms", "robot_cycle_us", "realtime_factor",
+    "camera_cycle_ms", "robot_cycle_us", "realtime_factor", "stopped_at_contact_s",
 )
 JOINT_Q = [f"q_{joint}_rad" for joint in PA10.joint_names]
 LIMIT_MARGINS = [f"limit_margin_{joint}_rad" for joint in PA10.joint_names]
@@ -70,36 +76,59 @@ class Run(NamedTuple):
     def column(self, name: str) -> np.ndarray:
         return self.series[name]
 
+    def until(self, t: float) -> "Run":
+        """The same run read up to time t (its first samples; the metrics stay the whole run's)."""
+        keep = self.column("time_s") <= t + 1e-9
+        return self._replace(series={key: values[keep] for key, values in self.series.items()})
+
+    @property
+    def end_s(self) -> float:
+        """Where the run ended: its scenario's duration, or where it stopped at contact."""
+        stopped = self.metrics["stopped_at_contact_s"]
+        return self.scenario.duration_s if stopped is None else stopped
+
     def __repr__(self) -> str:  # short, for pytest's failure reports
         return f"Run({self.scenario.name}, avoidance={self.scenario.avoidance}, out={self.out})"
 
 
-def run(tmp_path_factory, name: str, overrides=(), camera_worker: bool = True) -> Run:
+def run(tmp_path_factory, name: str, overrides=(), camera_worker: bool = True, stop_at_contact: bool = False,
+        plots: bool = False) -> Run:
     scenario = load_scenario(name, list(overrides))
     label = "_".join([name, *(o.replace("=", "-").replace(".", "_") for o in overrides)])
     out = tmp_path_factory.mktemp(label)
-    figures = simulate(scenario, out, replay=False, progress=None, camera_worker=camera_worker)
+    figures = simulate(scenario, out, replay=False, progress=None, camera_worker=camera_worker,
+                       stop_at_contact=stop_at_contact, plots=plots)
     table = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1, ndmin=2)
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
     return Run(scenario, figures, out, {key: table[:, i] for i, key in enumerate(header)})
 
 
+def stops_at_contact(name: str, avoidance: bool) -> bool:
+    """A blind run of a held flange pose stops at contact: its arm is at rest the whole run
+    (test_a_blind_run_of_a_held_pose_stops_at_contact) and nothing it reads changes at contact
+    (the controller sees a constant 'nothing seen', the obstacle is kept out of the plant's
+    contact), so the rest of the run would check nothing new. The line's blind run goes on:
+    its flange still moves after contact."""
+    return not avoidance and len(load_scenario(name).task.waypoints) == 1
+
+
 @pytest.fixture(scope="module")
 def full_runs(tmp_path_factory) -> dict:
     """(scenario name, avoidance) -> Run, each full scenario simulated once."""
-    return {(name, avoidance): run(tmp_path_factory, name, [f"avoidance={'true' if avoidance else 'false'}"])
+    return {(name, avoidance): run(tmp_path_factory, name, [f"avoidance={'true' if avoidance else 'false'}"],
+                                   stop_at_contact=stops_at_contact(name, avoidance),
+                                   plots=(name, avoidance) in PLOTTED)
             for name, avoidance in FULL_RUNS}
 
 
 @pytest.fixture(scope="module")
 def short_runs(tmp_path_factory) -> dict:
-    """Short runs: the slow camera (0.5 s) and three 0.3 s runs for determinism (seed 0 twice,
-    the second with the camera frames computed in this process, and seed 1 once)."""
+    """Two 0.3 s runs for determinism, beside the first 0.3 s of the full Fig. 7 run (seed 0,
+    camera worker): seed 0 and seed 1, both with the camera frames computed in this process
+    (for so short a run that is quicker than starting a worker)."""
     return {
-        "slow_camera": run(tmp_path_factory, "fig7_slow_camera", ["duration_s=0.5"]),
-        "seed0_a": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=0"]),
-        "seed0_b": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=0"], camera_worker=False),
-        "seed1": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=1"]),
+        "seed0_in_process": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=0"], camera_worker=False),
+        "seed1": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=1"], camera_worker=False),
     }
 
 
@@ -167,6 +196,34 @@ def test_without_avoidance_the_obstacle_hits_the_arm(full_runs, name):
     # Nothing reached the controller: ψ stayed nominal.
     psi = full_runs[name, False].column("psi_command_rad")
     assert np.allclose(psi, load_scenario(name).task.psi_nominal_rad)
+
+
+@pytest.mark.parametrize("name", CROSSING)
+def test_a_blind_run_of_a_held_pose_stops_at_contact(full_runs, name):
+    result = full_runs[name, False]
+    stopped = result.metrics["stopped_at_contact_s"]
+    if not stops_at_contact(name, False):
+        assert stopped is None  # asked to go the whole way, it does
+        assert result.column("time_s")[-1] == pytest.approx(result.scenario.duration_s)
+        return
+    t, clearance = result.column("time_s"), result.column("min_clearance_m")
+    # It stopped at the end of the first step after which the obstacle touched the arm ...
+    assert isinstance(stopped, float) and 0.0 < stopped < result.scenario.duration_s, stopped
+    assert t[-1] == pytest.approx(stopped) and clearance[-1] <= 0.0
+    assert stopped - STEP_S < t[np.argmax(clearance <= 0.0)] <= stopped + 1e-9
+    # ... with the arm at rest until then (so the rest of the run had nothing new to show).
+    q = np.column_stack([result.column(c) for c in JOINT_Q])
+    assert np.array_equal(q, np.broadcast_to(q[0], q.shape)), f"{result}: the arm moved"
+    # The metrics cover the run it made, against the scenario's duration.
+    assert result.metrics["duration_s"] == result.scenario.duration_s
+    assert result.metrics["realtime_factor"] == pytest.approx(stopped / result.metrics["wall_time_s"])
+
+
+@pytest.mark.parametrize("name", CROSSING)
+def test_an_avoidance_run_goes_the_whole_way(full_runs, name):
+    result = full_runs[name, True]
+    assert result.metrics["stopped_at_contact_s"] is None
+    assert result.column("time_s")[-1] == pytest.approx(result.scenario.duration_s)
 
 
 # --- ψ feasible and joints within limits throughout -----------------------------------------
@@ -273,7 +330,7 @@ def test_metrics_json_has_every_design_key(full_runs, name, avoidance):
     assert written["ee_position_error_max_m"] == pytest.approx(result.column("ee_position_error_m").max(), abs=1e-8)
 
 
-@pytest.mark.parametrize("name,avoidance", FULL_RUNS[:2])
+@pytest.mark.parametrize("name,avoidance", FULL_RUNS)
 def test_output_folder_holds_every_file(full_runs, name, avoidance):
     result = full_runs[name, avoidance]
     out = result.out
@@ -282,11 +339,14 @@ def test_output_folder_holds_every_file(full_runs, name, avoidance):
     assert lines[0].split(",") == ["time_s", *COLUMNS]
     rows = lines[1:]
     period = result.scenario.rates.monitor_period_s
-    assert len(rows) == int(round(result.scenario.duration_s / period)) + 1
+    assert len(rows) == int(round(result.end_s / period)) + 1  # the blind run stopped at contact
     assert len(rows) == result.metrics["samples"]
     assert all(len(row.split(",")) == len(COLUMNS) + 1 for row in rows)
     assert np.allclose(np.diff(result.column("time_s")), period)
-    assert (out / "plots.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    if (name, avoidance) in PLOTTED:
+        assert (out / "plots.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    else:
+        assert not (out / "plots.png").exists()  # plots=False
     assert not (out / "replay.html").exists()  # replay=False
     svg, dot = out / "system.svg", out / "system.dot"
     assert svg.is_file() or dot.is_file()
@@ -294,6 +354,9 @@ def test_output_folder_holds_every_file(full_runs, name, avoidance):
         assert "<svg" in svg.read_text()[:2000]
     else:
         assert dot.read_text().lstrip().startswith("digraph")
+    # Only a run's files, and no staging folder left beside it.
+    assert {path.name for path in out.iterdir()} <= set(RUN_FILES)
+    assert not [path for path in out.parent.iterdir() if path.name.startswith(f".{out.name}.")]
 
 
 # --- the camera's rate, the seed ------------------------------------------------------------
@@ -309,8 +372,8 @@ def frames_seen(result: Run, until_s: float) -> tuple[int, int]:
     return cycles, positions
 
 
-def test_slow_camera_updates_every_100_ms(short_runs, full_runs):
-    slow = short_runs["slow_camera"]
+def test_slow_camera_updates_every_100_ms(full_runs):
+    slow = full_runs["fig7_slow_camera", True]
     assert slow.scenario.rates.camera_period_s == pytest.approx(0.1)
     cycles, positions = frames_seen(slow, 0.5)
     assert 4 <= cycles <= 6, f"fig7_slow_camera: {cycles} camera cycles in 0.5 s (expected about 5)"
@@ -323,21 +386,25 @@ def test_slow_camera_updates_every_100_ms(short_runs, full_runs):
     assert 23 <= positions <= 27, f"fig7_from_right: {positions} seen positions in 0.5 s (expected about 25)"
 
 
-def test_first_frame_reaches_the_robot_one_camera_cycle_plus_the_latency_after_it_was_taken(short_runs, full_runs):
+def test_first_frame_reaches_the_robot_one_camera_cycle_plus_the_latency_after_it_was_taken(full_runs):
     # The frame of t = 0 is processed during its cycle: it is seen after T_c + L (the monitor
     # samples every 5 ms): 20 ms by default, 100 + 50 ms on the slow camera.
     def first_seen(result):
         return result.column("time_s")[np.argmax(result.column("seen") > 0.5)]
 
-    for result in (short_runs["slow_camera"], full_runs["fig7_from_right", True]):
+    for result in (full_runs["fig7_slow_camera", True], full_runs["fig7_from_right", True]):
         rates = result.scenario.rates
         assert (result.column("seen") > 0.5).any()
         delay = rates.camera_period_s + rates.camera_latency_s
         assert delay < first_seen(result) <= delay + rates.monitor_period_s + 1e-9, result.scenario.name
 
 
-def test_same_seed_gives_the_same_numbers_wherever_the_camera_frames_are_computed(short_runs):
-    a, b = short_runs["seed0_a"], short_runs["seed0_b"]  # worker process, this process
+def test_same_seed_gives_the_same_numbers_wherever_the_camera_frames_are_computed(short_runs, full_runs):
+    # The first 0.3 s of the full Fig. 7 run (worker process) and a 0.3 s run (this process): the
+    # same numbers, so a run's start does not depend on its duration either.
+    a, b = full_runs["fig7_from_right", True].until(0.3), short_runs["seed0_in_process"]
+    assert a.scenario.seed == b.scenario.seed == 0
+    assert np.array_equal(a.column("time_s"), b.column("time_s"))
     for column in SEEN:
         assert np.isfinite(a.column(column)).any(), column
     for column in COLUMNS:
@@ -345,8 +412,9 @@ def test_same_seed_gives_the_same_numbers_wherever_the_camera_frames_are_compute
             assert np.array_equal(a.column(column), b.column(column), equal_nan=True), column
 
 
-def test_another_seed_changes_the_sensor_noise(short_runs):
-    a, c = short_runs["seed0_a"], short_runs["seed1"]
+def test_another_seed_changes_the_sensor_noise(short_runs, full_runs):
+    a, c = full_runs["fig7_from_right", True].until(0.3), short_runs["seed1"]
+    assert a.scenario.seed == 0 and c.scenario.seed == 1
     seen_a = np.column_stack([a.column(k) for k in SEEN])
     seen_c = np.column_stack([c.column(k) for k in SEEN])
     both = np.all(np.isfinite(seen_a) & np.isfinite(seen_c), axis=1)
