@@ -24,6 +24,7 @@ from typing import Iterator
 from pydrake.systems.analysis import Simulator
 
 from drake_srs.diagram import build_diagram
+from drake_srs.ground_truth import ground_truth
 from drake_srs.report import metrics, write_outputs
 from drake_srs.scenario import Scenario
 
@@ -140,7 +141,8 @@ def simulate(
         built.visualizer.PublishRecording()
     worker_mb = built.camera_frames.peak_memory_mb()
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0 + worker_mb
-    times, data = built.monitor.table(built.diagram, simulator.get_context())
+    measured = built.monitor.measurements(built.diagram, simulator.get_context())
+    times, data = measured.times, ground_truth(measured, built.trajectory)
     figures = metrics(scenario, times, data, wall_s, peak_mb)
     figures["camera_worker_peak_memory_mb"] = worker_mb
     figures["stopped_at_contact_s"] = stopped_at
