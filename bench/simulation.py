@@ -33,7 +33,8 @@ SIMULATIONS = [
 """(scenario, replay, camera worker) per child process."""
 ROUNDS = 3
 """Each simulation is run this many times, the list interleaved (this machine's speed drifts
-by up to ~1.8x within minutes): the table gives the worst, the median and the best."""
+within minutes; the yardstick shows by how much): the table gives the worst, the median and the
+best."""
 QUICK_OVERRIDES = ["duration_s=1.0"]
 SIMULATION_TIMEOUT_S = 300
 PAPER_SCENARIOS = ("fig7_from_right", "fig8_from_left")
