@@ -46,7 +46,7 @@ def _graph(args) -> int:
     for diagram, path in ((built.diagram, out), (built.camera_frames.scene.diagram, out.with_stem("camera_scene"))):
         written = write_system_graph(diagram, path)
         print(f"wrote {written}" + ("" if written.suffix == path.suffix else
-                                    f" (Graphviz's dot is missing: `apt-get install graphviz`, then "
+                                    f" (Graphviz's dot is missing or failed: `apt-get install graphviz`, then "
                                     f"`dot -T{path.suffix[1:]} {written} -o {path}`)"))
     return 0
 
