@@ -362,6 +362,44 @@ def test_joint_ranges_beyond_a_turn_use_q_near():
     assert abs(plain[4] - (4.0 - 2 * np.pi)) < 1e-8
 
 
+def test_a_turn_nearest_q_near_outside_the_limits_turns_back_inward():
+    """S1 at -3.0 with q_near's S1 at 3.0: the turn nearest q_near, 3.28, is beyond S1's limit,
+    so one turn inward gives -3.0 again, 6 rad from q_near: a solution where max_step allows
+    that, none where it does not (below π as above it: _into_limits skips the turn inward for a
+    max_step below 3)."""
+    q = np.array([-3.0, 0.7, -0.4, 1.2, -2.5, -0.8, 0.2])
+    X, psi, config = forward_kinematics(PA10, q), arm_angle(PA10, q), config_of(q)
+    near = q + [6.0, 0, 0, 0, 0, 0, 0]
+    np.testing.assert_allclose(solve_ik(PA10, X, psi, config, q_near=near), q, atol=1e-8)
+    np.testing.assert_allclose(solve_ik(PA10, X, psi, config, q_near=near, max_step=6.1), q, atol=1e-8)
+    for max_step in (0.5, 2.9, 3.1, 5.9):
+        assert solve_ik(PA10, X, psi, config, q_near=near, max_step=max_step) is None
+    e2_turned = q + [0, 0, 0, 0, 2 * np.pi, 0, 0]  # within E2's ±255°: the turn nearest q_near stays
+    q_batch, ok = solve_ik_batch(PA10, X, np.full(3, psi), config, q_near=np.stack([near, q, e2_turned]))
+    assert ok.all()
+    np.testing.assert_allclose(q_batch, np.stack([q, q, e2_turned]), atol=1e-8)
+
+
+@settings(max_examples=100, deadline=None)
+@given(joint_positions(), st.lists(st.sampled_from([-2, -1, 0, 1, 2]), min_size=7, max_size=7),
+       st.sampled_from([0.05, 0.5, 3.0, 2 * np.pi, np.inf]))
+def test_one_solution_and_the_batch_pick_the_same_turns(q, turns, max_step):
+    """solve_ik (floats) and solve_ik_batch (arrays) share their limit handling: at every arm
+    angle of a coarse grid, with q_near whole turns (and a little) away from q, they agree on
+    whether there is a solution and on the turn of each joint (solve_ik's max_step aside)."""
+    X, config = forward_kinematics(PA10, q), config_of(q)
+    near = q + 2 * np.pi * np.array(turns) + 0.25
+    psis = GRID[::60]
+    q_batch, ok = solve_ik_batch(PA10, X, psis, config, q_near=np.broadcast_to(near, (len(psis), 7)))
+    for psi, qi, oki in zip(psis, q_batch, ok):
+        single = solve_ik(PA10, X, psi, config, q_near=near)
+        assert (single is not None) == oki
+        if oki:
+            np.testing.assert_allclose(single, qi, atol=1e-9)
+            stepped = solve_ik(PA10, X, psi, config, q_near=near, max_step=max_step)
+            assert (stepped is not None) == (np.max(np.abs(single - near)) <= max_step)
+
+
 def test_another_srs_arm_is_just_other_parameters():
     iiwa = SrsArm(0.340, 0.400, 0.400, 0.126, q_lower=(-2.96, -2.09, -2.96, -2.09, -2.96, -2.09, -3.05),
                   q_upper=(2.96, 2.09, 2.96, 2.09, 2.96, 2.09, 3.05))

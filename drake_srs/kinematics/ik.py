@@ -27,6 +27,8 @@ from drake_srs.kinematics.pose import (
     _dot,
     _entry_values,
     _Geometry,
+    _limits,
+    _Limits,
     _one_pose,
     _pose_bytes,
     _ScalarMath,
@@ -80,9 +82,9 @@ def _joints(g: _Geometry, psi: float, config: Config) -> list[float]:
             *_spherical(*v[1::2], config.wrist, _ScalarMath)]
 
 
-def _joint_values(coeffs: PoseCoefficients, psi, config: Config) -> np.ndarray:
-    """The seven joint angles (..., 7) at arm angles psi, each in (-π, π], on this
-    configuration, from PoseCoefficients of arrays (14, 3, ...) computed all at once."""
+def _joint_values(coeffs: PoseCoefficients, psi, config: Config) -> list[np.ndarray]:
+    """The seven joint angles at arm angles psi, each in (-π, π], on this configuration, from
+    PoseCoefficients of arrays (14, 3, ...) computed all at once: seven arrays (...)."""
     s, c = np.sin(psi), np.cos(psi)
     entries = coeffs.entries
     extra = np.ndim(psi) - (entries.ndim - 2)  # the arm angles' own leading dimensions
@@ -93,17 +95,44 @@ def _joint_values(coeffs: PoseCoefficients, psi, config: Config) -> np.ndarray:
     signs = np.array([config.shoulder, config.wrist]).reshape((2,) + (1,) * (v.ndim - 2))
     a, b, c = _spherical(*v[:6], signs, _ArrayMath)
     theta4 = np.broadcast_to(coeffs.theta4, a.shape[1:])
-    return np.stack([a[0], b[0], c[0], theta4, a[1], b[1], c[1]], axis=-1)
+    return [a[0], b[0], c[0], theta4, a[1], b[1], c[1]]
 
 
-def _into_limits(theta, lo, hi, near, tolerance=LIMIT_TOLERANCE):
-    """Elementwise on arrays: the value θ + 2πk inside [lo, hi] (the turn nearest `near` if
-    given, else θ itself where it is inside, else one turn inward), and whether it is within
-    the limits (to `tolerance`)."""
-    if near is not None:
-        theta = theta + TWO_PI * np.rint((near - theta) / TWO_PI)
-    theta = theta + TWO_PI * (theta < lo - tolerance) - TWO_PI * (theta > hi + tolerance)
-    return theta, (theta >= lo - tolerance) & (theta <= hi + tolerance)
+_ROUND = 1.5 * 2.0**52
+"""(x + _ROUND) - _ROUND is x rounded to the nearest integer, half to even, for |x| < 2^51 (as
+np.rint), in two additions that floats and arrays share. Beyond (a joint 1e16 rad from near) it
+may be a turn off: far outside any limit, as np.rint's turn would be."""
+_NO_NEAR = (None,) * 7
+
+
+def _into_limits(joints, limits: _Limits, near=None, max_step: float = math.inf):
+    """The joint limits, written once: for the seven joints of one solution (floats: solve_ik)
+    or of many (arrays over the same leading dimensions: solve_ik_batch, and the tests of the
+    feasible arm angles), in the same arithmetic.
+
+    Each joint θ, in [-π, π] as _joints and _joint_values give it, becomes θ + 2πk: the turn
+    nearest `near` (seven floats or arrays) when that is given, else θ itself; and where that is
+    outside the limits, one turn inward. Returns the seven values and whether every one is
+    within the limits and, with `near`, at most max_step from it (a bool, or an array over the
+    leading dimensions). The turn inward is taken only where it can succeed, which saves the
+    hot path its arithmetic: without `near`, on the joints whose limits reach past ±π; with it,
+    where max_step allows a joint π from near (a turn from the nearest puts it that far)."""
+    lower, upper, beyond_pi = limits
+    values, ok = [], True
+    if near is None:
+        near, turning = _NO_NEAR, beyond_pi
+    else:
+        turning = (max_step >= 3.0,) * 7  # 3 < π, with room for the rounding of θ + 2πk
+    for theta, lo, hi, turn, reference in zip(joints, lower, upper, turning, near):
+        if reference is not None:
+            theta = theta + TWO_PI * ((reference - theta) / TWO_PI + _ROUND - _ROUND)
+        if turn:
+            theta = theta + TWO_PI * (theta < lo) - TWO_PI * (theta > hi)
+        ok = ok & (lo <= theta) & (theta <= hi)
+        if reference is not None:
+            ok = ok & (abs(theta - reference) <= max_step)
+        values.append(theta)
+    return values, ok
 
 
 def solve_ik_batch(arm: SrsArm, X_WE, psi, config=Config(), q_near=None) -> tuple[np.ndarray, np.ndarray]:
@@ -120,11 +149,10 @@ def solve_ik_batch(arm: SrsArm, X_WE, psi, config=Config(), q_near=None) -> tupl
 
 
 def _solve_batch(arm, coeffs, psi, config, q_near=None):
-    theta = _joint_values(coeffs, psi, config)
-    near = None if q_near is None else np.asarray(q_near, dtype=float)
-    q, ok = _into_limits(theta, arm.lower, arm.upper, near)
-    ok = ok.all(axis=-1) & coeffs.reachable
-    return np.where(ok[..., None], q, np.nan), ok
+    near = None if q_near is None else list(np.moveaxis(np.asarray(q_near, dtype=float), -1, 0))
+    q, ok = _into_limits(_joint_values(coeffs, psi, config), _limits(arm, LIMIT_TOLERANCE), near)
+    ok = ok & coeffs.reachable
+    return np.where(ok[..., None], np.stack(np.broadcast_arrays(*q), axis=-1), np.nan), ok
 
 
 def solve_ik(arm: SrsArm, X_WE, psi: float, config=Config(), q_near=None, max_step: float = math.inf):
@@ -142,21 +170,9 @@ def solve_ik(arm: SrsArm, X_WE, psi: float, config=Config(), q_near=None, max_st
     geometry = _one_pose(arm, pose, config.elbow)
     if not geometry.reachable:
         return None
-    near = (None,) * 7 if q_near is None else _one_configuration(q_near)
-    q = []
-    for theta, lo, hi, reference in zip(_joints(geometry, psi, config), arm.q_lower, arm.q_upper, near):
-        # _into_limits on floats, inlined: this loop is the hot path of the robot module
-        if reference is not None and abs(reference - theta) > math.pi:  # else theta is the nearest turn
-            theta += TWO_PI * round((reference - theta) / TWO_PI)
-        lo, hi = lo - LIMIT_TOLERANCE, hi + LIMIT_TOLERANCE
-        if theta < lo:
-            theta += TWO_PI
-        elif theta > hi:
-            theta -= TWO_PI
-        if not lo <= theta <= hi or (reference is not None and abs(theta - reference) > max_step):
-            return None
-        q.append(theta)
-    return np.array(q)
+    near = None if q_near is None else _one_configuration(q_near)
+    q, ok = _into_limits(_joints(geometry, psi, config), geometry.limits, near, max_step)
+    return np.array(q) if ok else None
 
 
 def arm_angle(arm: SrsArm, q):

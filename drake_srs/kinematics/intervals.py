@@ -26,6 +26,7 @@ from drake_srs.kinematics.pose import (
     PoseCoefficients,
     _as_config,
     _coefficients,
+    _limits,
     _one_pose,
     _pose_bytes,
     _ScalarMath,
@@ -149,8 +150,8 @@ def _feasible_arcs(arm: SrsArm, coeffs: PoseCoefficients, config: Config):
     if np.ndim(theta4) > 0:  # N poses: one row of midpoints per pose
         entries, theta4, reachable = entries[..., None], theta4[:, None], reachable[:, None]
     theta = _joint_values(PoseCoefficients(entries, theta4, reachable), middle, config)
-    _, within = _into_limits(theta, arm.lower, arm.upper, None, INTERVAL_TOLERANCE)
-    return angles, singular, within.all(axis=-1) & reachable, count
+    _, within = _into_limits(theta, _limits(arm, INTERVAL_TOLERANCE))
+    return angles, singular, within & reachable, count
 
 
 def feasible_arm_angles_batch(arm: SrsArm, X_WE, config=Config()) -> list:

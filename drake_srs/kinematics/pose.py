@@ -35,6 +35,23 @@ pose stays exact). It is above the ~1e-8 rad to which joints are defined near fu
 ORTHONORMAL_TOLERANCE = 1e-6
 
 
+class _Limits(NamedTuple):
+    """An arm's joint limits widened by a tolerance: the seven lower and upper bounds (floats),
+    and whether each joint's limits reach past ±π: only such a joint can take another turn into
+    them from a value in [-π, π], where the IK puts every joint before it picks the turn."""
+
+    lower: tuple
+    upper: tuple
+    beyond_pi: tuple
+
+
+@functools.lru_cache(maxsize=64)
+def _limits(arm: SrsArm, tolerance: float) -> _Limits:
+    lower = tuple(lo - tolerance for lo in arm.q_lower)
+    upper = tuple(hi + tolerance for hi in arm.q_upper)
+    return _Limits(lower, upper, tuple(not -math.pi < lo < hi < math.pi for lo, hi in zip(lower, upper)))
+
+
 class Config(NamedTuple):
     """A global configuration: the signs (+1 or -1) of θ2 (shoulder), θ4 (elbow), θ6 (wrist)."""
 
@@ -155,7 +172,8 @@ class _Geometry(NamedTuple):
     PoseCoefficients: the axis frame u, n, k with cos α, sin α (see _axis_frame); cos γ, sin γ
     of γ = θ4 - α; the flange's axes r0, r1, r2 in that frame, U = (u·r0, u·r1, u·r2) and
     likewise N and K; θ4; whether the pose is reachable, and whether its wrist centre is within
-    the arm's reach (which is what the redundancy circle needs)."""
+    the arm's reach (which is what the redundancy circle needs); and the arm's limits widened by
+    LIMIT_TOLERANCE, against which θ4 is tested here and the other joints in ik.py."""
 
     u: tuple
     n: tuple
@@ -170,6 +188,7 @@ class _Geometry(NamedTuple):
     theta4: object
     reachable: object
     in_reach: object
+    limits: _Limits
 
 
 def _geometry(arm: SrsArm, rows, elbow_sign, xp) -> _Geometry:
@@ -188,12 +207,13 @@ def _geometry(arm: SrsArm, rows, elbow_sign, xp) -> _Geometry:
     c4 = xp.clip(cos4, -1.0, 1.0)
     s4 = elbow_sign * xp.sqrt(1.0 - c4 * c4)
     theta4 = elbow_sign * xp.acos(c4)  # c4 is within [-1, 1]
-    reachable = in_reach & (theta4 >= arm.q_lower[3] - LIMIT_TOLERANCE) & (theta4 <= arm.q_upper[3] + LIMIT_TOLERANCE)
+    limits = _limits(arm, LIMIT_TOLERANCE)
+    reachable = in_reach & (theta4 >= limits.lower[3]) & (theta4 <= limits.upper[3])
     u, n, k, cos_a, sin_a = _axis_frame(arm, (x, y, z), xp.sqrt(length_sq) + 1e-300, c4, s4, xp)
     r0, r1, r2 = (R00, R10, R20), (R01, R11, R21), (R02, R12, R22)
     U, N, K = _dots(u, r0, r1, r2), _dots(n, r0, r1, r2), _dots(k, r0, r1, r2)
     return _Geometry(u, n, k, cos_a, sin_a, c4 * cos_a + s4 * sin_a, s4 * cos_a - c4 * sin_a, U, N, K, theta4,
-                     reachable, in_reach)
+                     reachable, in_reach, limits)
 
 
 def _coefficients(g: _Geometry, xp) -> PoseCoefficients:
