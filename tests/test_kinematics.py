@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from drake_srs.kinematics import (
@@ -19,6 +19,7 @@ from drake_srs.kinematics import (
     feasible_arm_angles_batch,
     forward_kinematics,
     in_intervals,
+    pose_coefficients,
     rotation_error,
     shoulder_position,
     solve_ik,
@@ -26,11 +27,26 @@ from drake_srs.kinematics import (
     wrist_position,
 )
 from drake_srs.kinematics.fk import link_poses
-from drake_srs.kinematics.ik import SINGULAR_SIN
+from drake_srs.kinematics.ik import SINGULAR_SIN, _joint_values
+from drake_srs.kinematics.intervals import INTERVAL_TOLERANCE
 from drake_srs.kinematics.pose import LIMIT_TOLERANCE
 
 GRID = np.linspace(-np.pi, np.pi, 3600, endpoint=False)
 STEP = GRID[1] - GRID[0]
+
+# Examples hypothesis found, kept as explicit examples. The first three: a shoulder joint at its
+# limit with the elbow all but straight, so that the joint hardly moves with ψ and stays between
+# INTERVAL_TOLERANCE and LIMIT_TOLERANCE beyond its limit over a wide arc of arm angles (see
+# drake_srs/kinematics/intervals.py); the first, on Config(-1, 1, 1), is issue 9's. The last:
+# the arm all but stretched along the S1 axis, so that |sin θ2| stays below SINGULAR_SIN over an
+# arc of 0.02 rad.
+S1_AT_LIMIT_WRIST_SINGULAR = np.array([3.0892327760299634, -0.5, 1.5625, 0.001953125, 0, 0, 0])
+S2_AT_LIMIT = np.array([0.0, 1.6406094968746698, 0.0, 0.0078125, 0.0, 0.0, 0.0])
+S1_AT_LIMIT_STRETCHED = np.array([3.089232776029963, -0.25, 0.0, 0.0, 0.0, 0.0, 0.0])
+ALONG_THE_S1_AXIS = np.array([0.0, 0.0, 1.625, 1e-05, 0.0, 0.0, 0.0])
+ROUNDING = 1e-8
+"""rad: how far the joints of solve_ik_batch may differ from those of the interval analysis
+(their arithmetic differs; near a singular arm angle by up to ~1e-16 / SINGULAR_SIN)."""
 
 
 def joint_positions(margin_from_singular=0.0):
@@ -134,6 +150,10 @@ def test_max_step_refuses_a_solution_that_jumps_from_q_near():
 
 @settings(max_examples=200, deadline=None)
 @given(joint_positions())
+@example(S1_AT_LIMIT_WRIST_SINGULAR)
+@example(S2_AT_LIMIT)
+@example(S1_AT_LIMIT_STRETCHED)
+@example(ALONG_THE_S1_AXIS)
 def test_one_configuration_fk_and_arm_angle_equal_the_vectorised_ones(q):
     """forward_kinematics, link_poses and arm_angle of one q run on floats; they must equal the
     numpy paths."""
@@ -149,6 +169,10 @@ def near_singular(q, distance=1e-6):
 
 @settings(max_examples=300, deadline=None)
 @given(joint_positions())
+@example(S1_AT_LIMIT_WRIST_SINGULAR)
+@example(S2_AT_LIMIT)
+@example(S1_AT_LIMIT_STRETCHED)
+@example(ALONG_THE_S1_AXIS)
 def test_every_solution_reaches_the_pose_within_limits(q):
     """Even at and near the singular configurations (θ2, θ4 or θ6 near 0). Within SINGULAR_SIN
     of the shoulder or wrist singularity the pair (θ1, θ3) or (θ5, θ7) is split evenly, which
@@ -212,23 +236,56 @@ def near_an_end(psi, intervals):
     return any(min(abs(wrapped(psi - lo)), abs(wrapped(psi - hi))) < STEP for lo, hi in intervals)
 
 
+def beyond_limits(q):
+    """How far (rad) the joint of q (..., 7) farthest outside its limits is beyond them
+    (negative where every joint is inside)."""
+    return np.max(np.maximum(q - PA10.upper, PA10.lower - q), axis=-1)
+
+
+def within_the_margin(q):
+    """Whether a solution q (..., 7) that feasible_arm_angles may leave out is one: some joint
+    more than INTERVAL_TOLERANCE beyond its limit (solve_ik accepts up to LIMIT_TOLERANCE)."""
+    return beyond_limits(q) > INTERVAL_TOLERANCE - ROUNDING
+
+
+def in_the_even_split(X, config):
+    """Per ψ of GRID: whether θ2 or θ6 is within SINGULAR_SIN of its singularity, where
+    solve_ik splits (θ1, θ3) or (θ5, θ7) evenly and the analysis has atan2 (a factor 2 over
+    SINGULAR_SIN, as solve_ik tests hypot(n, d), which |sin θ| follows far closer)."""
+    joints = _joint_values(pose_coefficients(PA10, X, config.elbow), GRID, config)
+    return (np.abs(np.sin(joints[1])) < 2 * SINGULAR_SIN) | (np.abs(np.sin(joints[5])) < 2 * SINGULAR_SIN)
+
+
 @settings(max_examples=120, deadline=None)
 @given(joint_positions(), st.sampled_from(ALL_CONFIGS))
+@example(S1_AT_LIMIT_WRIST_SINGULAR, Config(-1, 1, 1))
+@example(S2_AT_LIMIT, Config(1, 1, 1))
+@example(S1_AT_LIMIT_STRETCHED, Config(-1, 1, 1))
+@example(ALONG_THE_S1_AXIS, Config(1, 1, 1))
 def test_intervals_agree_with_a_dense_grid(q, config):
     """Every ψ of a 3600-point grid inside an interval solves within limits; every ψ outside
-    does not (up to one grid step at the ends).
+    does not, up to one grid step at the ends, but for two known limitations:
 
-    Left out: the arm all but stretched along the S1 axis (θ2 and θ4 both within 1e-5 of 0),
-    where |sin θ2| hovers around SINGULAR_SIN over the whole circle and solve_ik's switch to
-    the even split of (θ1, θ3) falls between the analysis's cuts (a known limitation; the
-    exact home pose and the fully stretched arm have tests of their own). The arm's own ψ is
-    checked only where the elbow is bent: stretched, the circle is a point and ψ undefined."""
+    - a ψ left out may solve with a joint between INTERVAL_TOLERANCE and LIMIT_TOLERANCE beyond
+      its limit (the bound feasible_arm_angles documents);
+    - within SINGULAR_SIN of the shoulder or wrist singularity solve_ik splits (θ1, θ3) or
+      (θ5, θ7) evenly, which the analysis's cuts do not model: such ψ are not checked. Near the
+      arm stretched along the S1 axis they span a wide arc (0.02 rad in ALONG_THE_S1_AXIS, θ2 = 0
+      and θ4 = 1e-5); with θ2 and θ4 both within 1e-5 of 0, |sin θ2| hovers around SINGULAR_SIN
+      over the whole circle, and such poses are left out (the exact home pose and the fully
+      stretched arm have tests of their own).
+
+    The arm's own ψ is checked only where the elbow is bent: stretched, the circle is a point
+    and ψ undefined."""
     assume(not (abs(q[1]) < 1e-5 and abs(q[3]) < 1e-5))
     X = forward_kinematics(PA10, q)
     intervals = feasible_arm_angles(PA10, X, config)
-    _, ok = solve_ik_batch(PA10, X, GRID, config)
+    solutions, ok = solve_ik_batch(PA10, X, GRID, config)
     inside = np.array([in_intervals(intervals, psi) for psi in GRID])
-    disagree = [psi for psi, a, b in zip(GRID, inside, ok) if a != b and not near_an_end(psi, intervals)]
+    even_split = in_the_even_split(X, config)
+    disagree = [(psi, "solves" if b else "fails")
+                for psi, a, b, qi, split in zip(GRID, inside, ok, solutions, even_split)
+                if a != b and not near_an_end(psi, intervals) and not split and not (b and within_the_margin(qi))]
     assert not disagree, f"{intervals}: grid disagrees at {disagree[:5]}"
     if config == config_of(q) and abs(q[3]) > 1e-6:
         assert in_intervals(intervals, arm_angle(PA10, q), tolerance=1e-9)
@@ -247,6 +304,7 @@ def test_intervals_are_well_formed_and_batched():
 @settings(max_examples=60, deadline=None)
 @given(joint_positions(margin_from_singular=0.05))
 def test_interval_ends_solve_and_just_outside_does_not(q):
+    """Just outside, within the margin feasible_arm_angles documents."""
     X = forward_kinematics(PA10, q)
     config = config_of(q)
     for lo, hi in feasible_arm_angles(PA10, X, config):
@@ -255,7 +313,25 @@ def test_interval_ends_solve_and_just_outside_does_not(q):
         full_circle = hi - lo >= 2 * np.pi - 1e-12
         for outside in (lo - 1e-2, hi + 1e-2):
             if not full_circle and not in_intervals(feasible_arm_angles(PA10, X, config), outside):
-                assert solve_ik(PA10, X, outside, config) is None
+                solution = solve_ik(PA10, X, outside, config)
+                assert solution is None or within_the_margin(solution)
+
+
+def test_what_the_intervals_leave_out_is_within_the_margin():
+    """Issue 9's example: S1 at its upper limit and the elbow 2e-3 rad from straight, so that
+    S1 hardly moves with ψ. Over 9 mrad of arm angles it rises to 7.2e-8 rad beyond its limit
+    and comes back: feasible_arm_angles leaves that arc out (beyond INTERVAL_TOLERANCE) where
+    solve_ik solves it (within LIMIT_TOLERANCE)."""
+    X = forward_kinematics(PA10, S1_AT_LIMIT_WRIST_SINGULAR)
+    config = Config(-1, 1, 1)
+    intervals = feasible_arm_angles(PA10, X, config)
+    (_, gap_lo), (gap_hi, _) = intervals[:2]
+    assert 8e-3 < gap_hi - gap_lo < 1e-2
+    for psi in np.linspace(gap_lo, gap_hi, 21)[1:-1]:
+        assert not in_intervals(intervals, psi)
+        q = solve_ik(PA10, X, psi, config)
+        assert q is not None and INTERVAL_TOLERANCE < beyond_limits(q) <= LIMIT_TOLERANCE
+        assert np.argmax(q - PA10.upper) == 0
 
 
 # --- self-motion --------------------------------------------------------------------------

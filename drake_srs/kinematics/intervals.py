@@ -8,6 +8,20 @@ the bound. The singular arm angles (θ2 or θ6 = 0, where θ1, θ3 or θ5, θ7 j
 circle too. Feasibility changes only at these cuts, so each arc between them is tested once, at
 its midpoint, with the IK's own joint values and limit handling (ik.py), and neighbouring
 feasible arcs join into intervals (_intervals_on_circle).
+
+The analysis widens the limits by INTERVAL_TOLERANCE, less than solve_ik's LIMIT_TOLERANCE, so
+that every arm angle inside an interval solves despite the rounding in which the two
+computations of a joint differ. The price is a bound, not an exactness: an arm angle is left out
+only where some joint is more than INTERVAL_TOLERANCE beyond its limit, yet solve_ik accepts up
+to LIMIT_TOLERANCE. Where a joint hardly moves with ψ (the elbow all but straight, so that the
+redundancy circle is tiny), the arm angles at which it is between the two can span a wide arc
+(in the examples of tests/test_kinematics.py, a shoulder joint at its limit with the elbow
+within 2e-3 rad of straight: arcs of 9 mrad, and of 1.5 rad with the elbow straight). Any
+widening short of solve_ik's own leaves such a band; solve_ik's own would put arm angles just
+inside the ends that rounding makes solve_ik refuse, which is the side that must not fail.
+Apart from that band, the two disagree only within SINGULAR_SIN of the shoulder or wrist
+singularity, where solve_ik splits θ1 and θ3 (θ5 and θ7) evenly and the cuts keep atan2: arcs
+that are tiny unless the arm is all but stretched along the S1 axis.
 """
 
 from __future__ import annotations
@@ -36,7 +50,8 @@ from drake_srs.kinematics.pose import (
 INTERVAL_TOLERANCE = 0.5 * LIMIT_TOLERANCE
 """rad: the limits' widening in the interval analysis (its cuts and its tests of each arc): half
 of solve_ik's, so the intervals take in a joint that touches its limit where its departure
-from it is second order, yet their ends still solve."""
+from it is second order, yet their ends still solve. The intervals leave out an arm angle only
+where a joint is beyond its limit by more than this (see the module's docstring)."""
 SINGULAR_TOLERANCE = 1e-12
 """How close to ±1 the cosine of θ2 or θ6 may come for ψ to count as a singular arm angle."""
 
@@ -175,6 +190,10 @@ def feasible_arm_angles(arm: SrsArm, X_WE, config=Config()) -> list[tuple[float,
     hi > π; the whole circle is (-π, π). Intervals are cut at singular arm angles, where θ1
     and θ3 (or θ5 and θ7) jump by π: the arm cannot move continuously through them. An
     unreachable pose gives [].
+
+    Conservative by a bound: every arm angle inside solves with solve_ik; one left out has a
+    joint more than INTERVAL_TOLERANCE beyond its limit, which solve_ik may still accept (it
+    allows LIMIT_TOLERANCE). The module's docstring says where else the two may disagree.
     """
     pose = _pose_bytes(X_WE, "feasible_arm_angles")
     config = _as_config(config)

@@ -8,7 +8,9 @@ R_03(ψ) = A_s sin ψ + B_s cos ψ + C_s and R_47(ψ) = A_w sin ψ + B_w cos ψ 
 reduced to the entries in ENTRIES; _entry_values evaluates the same entries at one ψ). One pose is
 computed on Python floats and remembered (_one_pose), since the arm-angle controller and the IK
 of a tick ask for the same pose; many poses at once are numpy arrays. The math of both is
-written once, through the `xp` argument (_ScalarMath or _ArrayMath).
+written once, through the `xp` argument (_ScalarMath or _ArrayMath). What every user of a pose
+takes is here too: Config (the global configuration), the checks of a pose (_pose) and the
+arm's joint limits as the IK widens them (_limits).
 
 Internally the shoulder and wrist rotations are those of the standard DH table (pa10.md):
 R_03 = Rz θ1 Rx(-π/2) Rz θ2 Rx(π/2) Rz θ3 Rx(-π/2), R_34 = Rz θ4 Rx(π/2),

@@ -13,6 +13,7 @@ import numpy as np
 from drake_srs.kinematics.arm import SrsArm
 from drake_srs.kinematics.pose import Config, _as_config, _Geometry, _one_pose, _pose_bytes
 
+
 class RedundancyCircle(NamedTuple):
     """The circle the elbow moves on while the flange holds its pose: its centre (3,) on the
     shoulder→wrist axis u (3,) and radius r (m), with the elbow p_elbow (3,) at an arm angle ψ
