@@ -15,8 +15,9 @@ $(INSTALLED): pyproject.toml
 demo: $(INSTALLED)
 	$(VENV)/bin/drake-srs simulate --scenario fig7_from_right --out out/demo
 
+# The test files in two processes, one per core; a file's tests stay in one, sharing its long runs.
 test: $(INSTALLED)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2 --dist loadfile
 
 graph: $(INSTALLED)
 	$(VENV)/bin/drake-srs graph --out diagrams/system.svg
