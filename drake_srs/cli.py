@@ -21,7 +21,8 @@ SUMMARY_KEYS = ("collision", "min_clearance_m", "min_elbow_clearance_m", "ee_pos
 
 
 def _simulate(args) -> int:
-    from drake_srs.simulation import OutputFolderError, simulate
+    from drake_srs.output_folder import OutputFolderError
+    from drake_srs.simulation import simulate
 
     overrides = list(args.set) + (["avoidance=false"] if args.no_avoidance else [])
     scenario = load_scenario(args.scenario, overrides)

@@ -30,7 +30,8 @@ from drake_srs.diagram import build_diagram
 from drake_srs.kinematics import PA10, Config, elbow_position, feasible_arm_angles_batch, in_intervals
 from drake_srs.report import distinct_runs
 from drake_srs.scenario import ScenarioError, load_scenario
-from drake_srs.simulation import RUN_FILES, STEP_S, simulate
+from drake_srs.output_folder import RUN_FILES
+from drake_srs.simulation import STEP_S, simulate
 from drake_srs.ground_truth import COLUMNS
 
 EE_POSITION_ERROR_BOUND_M = 1e-3

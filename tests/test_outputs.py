@@ -22,7 +22,8 @@ from pydrake.systems.primitives import ConstantVectorSource
 import drake_srs.report
 from drake_srs.report import write_system_graph
 from drake_srs.scenario import load_scenario
-from drake_srs.simulation import OutputFolderError, check_output_folder, replacing_folder, simulate
+from drake_srs.output_folder import OutputFolderError, check_output_folder, replacing_folder
+from drake_srs.simulation import simulate
 
 FAILING_DOT = "#!/bin/sh\necho 'dot: this dot is broken' >&2\nexit 1\n"
 TINY_RUN = ["duration_s=0.05"]
