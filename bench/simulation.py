@@ -3,7 +3,7 @@
 and on, fig8_from_left and line_with_crossing_forearm with replay off, fig7_slow_camera (T_c =
 100 ms) with replay off, all with the camera frames in the worker process (the default), and
 fig7_from_right with them in the simulation's process, side by side; each in its own child
-process so that its peak memory (ru_maxrss, its own plus its camera worker's) is its own; ROUNDS
+process so that its peak memory (VmHWM, its own plus its camera worker's) is its own; ROUNDS
 rounds, interleaved. The realtime target is judged on the worst run of Figs 7 and 8 at default
 rates; the line is reported beside it. Quick mode: one round of fig7_from_right, 1 s simulated.
 
@@ -12,7 +12,6 @@ rates; the line is reported beside it. Quick mode: one round of fig7_from_right,
 
 from __future__ import annotations
 
-import resource
 import tempfile
 import time
 from pathlib import Path
@@ -48,9 +47,9 @@ KEYS = ("scenario", "duration_s", "realtime_factor", "wall_time_s", "peak_memory
 
 def simulate_once(scenario: str, replay: bool, camera_worker: bool, overrides: list[str]) -> dict:
     """In the child process: one simulate() run into a temporary folder; its metrics (KEYS), its
-    peak memory (this process's plus its camera worker's; not RUSAGE_CHILDREN, which also
-    counts, at the fork, the parent's pages in the short-lived `dot` child), its seconds and
-    the size of its replay.html."""
+    peak memory (this process's plus its camera worker's, each its own: drake_srs.process_memory),
+    its seconds and the size of its replay.html."""
+    from drake_srs.process_memory import peak_memory_mb
     from drake_srs.scenario import load_scenario
     from drake_srs.simulation import simulate
 
@@ -61,8 +60,7 @@ def simulate_once(scenario: str, replay: bool, camera_worker: bool, overrides: l
         run_s = time.perf_counter() - start
         replay_bytes = sum(f.stat().st_size for f in Path(out_dir).glob("replay.html"))
     return {**{key: figures[key] for key in KEYS}, "run_s": run_s,
-            "process_peak_memory_mb": (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-                                       + figures["camera_worker_peak_memory_mb"]),
+            "process_peak_memory_mb": peak_memory_mb() + figures["camera_worker_peak_memory_mb"],
             "replay_html_mb": replay_bytes / 1e6 if replay else None}
 
 

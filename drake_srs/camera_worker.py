@@ -6,7 +6,6 @@ which builds the camera scene (drake_srs.camera_scene) of the scenario it is sen
 from __future__ import annotations
 
 import os
-import resource
 import socket
 import subprocess
 import sys
@@ -18,6 +17,7 @@ from pathlib import Path
 
 from drake_srs.camera_scene import build_camera_scene
 from drake_srs.frame_source import CameraFrame
+from drake_srs.process_memory import peak_memory_mb
 
 RENDER_THREADS = "0"
 """LP_NUM_THREADS for the worker unless the user set it: Mesa's software rasteriser (llvmpipe,
@@ -27,21 +27,17 @@ WORKER_TIMEOUT_S = 300.0
 """Longest wait for the worker to start or to answer one frame before giving up."""
 
 
-def _peak_memory_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
 def _serve(connection) -> None:
     """The worker process: receives the scenario, builds the camera scene, then answers (t, q)
     requests with frames until it receives None or the connection closes. A failure is sent
     back as its traceback."""
     try:
         scene = build_camera_scene(connection.recv())
-        connection.send(("ready", _peak_memory_mb()))
+        connection.send(("ready", peak_memory_mb()))
         while (request := connection.recv()) is not None:
             t, q = request
             frame = scene.frame(t, q)
-            connection.send(("frame", (t, q), frame.obstacle_W, frame.compute_s, _peak_memory_mb()))
+            connection.send(("frame", (t, q), frame.obstacle_W, frame.compute_s, peak_memory_mb()))
     except (EOFError, BrokenPipeError, ConnectionResetError):
         pass  # the simulation has closed its end (possibly while a last frame was being taken)
     except BaseException:  # everything else, so that the simulation sees why
