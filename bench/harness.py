@@ -31,8 +31,6 @@ QUICK_ENV = "DRAKE_SRS_BENCH_QUICK"
 YARDSTICK_ITERATIONS = 3_000_000
 RESULT_MARK = "DRAKE_SRS_BENCH_RESULT "
 """The line of a child process's stdout that carries its result (JSON after the mark)."""
-SIMULATE_STEP_S = 0.05
-"""simulate() advances the simulator in steps of this many simulated seconds."""
 
 
 def quick() -> bool:
@@ -100,7 +98,9 @@ def one_core():
 
 def advance_as_simulate(simulator, duration_s: float) -> float:
     """Advances an initialized simulator to duration_s in simulate()'s steps; the wall seconds."""
-    steps = max(1, int(round(duration_s / SIMULATE_STEP_S)))
+    from drake_srs.simulation import STEP_S
+
+    steps = max(1, int(round(duration_s / STEP_S)))
     start = time.perf_counter()
     for k in range(1, steps + 1):
         simulator.AdvanceTo(duration_s * k / steps)
