@@ -42,7 +42,7 @@ from typing import NamedTuple, Optional, Sequence, Union
 
 import numpy as np
 
-from drake_srs.kinematics import PA10, Config, SrsArm, link_poses, solve_ik_batch
+from drake_srs.kinematics import PA10, Config, SrsArm, capsules_in_world, solve_ik_batch
 
 TWO_PI = 2.0 * math.pi
 GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
@@ -355,18 +355,6 @@ def _check_inputs(times, X_WE, objects):
     return times, X_WE, objects
 
 
-def _capsules(arm: SrsArm, q):
-    """capsules_in_world's p_a, p_b (..., L, 3) and radii (L,), with the transform written as
-    three scaled columns (the same numbers; numpy's general einsum is slow at this size)."""
-    X = link_poses(arm, q)[..., [c.link for c in arm.capsules], :, :]
-    R, p = X[..., :3, :3], X[..., :3, 3]
-    ends = []
-    for name in ("p_a", "p_b"):
-        offset = np.array([getattr(c, name) for c in arm.capsules])  # (L, 3)
-        ends.append(p + R[..., 0] * offset[:, 0:1] + R[..., 1] * offset[:, 1:2] + R[..., 2] * offset[:, 2:3])
-    return ends[0], ends[1], np.array([c.radius for c in arm.capsules])
-
-
 def _joint_steps(arm: SrsArm, q_from, q_to) -> np.ndarray:
     """max over joints of |q_to - q_from| / v_max (the time the move needs), inf where either
     is NaN; joints whose range exceeds a turn compared modulo 2π."""
@@ -411,7 +399,7 @@ def oracle(times, X_WE, objects: Sequence[Object], psi0: float, *, arm: SrsArm =
     rows = max(1, chunk_cells // N)
     for u0 in range(0, len(poses), rows):  # the capsules of each distinct pose, in chunks
         u = np.arange(u0, min(len(poses), u0 + rows))
-        p_a, p_b, radii = _capsules(arm, np.where(ok_unique[u, :, None], q_unique[u], 0.0))
+        p_a, p_b, radii = capsules_in_world(arm, np.where(ok_unique[u, :, None], q_unique[u], 0.0))
         for m, obj in enumerate(objects):
             k = np.flatnonzero(np.isin(which, u))
             local = np.searchsorted(u, which[k])

@@ -8,12 +8,11 @@ import numpy as np
 import pytest
 
 from drake_srs.control import rotation_from_rpy
-from drake_srs.kinematics import PA10, capsules_in_world, feasible_arm_angles
+from drake_srs.kinematics import PA10, feasible_arm_angles
 from drake_srs.oracle import (
     BoxObject,
     CapsuleObject,
     SphereObject,
-    _capsules,
     bottleneck_dp,
     oracle,
     point_box_signed_distance,
@@ -151,12 +150,6 @@ def test_box_distances_match_sampling():
             assert np.all(brute - per_point[outside][::25] <= 0.6 / 40)
     # a point inside: minus its depth
     assert point_box_signed_distance(np.array([0.25, 0.0, 0.0]), size / 2) == pytest.approx(-0.05)
-
-
-def test_capsule_placement_is_capsules_in_world():
-    q = np.random.default_rng(3).uniform(PA10.lower, PA10.upper, (4, 5, 7))
-    for mine, theirs in zip(_capsules(PA10, q), capsules_in_world(PA10, q)):
-        np.testing.assert_allclose(mine, theirs, atol=1e-12)
 
 
 # --- the PA-10 end to end: Fig. 7's held pose ---------------------------------------------

@@ -111,14 +111,16 @@ def wrist_position(arm: SrsArm, q) -> np.ndarray:
 
 
 def capsules_in_world(arm: SrsArm, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The arm's collision capsules at q: segment ends p_a, p_b (..., K, 3) in W and radii (K,)."""
-    X = link_poses(arm, q)
-    link = np.array([c.link for c in arm.capsules], dtype=int)
-    X = X[..., link, :, :]
+    """The arm's collision capsules at q: segment ends p_a, p_b (..., K, 3) in W and radii (K,).
+    Each end is the link's origin plus its offset along the link's three axes, written as three
+    scaled columns (numpy's general einsum is slower at these sizes)."""
+    X = link_poses(arm, q)[..., [c.link for c in arm.capsules], :, :]
     R, p = X[..., :3, :3], X[..., :3, 3]
-    p_a = p + np.einsum("...kij,kj->...ki", R, np.array([c.p_a for c in arm.capsules]))
-    p_b = p + np.einsum("...kij,kj->...ki", R, np.array([c.p_b for c in arm.capsules]))
-    return p_a, p_b, np.array([c.radius for c in arm.capsules])
+    ends = []
+    for name in ("p_a", "p_b"):
+        offset = np.array([getattr(c, name) for c in arm.capsules])  # (K, 3)
+        ends.append(p + R[..., 0] * offset[:, 0:1] + R[..., 1] * offset[:, 1:2] + R[..., 2] * offset[:, 2:3])
+    return ends[0], ends[1], np.array([c.radius for c in arm.capsules])
 
 
 def rotation_error(R_desired: np.ndarray, R: np.ndarray) -> float:
