@@ -16,15 +16,20 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 
 from drake_srs.camera_scene import build_camera_scene
-from drake_srs.frame_source import CameraFrame
+from drake_srs.frame_source import CameraFrame, FrameSourceError
 from drake_srs.process_memory import peak_memory_mb
 
 RENDER_THREADS = "0"
 """LP_NUM_THREADS for the worker unless the user set it: Mesa's software rasteriser (llvmpipe,
 behind VTK's EGL here) renders in the calling thread instead of spreading each frame over
 threads on every core, the simulation's included."""
-WORKER_TIMEOUT_S = 300.0
-"""Longest wait for the worker to start or to answer one frame before giving up."""
+START_TIMEOUT_S = 300.0
+"""Longest wait for the worker to build its scene (the first render sets VTK up)."""
+FRAME_TIMEOUT_S = 5.0
+"""Longest wait for one frame (a frame takes milliseconds): a worker that stops answering, a
+stopped process say, ends the run with an error instead of freezing it."""
+POLL_S = 0.1
+"""How often a wait checks that the worker is still alive."""
 
 
 def _serve(connection) -> None:
@@ -69,10 +74,11 @@ class WorkerFrames:
     """A FrameSource whose frames are computed in a worker process (`python -m drake_srs.camera_worker`, started here,
     stopped by close() or when this object is collected): submit(t, q) sends the frame's
     request and returns at once, so the frame is computed while the simulation goes on;
-    result(t, q) waits for it. Raises RuntimeError with the worker's traceback if it fails, or
-    if it dies."""
+    result(t, q) waits for it. Raises FrameSourceError with the worker's traceback if it fails,
+    within POLL_S if it dies, and after frame_timeout_s if it stops answering; the worker is
+    killed then, so no process is left behind."""
 
-    def __init__(self, scenario):
+    def __init__(self, scenario, *, frame_timeout_s: float = FRAME_TIMEOUT_S):
         ours, theirs = socket.socketpair()
         package_root = str(Path(__file__).resolve().parents[1])
         environment = {"LP_NUM_THREADS": RENDER_THREADS, **os.environ, "PYTHONPATH": os.pathsep.join(
@@ -88,23 +94,29 @@ class WorkerFrames:
         self._done: dict = {}
         self._peak_mb = 0.0
         self._ready = False
+        self._frame_timeout_s = float(frame_timeout_s)
 
     def wait_ready(self) -> None:
         """Waits until the worker has built its scene."""
         while not self._ready:
-            self._receive()
+            self._receive(START_TIMEOUT_S)
 
     def submit(self, t: float, q) -> None:
         key = _frame_key(t, q)
+        if not self._close.alive:
+            raise FrameSourceError("the camera worker process was closed: no more frames")
         if key not in self._done and key not in self._outstanding:
-            self._connection.send(key)
+            try:
+                self._connection.send(key)
+            except OSError:
+                self._fail(self._died())
             self._outstanding.append(key)
 
     def result(self, t: float, q) -> CameraFrame:
         key = _frame_key(t, q)
         self.submit(*key)
         while key not in self._done:
-            self._receive()
+            self._receive(self._frame_timeout_s if self._ready else START_TIMEOUT_S)
         return self._done.pop(key)
 
     def peak_memory_mb(self) -> float:
@@ -114,16 +126,29 @@ class WorkerFrames:
     def close(self) -> None:
         self._close()
 
-    def _receive(self) -> None:
-        died = f"the camera worker process has died (exit code {self._process.poll()})"
-        if not self._connection.poll(WORKER_TIMEOUT_S):
-            raise RuntimeError(f"the camera worker process did not answer within {WORKER_TIMEOUT_S:.0f} s")
+    def _died(self) -> str:
+        return f"the camera worker process has died (exit code {self._process.poll()})"
+
+    def _fail(self, message: str):
+        """Kills the worker (it may be stopped or stuck) and raises FrameSourceError."""
+        self._process.kill()
+        self._close()
+        raise FrameSourceError(message) from None
+
+    def _receive(self, timeout_s: float) -> None:
+        waited = 0.0
+        while not self._connection.poll(POLL_S):
+            waited += POLL_S
+            if self._process.poll() is not None:
+                self._fail(self._died())
+            if waited >= timeout_s:
+                self._fail(f"the camera worker process did not answer within {timeout_s:g} s")
         try:
             message = self._connection.recv()
-        except EOFError:
-            raise RuntimeError(died) from None
+        except (EOFError, OSError):
+            self._fail(self._died())
         if message[0] == "error":
-            raise RuntimeError(f"the camera worker process failed:\n{message[1]}")
+            self._fail(f"the camera worker process failed:\n{message[1]}")
         if message[0] == "ready":
             self._ready, self._peak_mb = True, message[1]
             return

@@ -9,6 +9,7 @@ import json
 import sys
 from pathlib import Path
 
+from drake_srs.frame_source import FrameSourceError
 from drake_srs.models import MODELS_DIR
 from drake_srs.scenario import DEFAULT_FILE, DEFAULT_SCENARIO, ScenarioError, load_scenario, scenario_names
 
@@ -119,6 +120,9 @@ def main(argv=None) -> int:
     except ScenarioError as error:
         print(f"drake-srs {args.command}: {error}", file=sys.stderr)
         return 2
+    except FrameSourceError as error:  # not the user's input: the camera worker failed
+        print(f"drake-srs {args.command}: {error}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

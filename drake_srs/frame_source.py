@@ -18,6 +18,10 @@ class CameraFrame(NamedTuple):
     compute_s: float
 
 
+class FrameSourceError(RuntimeError):
+    """What computes the frames failed, died or stopped answering; the message says which."""
+
+
 class FrameSource(Protocol):
     """Computes the frame of the camera at time t with the arm at q (7,)."""
 

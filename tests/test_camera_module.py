@@ -13,7 +13,7 @@ from pydrake.systems.analysis import Simulator
 from drake_srs.camera_scene import InProcessFrames, build_camera_scene
 from drake_srs.camera_worker import WorkerFrames
 from drake_srs.diagram import initial_configuration
-from drake_srs.frame_source import CameraFrame
+from drake_srs.frame_source import CameraFrame, FrameSourceError
 from drake_srs.kinematics import PA10, elbow_position
 from drake_srs.scenario import load_scenario
 from drake_srs.signals import OBSTACLE_REPORT
@@ -157,8 +157,8 @@ def test_worker_process_computes_the_same_frames(scenario, in_process):
         assert worker.peak_memory_mb() > 50
     finally:
         worker.close()
-    with pytest.raises(OSError):
-        worker.submit(0.0, q)  # closed
+    with pytest.raises(FrameSourceError, match="closed"):
+        worker.submit(0.0, q)
 
 
 def test_a_failing_worker_raises_its_traceback(scenario):
