@@ -1,7 +1,8 @@
 # Named scenarios of the paper's experiments (Natarajan, Vogt, Kirchner, section 5).
 # Load one with `drake-srs simulate --scenario NAME`; list them with `drake-srs scenarios`.
 # Units: metres, seconds, radians. W is the robot base. Every key is optional: a scenario
-# starts from the defaults of drake_srs/scenario.py.
+# starts from the defaults of drake_srs/scenario.py. `obstacles` is a list of moving objects
+# (sphere, capsule, box) and `static` a list of boxes (name, position_m, rpy_rad, size_m).
 
 fig7_from_right:
   description: >-
@@ -12,15 +13,16 @@ fig7_from_right:
     waypoints:
       - {time_s: 0.0, position_m: [0.6, 0.0, 0.3], rpy_rad: [0.0, 3.141592653589793, 0.0]}
     psi_nominal_rad: 0.0
-  obstacle:
-    shape: sphere
-    radius_m: 0.06
-    waypoints:
-      - {time_s: 0.0, position_m: [0.25, -0.75, 0.69]}
-      - {time_s: 0.5, position_m: [0.25, -0.75, 0.69]}
-      - {time_s: 2.0, position_m: [0.25, -0.10, 0.69]}
-      - {time_s: 3.0, position_m: [0.25, -0.10, 0.69]}
-      - {time_s: 4.0, position_m: [0.25, -0.75, 0.69]}
+  obstacles:
+    - name: hand
+      shape: sphere
+      radius_m: 0.06
+      waypoints:
+        - {time_s: 0.0, position_m: [0.25, -0.75, 0.69]}
+        - {time_s: 0.5, position_m: [0.25, -0.75, 0.69]}
+        - {time_s: 2.0, position_m: [0.25, -0.10, 0.69]}
+        - {time_s: 3.0, position_m: [0.25, -0.10, 0.69]}
+        - {time_s: 4.0, position_m: [0.25, -0.75, 0.69]}
   camera:
     position_m: [1.6, -1.6, 1.3]
     look_at_m: [0.3, -0.1, 0.55]
@@ -33,15 +35,16 @@ fig8_from_left:
     waypoints:
       - {time_s: 0.0, position_m: [0.6, 0.0, 0.3], rpy_rad: [0.0, 3.141592653589793, 0.0]}
     psi_nominal_rad: 0.0
-  obstacle:
-    shape: sphere
-    radius_m: 0.06
-    waypoints:
-      - {time_s: 0.0, position_m: [0.25, 0.75, 0.69]}
-      - {time_s: 0.5, position_m: [0.25, 0.75, 0.69]}
-      - {time_s: 2.0, position_m: [0.25, 0.10, 0.69]}
-      - {time_s: 3.0, position_m: [0.25, 0.10, 0.69]}
-      - {time_s: 4.0, position_m: [0.25, 0.75, 0.69]}
+  obstacles:
+    - name: hand
+      shape: sphere
+      radius_m: 0.06
+      waypoints:
+        - {time_s: 0.0, position_m: [0.25, 0.75, 0.69]}
+        - {time_s: 0.5, position_m: [0.25, 0.75, 0.69]}
+        - {time_s: 2.0, position_m: [0.25, 0.10, 0.69]}
+        - {time_s: 3.0, position_m: [0.25, 0.10, 0.69]}
+        - {time_s: 4.0, position_m: [0.25, 0.75, 0.69]}
   camera:
     position_m: [1.6, 1.6, 1.3]
     look_at_m: [0.3, 0.1, 0.55]
@@ -56,15 +59,16 @@ line_with_crossing_forearm:
       - {time_s: 0.0, position_m: [0.6, -0.2, 0.3], rpy_rad: [0.0, 3.141592653589793, 0.0]}
       - {time_s: 0.5, position_m: [0.6, -0.2, 0.3], rpy_rad: [0.0, 3.141592653589793, 0.0]}
       - {time_s: 4.5, position_m: [0.6, 0.2, 0.3], rpy_rad: [0.0, 3.141592653589793, 0.0]}
-  obstacle:
-    shape: capsule
-    radius_m: 0.05
-    length_m: 0.3
-    waypoints:
-      - {time_s: 0.0, position_m: [0.25, -0.8, 0.75]}
-      - {time_s: 1.0, position_m: [0.25, -0.8, 0.75]}
-      - {time_s: 3.0, position_m: [0.25, 0.0, 0.75]}
-      - {time_s: 5.0, position_m: [0.25, -0.8, 0.75]}
+  obstacles:
+    - name: forearm
+      shape: capsule
+      radius_m: 0.05
+      length_m: 0.3
+      waypoints:
+        - {time_s: 0.0, position_m: [0.25, -0.8, 0.75]}
+        - {time_s: 1.0, position_m: [0.25, -0.8, 0.75]}
+        - {time_s: 3.0, position_m: [0.25, 0.0, 0.75]}
+        - {time_s: 5.0, position_m: [0.25, -0.8, 0.75]}
   camera:
     position_m: [1.6, -1.6, 1.3]
     look_at_m: [0.3, -0.1, 0.55]
@@ -81,15 +85,16 @@ fig7_slow_camera:
   task:
     waypoints:
       - {time_s: 0.0, position_m: [0.6, 0.0, 0.3], rpy_rad: [0.0, 3.141592653589793, 0.0]}
-  obstacle:
-    shape: sphere
-    radius_m: 0.06
-    waypoints:
-      - {time_s: 0.0, position_m: [0.25, -0.75, 0.69]}
-      - {time_s: 0.5, position_m: [0.25, -0.75, 0.69]}
-      - {time_s: 5.0, position_m: [0.25, -0.10, 0.69]}
-      - {time_s: 6.0, position_m: [0.25, -0.10, 0.69]}
-      - {time_s: 7.0, position_m: [0.25, -0.75, 0.69]}
+  obstacles:
+    - name: hand
+      shape: sphere
+      radius_m: 0.06
+      waypoints:
+        - {time_s: 0.0, position_m: [0.25, -0.75, 0.69]}
+        - {time_s: 0.5, position_m: [0.25, -0.75, 0.69]}
+        - {time_s: 5.0, position_m: [0.25, -0.10, 0.69]}
+        - {time_s: 6.0, position_m: [0.25, -0.10, 0.69]}
+        - {time_s: 7.0, position_m: [0.25, -0.75, 0.69]}
   camera:
     position_m: [1.6, -1.6, 1.3]
     look_at_m: [0.3, -0.1, 0.55]

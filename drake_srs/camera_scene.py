@@ -3,10 +3,10 @@ add_camera_module), the module's own copy of the scene that computes one frame a
 (CameraScene, build_camera_scene), and the FrameSource that runs it in this process
 (InProcessFrames; drake_srs.camera_worker runs it in a worker process).
 
-The camera renders its own copy of the scene (the PA-10 at the frame's q, the room, the
-obstacle at the frame's time) rather than the simulation's SceneGraph: a render engine in that
-SceneGraph would have its poses updated at every 1 ms plant step, though it renders only once
-per T_c. A frame is a function of (t, q) alone (the noise is seeded by the frame index), so the
+The camera renders its own copy of the scene (the PA-10 at the frame's q, the room, the moving
+objects at the frame's time, the static boxes) rather than the simulation's SceneGraph: a
+render engine in that SceneGraph would have its poses updated at every 1 ms plant step, though
+it renders only once per T_c. A frame is a function of (t, q) alone (the noise is seeded by the frame index), so the
 same frame comes out wherever it is computed.
 """
 
@@ -118,9 +118,9 @@ def add_camera_module(
 
 class CameraScene:
     """The camera module's own diagram (build_camera_scene): a plant and SceneGraph with the
-    scenario's arm, room and obstacle, the renderer and the camera chain. frame(t, q) poses the
-    arm at q and the obstacle at t, and takes the frame. One frame is taken on construction:
-    the renderer's first is slow (VTK sets up its pipeline)."""
+    scenario's arm, room and objects, the renderer and the camera chain. frame(t, q) poses the
+    arm at q and the moving objects at t, and takes the frame. One frame is taken on
+    construction: the renderer's first is slow (VTK sets up its pipeline)."""
 
     def __init__(self, diagram: Diagram, plant, arm, chain: CameraChain):
         self.diagram, self._plant, self._arm = diagram, plant, arm

@@ -1,8 +1,10 @@
 """The ground truth of a run, as a pure function of what the monitor measured: the clearance of
-every link to the obstacle, the flange's pose error against the task, ψ, the joints' margins to
-their limits, what the modules reported and how long their cycles took — the columns of
-timeseries.csv (COLUMNS). The monitor (drake_srs.systems.monitor) records the signals and asks
-SceneGraph for the distances; everything else is computed here, with the kinematics."""
+every link to the nearest object and of every object to the nearest link, the flange's pose
+error against the task, ψ, the joints' margins to their limits, what the modules reported and
+how long their cycles took — the columns of timeseries.csv (COLUMNS, then one
+clearance_<object>_m per object: columns()). The monitor (drake_srs.systems.monitor) records
+the signals and asks SceneGraph for the distances; everything else is computed here, with the
+kinematics."""
 
 from __future__ import annotations
 
@@ -30,9 +32,19 @@ COLUMNS = (
     "obstacle_x_m", "obstacle_y_m", "obstacle_z_m",
     "seen", "seen_x_m", "seen_y_m", "seen_z_m",
 )
-"""The ground truth's rows, in order (the columns of timeseries.csv after time_s)."""
+"""The ground truth's rows, in order (the columns of timeseries.csv after time_s), whatever the
+scene: clearance_<link>_m is the signed distance of the link to the nearest object (moving or
+static), min_clearance_m the least of them, elbow_clearance_m E1's; obstacle_x/y/z_m is the
+centre of the first moving object (NaN without one). The per-object columns follow
+(columns())."""
 COLUMN = {name: i for i, name in enumerate(COLUMNS)}
-"""The index of each column in the table's rows."""
+"""The index of each column in the table's rows (the fixed ones; per-object ones follow)."""
+
+
+def columns(object_names=()) -> tuple[str, ...]:
+    """Every row of the table of a scene with these objects: COLUMNS, then clearance_<name>_m
+    for each object (its signed distance to the nearest link)."""
+    return COLUMNS + tuple(f"clearance_{name}_m" for name in object_names)
 ELBOW_LINK = LINK_NAMES.index("E1")
 
 
@@ -40,8 +52,9 @@ class Measurements(NamedTuple):
     """What the monitor measured at n sample times (s): the joints q (n, 7) rad, the commanded
     ψ (n,) rad, C_f (n,) m, the IK status (n,), the robot module's compute time per tick (n,) s,
     the camera module's per frame (n,) s, whether an obstacle was reported (n,) and the nearest
-    reported point (n, 3) in W, the signed distance of the obstacle to every link
-    (n, len(LINK_NAMES)) m, and the obstacle's true centre (n, 3) in W."""
+    reported point (n, 3) in W, the signed distance of the nearest object to every link
+    (n, len(LINK_NAMES)) m, the first moving object's true centre (n, 3) in W, and the signed
+    distance of every object to the nearest link (n, len(object_names)) m with their names."""
 
     times: np.ndarray
     q: np.ndarray
@@ -54,11 +67,15 @@ class Measurements(NamedTuple):
     seen_W: np.ndarray
     link_clearances: np.ndarray
     obstacle_W: np.ndarray
+    object_clearances: np.ndarray = np.zeros((0, 0))
+    object_names: tuple[str, ...] = ()
 
 
 def ground_truth(measured: Measurements, trajectory: PoseTrajectory, arm: SrsArm = PA10) -> np.ndarray:
-    """The table COLUMNS × n of a run whose flange was asked to follow `trajectory`."""
+    """The table columns(measured.object_names) × n of a run whose flange was asked to follow
+    `trajectory`."""
     n = len(measured.times)
+    objects = np.asarray(measured.object_clearances, dtype=float).reshape(n, len(measured.object_names))
     q = np.asarray(measured.q, dtype=float).reshape(n, 7)
     clearances = np.asarray(measured.link_clearances, dtype=float).reshape(n, len(LINK_NAMES))
     flange = [_flange_error(arm, configuration, trajectory.pose(t)) for t, configuration in zip(measured.times, q)]
@@ -78,7 +95,8 @@ def ground_truth(measured: Measurements, trajectory: PoseTrajectory, arm: SrsArm
         np.asarray(measured.obstacle_W, dtype=float).reshape(n, 3).T,
         measured.seen,
         np.asarray(measured.seen_W, dtype=float).reshape(n, 3).T,
-    ]).reshape(len(COLUMNS), n)
+        objects.T,
+    ]).reshape(len(COLUMNS) + len(measured.object_names), n)
 
 
 def _flange_error(arm: SrsArm, q: np.ndarray, X_desired: np.ndarray) -> tuple[float, float]:

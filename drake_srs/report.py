@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_srs.ground_truth import COLUMN, COLUMNS
+from drake_srs.ground_truth import COLUMN, COLUMNS, columns
 from drake_srs.kinematics import PA10
 
 
@@ -32,9 +32,11 @@ def distinct_runs(values: np.ndarray) -> np.ndarray:
 
 
 def metrics(scenario, times: np.ndarray, data: np.ndarray, wall_s: float, peak_memory_mb: float) -> dict:
-    """The run's figures (DESIGN.md's keys): ground-truth clearances, flange error, joint
-    limits, cycle times, realtime factor."""
-    column = dict(zip(COLUMNS, data))
+    """The run's figures (DESIGN.md's keys): ground-truth clearances (min_clearance_m over every
+    object, moving and static, and min_clearance_per_object_m: each object's, by name), flange
+    error, joint limits, cycle times, realtime factor. data: the table of ground_truth, whose
+    per-object rows are scenario.object_names()'s."""
+    column = dict(zip(columns(scenario.object_names()), data))
     margins = data[[COLUMN[f"limit_margin_{j}_rad"] for j in PA10.joint_names]]
     min_clearance = float(np.nanmin(column["min_clearance_m"]))
     return {
@@ -44,6 +46,8 @@ def metrics(scenario, times: np.ndarray, data: np.ndarray, wall_s: float, peak_m
         "duration_s": float(scenario.duration_s),
         "collision": bool(min_clearance <= 0.0),
         "min_clearance_m": min_clearance,
+        "min_clearance_per_object_m": {name: float(np.nanmin(column[f"clearance_{name}_m"]))
+                                       for name in scenario.object_names()},
         "min_elbow_clearance_m": float(np.nanmin(column["elbow_clearance_m"])),
         "ee_position_error_max_m": float(np.nanmax(column["ee_position_error_m"])),
         "ee_orientation_error_max_rad": float(np.nanmax(column["ee_orientation_error_rad"])),
@@ -64,8 +68,9 @@ def metrics(scenario, times: np.ndarray, data: np.ndarray, wall_s: float, peak_m
     }
 
 
-def write_timeseries(path: Path, times: np.ndarray, data: np.ndarray) -> None:
-    header = ",".join(("time_s",) + COLUMNS)
+def write_timeseries(path: Path, times: np.ndarray, data: np.ndarray, object_names=()) -> None:
+    """timeseries.csv: time_s, then the table's rows (ground_truth.columns(object_names))."""
+    header = ",".join(("time_s",) + columns(object_names))
     np.savetxt(path, np.column_stack([times, data.T]), delimiter=",", header=header, comments="", fmt="%.9g")
 
 
@@ -139,7 +144,7 @@ def write_outputs(out_dir: Path, scenario, times, data, figures: dict, diagram, 
     out_dir.mkdir(parents=True, exist_ok=True)
     written = [out_dir / "metrics.json", out_dir / "timeseries.csv"]
     written[0].write_text(json.dumps(figures, indent=2) + "\n")
-    write_timeseries(written[1], times, data)
+    write_timeseries(written[1], times, data, scenario.object_names())
     if plots:
         written.append(out_dir / "plots.png")
         write_plots(written[-1], times, data, f"{scenario.name}: avoidance {'on' if scenario.avoidance else 'off'}")

@@ -8,6 +8,7 @@ through the same loader.
 
 import dataclasses
 import math
+import re
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +19,7 @@ from pydrake.common.yaml import yaml_load_typed
 
 from drake_srs.control import AvoidanceParams, PoseTrajectory
 from drake_srs.control.trajectory import Waypoint
+from drake_srs.kinematics import LINK_NAMES
 from drake_srs.models import MODELS_DIR
 from drake_srs.perception import CameraIntrinsics, PerceptionParams
 from drake_srs.perception.cubeworld import CubeWorldParams
@@ -74,13 +76,38 @@ class PointWaypoint:
 
 @dataclass
 class Obstacle:
-    """The moving obstacle (a hand: a sphere; a forearm: a capsule along its path's z), moved
-    piecewise linearly through its waypoints; seen by the camera, with proximity geometry."""
+    """A moving object, moved piecewise linearly through its waypoints (held before the first
+    and after the last): a sphere (a hand; radius_m), a capsule (a forearm; radius_m and
+    length_m, its axis along W's z) or a box (size_m along W's x, y, z); seen by the camera,
+    measured by the monitor, kept out of the plant's contact. `name` (default obstacle_<i>,
+    i being its index in `obstacles`) names its figures in timeseries.csv and metrics.json."""
 
+    name: str = ""
     shape: str = "sphere"
     radius_m: float = 0.06
     length_m: float = 0.0
+    size_m: list[float] = field(default_factory=lambda: [0.1, 0.1, 0.1])
     waypoints: list[PointWaypoint] = field(default_factory=lambda: [PointWaypoint(0.0, [1.5, 0.0, 0.5])])
+
+
+@dataclass
+class StaticObject:
+    """A box that does not move (a table, a shelf, a wall): its centre position_m and
+    orientation rpy_rad in W, its full size_m along its own axes. Seen by the camera, measured
+    by the monitor, kept out of the plant's contact like the moving ones. `name` defaults to
+    static_<i>."""
+
+    name: str = ""
+    position_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rpy_rad: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    size_m: list[float] = field(default_factory=lambda: [0.1, 0.1, 0.1])
+
+
+OBSTACLE_SHAPES = ("sphere", "capsule", "box")
+REMOVED_KEYS = {
+    "obstacle": "'obstacle' was replaced by 'obstacles' (a list: obstacles: [{shape: ..., waypoints: ...}])"}
+"""Top-level keys of earlier versions, and what replaced them (the error a file using one gets)."""
+_NAME = re.compile(r"[A-Za-z0-9_]+")
 
 
 @dataclass
@@ -127,7 +154,8 @@ class Perception:
 
 @dataclass
 class Scenario:
-    """One simulation: the task, the obstacle, the camera, the rates and the avoidance."""
+    """One simulation: the task, the objects (moving obstacles and static boxes), the camera,
+    the rates and the avoidance."""
 
     description: str = ""
     duration_s: float = 4.0
@@ -135,11 +163,24 @@ class Scenario:
     avoidance: bool = True
     rates: Rates = field(default_factory=Rates)
     task: Task = field(default_factory=Task)
-    obstacle: Obstacle = field(default_factory=Obstacle)
+    obstacles: list[Obstacle] = field(default_factory=lambda: [Obstacle()])
+    static: list[StaticObject] = field(default_factory=list)
     camera: Camera = field(default_factory=Camera)
     controller: Controller = field(default_factory=Controller)
     perception: Perception = field(default_factory=Perception)
     name: str = ""
+
+    @property
+    def obstacle(self) -> Obstacle:
+        """The first moving object (the paper's scenes have one): the one whose centre is
+        timeseries.csv's obstacle_x/y/z_m; for code written against the single obstacle."""
+        return self.obstacles[0]
+
+    def object_names(self) -> list[str]:
+        """The names of every object the monitor measures: the moving ones, then the static
+        ones, in the file's order (the order of Measurements.object_clearances)."""
+        return ([o.name or f"obstacle_{i}" for i, o in enumerate(self.obstacles)]
+                + [s.name or f"static_{i}" for i, s in enumerate(self.static)])
 
     def perception_params(self) -> PerceptionParams:
         """The camera module's parameters: the camera's image and this scenario's knobs."""
@@ -165,8 +206,6 @@ class Scenario:
                 make()
             except (ValueError, TypeError) as error:
                 raise ScenarioError(f"{where}: '{section}': {error}") from None
-        obstacle_times = [w.time_s for w in self.obstacle.waypoints]
-        obstacle_points = [w.position_m for w in self.obstacle.waypoints]
         checks = [
             (self.duration_s > 0, "duration_s", "must be > 0"),
             (self.rates.robot_period_s > 0, "rates.robot_period_s", "must be > 0"),
@@ -176,21 +215,57 @@ class Scenario:
             (self.rates.monitor_period_s > 0, "rates.monitor_period_s", "must be > 0"),
             (len(self.task.config) == 3 and all(s in (1, -1) for s in self.task.config),
              "task.config", "must be three signs, each 1 or -1"),
-            (self.obstacle.shape in ("sphere", "capsule"), "obstacle.shape", "must be 'sphere' or 'capsule'"),
-            (self.obstacle.radius_m > 0, "obstacle.radius_m", "must be > 0"),
-            (self.obstacle.shape == "sphere" or self.obstacle.length_m > 0, "obstacle.length_m",
-             "must be > 0 for a capsule"),
-            (len(self.obstacle.waypoints) >= 1, "obstacle.waypoints", "needs at least one waypoint"),
-            (all(a < b for a, b in zip(obstacle_times, obstacle_times[1:])), "obstacle.waypoints",
-             "times must increase"),
-            (all(len(p) == 3 for p in obstacle_points) and np.all(np.isfinite(obstacle_times))
-             and np.all(np.isfinite(np.array(obstacle_points, dtype=float))), "obstacle.waypoints",
-             "need finite times and positions of 3 entries"),
+            (len(self.obstacles) + len(self.static) >= 1, "obstacles",
+             "and 'static' hold no object: the monitor needs one"),
+            (len(set(self.object_names())) == len(self.object_names()), "obstacles/static",
+             f"names must be unique, got {self.object_names()}"),
         ]
+        for i, obstacle in enumerate(self.obstacles):
+            checks += _obstacle_checks(obstacle, f"obstacles[{i}]")
+        for i, box in enumerate(self.static):
+            key = f"static[{i}]"
+            checks += [
+                (_good_name(box.name), f"{key}.name", _NAME_RULE),
+                (len(box.position_m) == 3 and np.all(np.isfinite(box.position_m)), f"{key}.position_m",
+                 "must be 3 finite numbers"),
+                (len(box.rpy_rad) == 3 and np.all(np.isfinite(box.rpy_rad)), f"{key}.rpy_rad",
+                 "must be 3 finite numbers"),
+                (_good_size(box.size_m), f"{key}.size_m", "must be 3 sizes > 0"),
+            ]
         for ok, key, problem in checks:
             if not ok:
                 raise ScenarioError(f"{where}: '{key}' {problem}")
         return self
+
+
+_NAME_RULE = "must be letters, digits and '_' only, and not a link's name"
+
+
+def _good_name(name: str) -> bool:
+    """An object's name: empty (the default) or one that makes a plain column name."""
+    return name == "" or (_NAME.fullmatch(name) is not None and name not in LINK_NAMES)
+
+
+def _good_size(size) -> bool:
+    return len(size) == 3 and all(math.isfinite(v) and v > 0 for v in size)
+
+
+def _obstacle_checks(obstacle: Obstacle, key: str) -> list:
+    """(ok, key, problem) of one moving object."""
+    times = [w.time_s for w in obstacle.waypoints]
+    points = [w.position_m for w in obstacle.waypoints]
+    return [
+        (_good_name(obstacle.name), f"{key}.name", _NAME_RULE),
+        (obstacle.shape in OBSTACLE_SHAPES, f"{key}.shape", "must be 'sphere', 'capsule' or 'box'"),
+        (obstacle.shape == "box" or obstacle.radius_m > 0, f"{key}.radius_m", "must be > 0"),
+        (obstacle.shape != "capsule" or obstacle.length_m > 0, f"{key}.length_m", "must be > 0 for a capsule"),
+        (obstacle.shape != "box" or _good_size(obstacle.size_m), f"{key}.size_m", "must be 3 sizes > 0 for a box"),
+        (len(obstacle.waypoints) >= 1, f"{key}.waypoints", "needs at least one waypoint"),
+        (all(a < b for a, b in zip(times, times[1:])), f"{key}.waypoints", "times must increase"),
+        (all(len(p) == 3 for p in points) and np.all(np.isfinite(times))
+         and np.all(np.isfinite(np.array(points, dtype=float))), f"{key}.waypoints",
+         "need finite times and positions of 3 entries"),
+    ]
 
 
 _SCALARS = {float: (int, float), int: (int,), bool: (bool,), str: (str,)}
@@ -203,7 +278,9 @@ def _schema_problems(data, schema, path=""):
         if not isinstance(data, dict):
             return [f"'{path.rstrip('.') or 'scenario'}' must be a mapping, got {data!r}"]
         hints = typing.get_type_hints(schema)
-        problems = [f"unknown key '{path}{key}'" for key in data if key not in hints]
+        removed = REMOVED_KEYS if schema is Scenario else {}
+        problems = [removed[key] if key in removed else f"unknown key '{path}{key}'"
+                    for key in data if key not in hints]
         for key, value in data.items():
             if key in hints:
                 problems += _schema_problems(value, hints[key], f"{path}{key}.")
@@ -246,7 +323,8 @@ def scenario_names(path: str | Path = DEFAULT_FILE) -> dict[str, str]:
 
 def load_scenario(name_or_file: str = DEFAULT_SCENARIO, overrides: list[str] = ()) -> Scenario:
     """A scenario by name (from diagrams/paper.scenarios.yaml), or `FILE` (its only or first
-    scenario), or `FILE:NAME`; then `key=value` overrides, e.g. "rates.camera_period_s=0.1"."""
+    scenario), or `FILE:NAME`; then `key=value` overrides, e.g. "rates.camera_period_s=0.1" or
+    "obstacles.0.radius_m=0.08" (see _override_data)."""
     path, name = _locate(name_or_file)
     scenarios = read_scenario_file(path)
     if name is None:
@@ -260,14 +338,49 @@ def load_scenario(name_or_file: str = DEFAULT_SCENARIO, overrides: list[str] = (
         key, sep, value = override.partition("=")
         if not sep or not key:
             raise ScenarioError(f"--set {override!r}: expected key=value")
-        nested: dict = {}
-        node = nested
-        *parents, leaf = key.split(".")
-        for part in parents:
-            node = node.setdefault(part, {})
-        node[leaf] = yaml.safe_load(value)
+        try:
+            nested = _override_data(scenario, key, yaml.safe_load(value))
+        except ScenarioError as error:
+            raise ScenarioError(f"--set {override!r} on {where}: {error}") from None
         scenario = _load(nested, f"--set {override!r} on {where}", defaults=scenario)
     return scenario.validate(where)
+
+
+def _override_data(scenario: Scenario, key: str, value) -> dict:
+    """The YAML data that sets the dotted `key` to value on top of scenario. The key's section
+    (its first part) is given whole, as scenario has it, with the one value changed, so a part
+    that is a number indexes a list, e.g. "obstacles.0.radius_m" (yaml_load_typed replaces a
+    list whole). Unknown and removed keys are left for the loader to name."""
+    top, *rest = key.split(".")
+    if top in REMOVED_KEYS or top not in {f.name for f in dataclasses.fields(Scenario)} or not rest:
+        data: dict = {}
+        node = data
+        for part in [top, *rest][:-1]:
+            node = node.setdefault(part, {})
+        node[[top, *rest][-1]] = value
+        return data
+    section = getattr(scenario, top)
+    node = dataclasses.asdict(section) if dataclasses.is_dataclass(section) else (
+        [dataclasses.asdict(item) if dataclasses.is_dataclass(item) else item for item in section]
+        if isinstance(section, list) else section)
+    data = {top: node}
+    for depth, part in enumerate(rest):
+        last = depth == len(rest) - 1
+        if isinstance(node, list):
+            if not part.isdigit() or int(part) >= len(node):
+                raise ScenarioError(f"'{'.'.join([top, *rest[:depth]])}' has {len(node)} entries, "
+                                    f"'{part}' is not an index of one")
+            part = int(part)
+        elif not isinstance(node, dict):
+            raise ScenarioError(f"'{'.'.join([top, *rest[:depth]])}' has no keys")
+        if last:
+            node[part] = value
+        else:
+            if isinstance(node, dict):
+                node = node.setdefault(part, {})
+            else:
+                node = node[part]
+    return data
 
 
 def _locate(name_or_file: str) -> tuple[Path, str | None]:

@@ -32,7 +32,7 @@ from drake_srs.report import distinct_runs
 from drake_srs.scenario import ScenarioError, load_scenario
 from drake_srs.output_folder import RUN_FILES
 from drake_srs.simulation import STEP_S, simulate
-from drake_srs.ground_truth import COLUMNS
+from drake_srs.ground_truth import COLUMNS, columns
 
 EE_POSITION_ERROR_BOUND_M = 1e-3
 """The issue's target, the paper's "without perturbing the end-effector pose"."""
@@ -96,7 +96,7 @@ def run(tmp_path_factory, name: str, overrides=(), camera_worker: bool = True, s
         plots: bool = False) -> Run:
     scenario = load_scenario(name, list(overrides))
     label = "_".join([name, *(o.replace("=", "-").replace(".", "_") for o in overrides)])
-    out = tmp_path_factory.mktemp(label)
+    out = tmp_path_factory.mktemp(label[:100])  # a file name has at most 255 bytes
     figures = simulate(scenario, out, replay=False, progress=None, camera_worker=camera_worker,
                        stop_at_contact=stop_at_contact, plots=plots)
     table = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1, ndmin=2)
@@ -277,7 +277,7 @@ PSI_NEAR_LIMIT = [
     # avoidance pushes ψ up, into the edge of the feasible interval, and keeps pushing.
     "duration_s=3.0",
     "task.psi_nominal_rad=1.5",
-    "obstacle.waypoints=[{time_s: 0.0, position_m: [0.28, -0.35, 1.0]},"
+    "obstacles.0.waypoints=[{time_s: 0.0, position_m: [0.28, -0.35, 1.0]},"
     " {time_s: 0.5, position_m: [0.28, -0.35, 1.0]}, {time_s: 2.0, position_m: [0.28, -0.35, 0.45]}]",
     "camera.look_at_m=[0.28, -0.35, 0.5]",
 ]
@@ -337,12 +337,12 @@ def test_output_folder_holds_every_file(full_runs, name, avoidance):
     out = result.out
     assert (out / "metrics.json").is_file()
     lines = (out / "timeseries.csv").read_text().splitlines()
-    assert lines[0].split(",") == ["time_s", *COLUMNS]
+    assert lines[0].split(",") == ["time_s", *columns(result.scenario.object_names())]
     rows = lines[1:]
     period = result.scenario.rates.monitor_period_s
     assert len(rows) == int(round(result.end_s / period)) + 1  # the blind run stopped at contact
     assert len(rows) == result.metrics["samples"]
-    assert all(len(row.split(",")) == len(COLUMNS) + 1 for row in rows)
+    assert all(len(row.split(",")) == len(lines[0].split(",")) for row in rows)
     assert np.allclose(np.diff(result.column("time_s")), period)
     if (name, avoidance) in PLOTTED:
         assert (out / "plots.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

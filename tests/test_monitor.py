@@ -26,7 +26,7 @@ FLANGE_OFFSET_M = 0.01
 """The desired flange position is this far above the arm's (along z)."""
 SCALARS = {"psi_command": 0.25, "intrusion": 0.03, "ik_status": 2.0, "controller_compute_s": 4e-6,
            "ik_compute_s": 6e-6, "camera_cycle_s": 5e-3}
-OBSTACLE_PATH = ("obstacle.waypoints=[{time_s: 0.0, position_m: [0.25, -0.75, 0.69]}, "
+OBSTACLE_PATH = ("obstacles.0.waypoints=[{time_s: 0.0, position_m: [0.25, -0.75, 0.69]}, "
                  "{time_s: 0.05, position_m: [0.25, -0.15, 0.69]}]")
 """The hand comes 60 cm closer during the run."""
 SEEN_W = [0.3, -0.2, 0.7]
@@ -79,7 +79,7 @@ def test_clearances_are_the_signed_distances_from_the_obstacle_to_every_link(rec
     measured, column, world, scenario, *_ = recorded
     p_a, p_b, radii = capsules_in_world(PA10, Q)
     for k, t in enumerate(measured.times):
-        centre = np.asarray(world.obstacle.position_at(t))
+        centre = np.asarray(world.obstacles[0].position_at(t))
         s = np.clip(np.einsum("ij,ij->i", centre - p_a, p_b - p_a) / np.maximum(
             np.einsum("ij,ij->i", p_b - p_a, p_b - p_a), 1e-300), 0.0, 1.0)
         expected = np.linalg.norm(centre - (p_a + s[:, None] * (p_b - p_a)), axis=1) - radii - scenario.obstacle.radius_m

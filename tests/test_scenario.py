@@ -24,7 +24,7 @@ def test_overrides_go_through_the_loader():
     scenario = load_scenario("fig7_from_right", ["rates.camera_period_s=0.05", "avoidance=false", "seed=7"])
     assert scenario.rates.camera_period_s == 0.05 and scenario.avoidance is False and scenario.seed == 7
     # Untouched values keep the file's.
-    assert scenario.obstacle.waypoints[2].position_m == [0.25, -0.10, 0.69]
+    assert scenario.obstacles[0].waypoints[2].position_m == [0.25, -0.10, 0.69]
 
 
 def test_a_scenario_file_by_path(tmp_path):
@@ -41,14 +41,22 @@ def test_a_scenario_file_by_path(tmp_path):
         ("duration_s=abc", "'duration_s' must be float"),
         ("seed=1.5", "'seed' must be int"),
         ("task.waypoints=3", "'task.waypoints' must be a list"),
-        ("obstacle.waypoints=[{time_s: x}]", r"'obstacle.waypoints\[0\].time_s' must be float"),
-        ("obstacle.shape=cube", "'obstacle.shape' must be 'sphere' or 'capsule'"),
+        ("obstacles.0.waypoints=[{time_s: x}]", r"'obstacles\[0\].waypoints\[0\].time_s' must be float"),
+        ("obstacles.0.shape=cube", r"'obstacles\[0\].shape' must be 'sphere', 'capsule' or 'box'"),
         ("duration_s=-1", "'duration_s' must be > 0"),
         ("task.config=[1, 0, 1]", "'task.config' must be three signs"),
         ("controller.K_i=0", "'controller': AvoidanceParams.K_i must be > 0"),
         ("perception.cube_size_m=-0.1", "'camera/perception': cube_size_m must be > 0"),
-        ("obstacle.waypoints=[{time_s: 0.0, position_m: [.nan, 0.0, 0.5]}]", "need finite times and positions"),
-        ("obstacle.shape=capsule", "'obstacle.length_m' must be > 0 for a capsule"),
+        ("obstacles.0.waypoints=[{time_s: 0.0, position_m: [.nan, 0.0, 0.5]}]", "need finite times and positions"),
+        ("obstacles.0.shape=capsule", r"'obstacles\[0\].length_m' must be > 0 for a capsule"),
+        ("obstacles=[{shape: box, size_m: [0.1, 0.0, 0.1]}]", r"'obstacles\[0\].size_m' must be 3 sizes > 0 for a box"),
+        ("obstacles.1.radius_m=0.1", r"'obstacles' has 1 entries, '1' is not an index"),
+        ("obstacles.0.name=E1", r"'obstacles\[0\].name' must be letters"),
+        ("obstacles=[{name: a}, {name: a}]", "names must be unique"),
+        ("obstacles=[]", "'obstacles' and 'static' hold no object"),
+        ("static=[{size_m: [1.0, -1.0, 1.0]}]", r"'static\[0\].size_m' must be 3 sizes > 0"),
+        ("static=[{shape: box}]", r"unknown key 'static\[0\].shape'"),
+        ("obstacle.shape=sphere", "'obstacle' was replaced by 'obstacles' \\(a list"),
         ("rates.camera_period_s=0.0001", "'rates.camera_period_s' must be >= rates.robot_period_s"),
         ("avoidance", "expected key=value"),
     ],
@@ -91,3 +99,51 @@ def test_the_perception_section_reaches_the_camera_module():
     params = scenario.perception_params()
     assert params.cube_world.cube_size_m == 0.05 and params.cube_world.pixel_stride == 2
     assert params.obstacle.search_distance_m == 0.7 and params.intrinsics.width == 320
+
+
+# --- several objects -------------------------------------------------------------------------
+
+SCENE = """\
+two_and_a_table:
+  description: a hand, a box and a table
+  obstacles:
+    - {name: hand, shape: sphere, radius_m: 0.05, waypoints: [{time_s: 0.0, position_m: [0.3, -0.6, 0.7]}]}
+    - shape: box
+      size_m: [0.1, 0.2, 0.3]
+      waypoints:
+        - {time_s: 0.0, position_m: [0.3, 0.6, 0.7]}
+        - {time_s: 1.0, position_m: [0.3, 0.4, 0.7]}
+  static:
+    - {name: table, position_m: [0.7, 0.0, 0.1], rpy_rad: [0.0, 0.0, 0.5], size_m: [0.4, 0.8, 0.04]}
+    - {size_m: [0.1, 1.0, 1.0], position_m: [-0.6, 0.0, 0.5]}
+"""
+
+
+def test_several_obstacles_and_static_boxes_load_with_their_names(tmp_path):
+    path = tmp_path / "scene.scenarios.yaml"
+    path.write_text(SCENE)
+    scenario = load_scenario(str(path))
+    assert [o.shape for o in scenario.obstacles] == ["sphere", "box"]
+    assert scenario.obstacles[1].size_m == [0.1, 0.2, 0.3] and len(scenario.obstacles[1].waypoints) == 2
+    assert scenario.static[0].rpy_rad == [0.0, 0.0, 0.5] and scenario.static[1].size_m == [0.1, 1.0, 1.0]
+    assert scenario.object_names() == ["hand", "obstacle_1", "table", "static_1"]  # moving, then static
+    assert scenario.obstacle is scenario.obstacles[0]
+    # An override reaches into one entry of a list and leaves the others as they were.
+    changed = load_scenario(str(path), ["obstacles.1.size_m=[0.2, 0.2, 0.2]", "static.0.name=desk"])
+    assert changed.obstacles[1].size_m == [0.2, 0.2, 0.2] and changed.obstacles[0] == scenario.obstacles[0]
+    assert changed.object_names() == ["hand", "obstacle_1", "desk", "static_1"]
+    assert changed.static[1] == scenario.static[1]
+
+
+def test_a_static_only_scene_loads(tmp_path):
+    path = tmp_path / "scene.scenarios.yaml"
+    path.write_text("shelf:\n  obstacles: []\n  static: [{name: shelf, position_m: [0.5, 0.5, 0.5]}]\n")
+    assert load_scenario(str(path)).object_names() == ["shelf"]
+
+
+def test_the_removed_obstacle_key_names_its_replacement_and_the_file(tmp_path):
+    path = tmp_path / "old.scenarios.yaml"
+    path.write_text("old:\n  obstacle:\n    shape: sphere\n    radius_m: 0.06\n")
+    with pytest.raises(ScenarioError, match="'obstacle' was replaced by 'obstacles'") as error:
+        load_scenario(str(path))
+    assert str(path) in str(error.value)

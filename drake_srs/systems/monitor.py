@@ -3,10 +3,10 @@
 In the diagram the monitor only records, with no Python call per sample (a Multiplexer and a
 VectorLogSink, both C++): the joints, what the robot and camera modules output and how long
 their cycles took (signals.MonitorSample). What that means is computed from the record
-afterwards: Monitor.measurements poses the arm at each recorded q and the obstacle at each
-sample's time on a context of the diagram's own and asks SceneGraph for the signed distance of
-the obstacle to every link (the simulator's own ground truth); drake_srs.ground_truth turns
-the measurements into the run's table.
+afterwards: Monitor.measurements poses the arm at each recorded q and the moving obstacles at
+each sample's time on a context of the diagram's own and asks SceneGraph for the signed
+distance of every object (moving and static, World.object_ids) to every link (the simulator's
+own ground truth); drake_srs.ground_truth turns the measurements into the run's table.
 """
 
 from __future__ import annotations
@@ -30,8 +30,8 @@ _OBSTACLE = fields_slice(MonitorSample, MONITOR_SIGNALS["obstacle_W"][0], OBSTAC
 
 class Monitor:
     """What add_monitor added: the log (a VectorLogSink named monitor_log) and the geometry
-    its measurements are taken on (the world's obstacle against each arm link's collision
-    geometry, LINK_NAMES order)."""
+    its measurements are taken on (each of the world's objects against each arm link's
+    collision geometry, LINK_NAMES order)."""
 
     def __init__(self, log, world: "World"):
         self.log, self._world = log, world
@@ -39,13 +39,18 @@ class Monitor:
         self._links = tuple(plant.GetCollisionGeometriesForBody(plant.GetBodyByName(body, world.arm))[0]
                             for body in LINK_BODIES)
 
-    def link_clearances(self, root_context) -> list[float]:
-        """The signed distance (m) of the obstacle to every link in the state of root_context
-        (the running simulation's: a run can stop at contact)."""
+    def object_clearances(self, root_context) -> np.ndarray:
+        """The signed distance (m) of every object (World.object_ids, rows) to every link
+        (columns) in the state of root_context."""
         scene_graph = self._world.scene_graph
         query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(root_context))
-        obstacle = self._world.obstacle.geometry_id
-        return [query.ComputeSignedDistancePairClosestPoints(obstacle, link).distance for link in self._links]
+        return np.array([[query.ComputeSignedDistancePairClosestPoints(obj, link).distance for link in self._links]
+                         for obj in self._world.object_ids]).reshape(len(self._world.object_ids), len(self._links))
+
+    def link_clearances(self, root_context) -> list[float]:
+        """The signed distance (m) of the nearest object to every link in the state of
+        root_context (the running simulation's: a run can stop at contact)."""
+        return self.object_clearances(root_context).min(axis=0).tolist()
 
     def measurements(self, diagram: Diagram, root_context) -> Measurements:
         """The measurements of the run whose root context is root_context."""
@@ -58,20 +63,25 @@ class Monitor:
         for t, sample in zip(times, samples):
             context.SetTime(t)
             plant.SetPositions(plant_context, arm, sample[_Q])
-            clearances.append(self.link_clearances(context))
+            clearances.append(self.object_clearances(context))
+        n, objects, links = len(times), len(self._world.object_ids), len(self._links)
+        clearances = np.reshape(clearances, (n, objects, links))
         sample = MonitorSample(samples.T)
         obstacle = samples[:, _OBSTACLE]
+        first = self._world.obstacles[0] if self._world.obstacles else None
+        centre = (np.reshape([first.position_at(t) for t in times], (n, 3)) if first is not None
+                  else np.full((n, 3), np.nan))
         return Measurements(
             times, samples[:, _Q], sample.psi_command, sample.intrusion, sample.ik_status,
             sample.controller_compute_s + sample.ik_compute_s, sample.camera_cycle_s,
             (obstacle[:, OBSTACLE_REPORT.count_index] > 0).astype(float), obstacle[:, OBSTACLE_REPORT.position_slice(0)],
-            np.reshape(clearances, (len(times), len(self._links))),
-            np.reshape([self._world.obstacle.position_at(t) for t in times], (len(times), 3)))
+            clearances.min(axis=1) if objects else np.full((n, links), np.inf), centre,
+            clearances.min(axis=2), self._world.object_names)
 
 
 def add_monitor(builder: DiagramBuilder, period_s: float, signals: dict[str, OutputPort], world: "World") -> Monitor:
     """Records `signals` (one OutputPort per name of signals.MONITOR_SIGNALS, in that order, of
-    its size) every period_s; the world is the diagram's (add_world), whose obstacle and arm
+    its size) every period_s; the world is the diagram's (add_world), whose objects and arm
     links the measurements are taken on."""
     if list(signals) != list(MONITOR_SIGNALS):
         raise ValueError(f"the monitor records {list(MONITOR_SIGNALS)}, in that order; got {list(signals)}")
