@@ -170,12 +170,6 @@ class Scenario:
     perception: Perception = field(default_factory=Perception)
     name: str = ""
 
-    @property
-    def obstacle(self) -> Obstacle:
-        """The first moving object (the paper's scenes have one): the one whose centre is
-        timeseries.csv's obstacle_x/y/z_m; for code written against the single obstacle."""
-        return self.obstacles[0]
-
     def object_names(self) -> list[str]:
         """The names of every object the monitor measures: the moving ones, then the static
         ones, in the file's order (the order of Measurements.object_clearances)."""

@@ -115,20 +115,20 @@ def in_process(scenario):
 
 
 def hand_at(scenario, t):
-    return np.interp(t, [w.time_s for w in scenario.obstacle.waypoints],
-                     [w.position_m[1] for w in scenario.obstacle.waypoints])
+    return np.interp(t, [w.time_s for w in scenario.obstacles[0].waypoints],
+                     [w.position_m[1] for w in scenario.obstacles[0].waypoints])
 
 
 def test_camera_scene_finds_the_hand_where_it_is_at_the_frame_time(scenario, in_process):
     q = initial_configuration(scenario)
-    times = [w.time_s for w in scenario.obstacle.waypoints]
+    times = [w.time_s for w in scenario.obstacles[0].waypoints]
     t = 0.5 * (times[0] + times[-1])
     frame = in_process.scene.frame(t, q)
     assert isinstance(frame, CameraFrame) and frame.obstacle_W.shape == (OBSTACLE_REPORT.size,)
     header, nearest = OBSTACLE_REPORT.header(frame.obstacle_W), OBSTACLE_REPORT.point(frame.obstacle_W, 0)
     assert header.frame_time == t and header.count == 1 and frame.compute_s > 0
     # The cube centroid is on the hand's visible side, within a cube of its centre.
-    assert abs(nearest.y - hand_at(scenario, t)) < scenario.obstacle.radius_m + scenario.perception.cube_size_m
+    assert abs(nearest.y - hand_at(scenario, t)) < scenario.obstacles[0].radius_m + scenario.perception.cube_size_m
     p_WO = frame.obstacle_W[OBSTACLE_REPORT.position_slice(0)]
     assert nearest.distance == pytest.approx(np.linalg.norm(p_WO - elbow_position(PA10, q)))
     again = in_process.result(t, q)  # the same frame again, through the FrameSource

@@ -82,7 +82,7 @@ def test_clearances_are_the_signed_distances_from_the_obstacle_to_every_link(rec
         centre = np.asarray(world.obstacles[0].position_at(t))
         s = np.clip(np.einsum("ij,ij->i", centre - p_a, p_b - p_a) / np.maximum(
             np.einsum("ij,ij->i", p_b - p_a, p_b - p_a), 1e-300), 0.0, 1.0)
-        expected = np.linalg.norm(centre - (p_a + s[:, None] * (p_b - p_a)), axis=1) - radii - scenario.obstacle.radius_m
+        expected = np.linalg.norm(centre - (p_a + s[:, None] * (p_b - p_a)), axis=1) - radii - scenario.obstacles[0].radius_m
         got = [column[f"clearance_{link}_m"][k] for link in ("base", "S1", "S2", "S3", "E1", "E2", "W1", "W2")]
         assert np.allclose(got, expected, atol=1e-9), t
         assert column["min_clearance_m"][k] == min(got)

@@ -127,7 +127,6 @@ def test_several_obstacles_and_static_boxes_load_with_their_names(tmp_path):
     assert scenario.obstacles[1].size_m == [0.1, 0.2, 0.3] and len(scenario.obstacles[1].waypoints) == 2
     assert scenario.static[0].rpy_rad == [0.0, 0.0, 0.5] and scenario.static[1].size_m == [0.1, 1.0, 1.0]
     assert scenario.object_names() == ["hand", "obstacle_1", "table", "static_1"]  # moving, then static
-    assert scenario.obstacle is scenario.obstacles[0]
     # An override reaches into one entry of a list and leaves the others as they were.
     changed = load_scenario(str(path), ["obstacles.1.size_m=[0.2, 0.2, 0.2]", "static.0.name=desk"])
     assert changed.obstacles[1].size_m == [0.2, 0.2, 0.2] and changed.obstacles[0] == scenario.obstacles[0]
