@@ -31,11 +31,14 @@ def distinct_runs(values: np.ndarray) -> np.ndarray:
     return values[np.concatenate([[True], np.diff(values) != 0])]
 
 
-def metrics(scenario, times: np.ndarray, data: np.ndarray, wall_s: float, peak_memory_mb: float) -> dict:
+def metrics(scenario, times: np.ndarray, data: np.ndarray, wall_s: float, peak_memory_mb: float,
+            stopped_at_contact_s: float | None = None) -> dict:
     """The run's figures (DESIGN.md's keys): ground-truth clearances (min_clearance_m over every
     object, moving and static, and min_clearance_per_object_m: each object's, by name), flange
-    error, joint limits, cycle times, realtime factor. data: the table of ground_truth, whose
+    error, joint limits, cycle times, realtime factor (of the time simulated: up to
+    stopped_at_contact_s when the run stopped there). data: the table of ground_truth, whose
     per-object rows are scenario.object_names()'s."""
+    simulated_s = scenario.duration_s if stopped_at_contact_s is None else stopped_at_contact_s
     column = dict(zip(columns(scenario.object_names()), data))
     margins = data[[COLUMN[f"limit_margin_{j}_rad"] for j in PA10.joint_names]]
     min_clearance = float(np.nanmin(column["min_clearance_m"]))
@@ -62,7 +65,8 @@ def metrics(scenario, times: np.ndarray, data: np.ndarray, wall_s: float, peak_m
         "rates": {"robot_period_s": scenario.rates.robot_period_s, "camera_period_s": scenario.rates.camera_period_s,
                   "camera_latency_s": scenario.rates.camera_latency_s},
         "wall_time_s": float(wall_s),
-        "realtime_factor": float(scenario.duration_s / wall_s),
+        "realtime_factor": float(simulated_s / wall_s),
+        "stopped_at_contact_s": stopped_at_contact_s,
         "peak_memory_mb": float(peak_memory_mb),
         "samples": int(len(times)),
     }

@@ -78,11 +78,8 @@ def simulate(
     peak_mb = peak_memory_mb() + worker_mb
     measured = built.monitor.measurements(built.diagram, simulator.get_context())
     times, data = measured.times, ground_truth(measured, built.trajectory)
-    figures = metrics(scenario, times, data, wall_s, peak_mb)
+    figures = metrics(scenario, times, data, wall_s, peak_mb, stopped_at)
     figures["camera_worker_peak_memory_mb"] = worker_mb
-    figures["stopped_at_contact_s"] = stopped_at
-    if stopped_at is not None:
-        figures["realtime_factor"] = float(stopped_at / wall_s)
     with replacing_folder(out_dir) as staging:
         written = write_outputs(staging, scenario, times, data, figures, built.diagram, meshcat, plots=plots)
     files = [Path(out_dir) / path.name for path in written]
