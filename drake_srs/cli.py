@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -65,9 +66,7 @@ def _bench(args) -> int:
         return 2
     sys.path.insert(0, str(BENCH_DIR))
     if args.quick:
-        import os
-
-        os.environ["DRAKE_SRS_BENCH_QUICK"] = "1"  # bench/harness.py's QUICK_ENV
+        os.environ[importlib.import_module("harness").QUICK_ENV] = "1"
     for name in args.only or BENCHMARKS:
         importlib.import_module(name).run(args.out)
     return 0
