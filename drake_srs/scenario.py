@@ -345,36 +345,32 @@ def _override_data(scenario: Scenario, key: str, value) -> dict:
     (its first part) is given whole, as scenario has it, with the one value changed, so a part
     that is a number indexes a list, e.g. "obstacles.0.radius_m" (yaml_load_typed replaces a
     list whole). Unknown and removed keys are left for the loader to name."""
-    top, *rest = key.split(".")
-    if top in REMOVED_KEYS or top not in {f.name for f in dataclasses.fields(Scenario)} or not rest:
-        data: dict = {}
-        node = data
-        for part in [top, *rest][:-1]:
-            node = node.setdefault(part, {})
-        node[[top, *rest][-1]] = value
-        return data
-    section = getattr(scenario, top)
-    node = dataclasses.asdict(section) if dataclasses.is_dataclass(section) else (
-        [dataclasses.asdict(item) if dataclasses.is_dataclass(item) else item for item in section]
-        if isinstance(section, list) else section)
-    data = {top: node}
-    for depth, part in enumerate(rest):
-        last = depth == len(rest) - 1
+    parts = key.split(".")
+    known = parts[0] in {f.name for f in dataclasses.fields(Scenario)}
+    data = {parts[0]: _as_data(getattr(scenario, parts[0]))} if known and len(parts) > 1 else {}
+    node = data
+    for depth, part in enumerate(parts):
         if isinstance(node, list):
             if not part.isdigit() or int(part) >= len(node):
-                raise ScenarioError(f"'{'.'.join([top, *rest[:depth]])}' has {len(node)} entries, "
+                raise ScenarioError(f"'{'.'.join(parts[:depth])}' has {len(node)} entries, "
                                     f"'{part}' is not an index of one")
             part = int(part)
         elif not isinstance(node, dict):
-            raise ScenarioError(f"'{'.'.join([top, *rest[:depth]])}' has no keys")
-        if last:
+            raise ScenarioError(f"'{'.'.join(parts[:depth])}' has no keys")
+        if depth == len(parts) - 1:
             node[part] = value
         else:
-            if isinstance(node, dict):
-                node = node.setdefault(part, {})
-            else:
-                node = node[part]
+            node = node.setdefault(part, {}) if isinstance(node, dict) else node[part]
     return data
+
+
+def _as_data(section):
+    """A scenario section (a dataclass, a list of them or a value) as the plain data YAML gives."""
+    if dataclasses.is_dataclass(section):
+        return dataclasses.asdict(section)
+    if isinstance(section, list):
+        return [_as_data(item) for item in section]
+    return section
 
 
 def _locate(name_or_file: str) -> tuple[Path, str | None]:
