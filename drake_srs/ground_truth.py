@@ -45,6 +45,8 @@ def columns(object_names=()) -> tuple[str, ...]:
     """Every row of the table of a scene with these objects: COLUMNS, then clearance_<name>_m
     for each object (its signed distance to the nearest link)."""
     return COLUMNS + tuple(f"clearance_{name}_m" for name in object_names)
+
+
 ELBOW_LINK = LINK_NAMES.index("E1")
 
 

@@ -127,5 +127,5 @@ class ObstacleExtractor(LeafSystem):
     def _calc_obstacle(self, context, output):
         cubes = self._cubes_port.Eval(context)
         obstacle = nearest_obstacle(cubes, self._X_WC, self._q_port.Eval(context), arm=self._arm, params=self._params)
-        found = [obstacle.p_WO] if obstacle.found else np.zeros((0, 3))
-        output.SetFromVector(self._report.of(context.get_time(), found, [obstacle.distance_m][: len(found)]))
+        points, distances = ([obstacle.p_WO], [obstacle.distance_m]) if obstacle.found else (np.zeros((0, 3)), [])
+        output.SetFromVector(self._report.of(context.get_time(), points, distances))
