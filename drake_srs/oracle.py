@@ -43,6 +43,7 @@ from typing import NamedTuple, Optional, Sequence, Union
 import numpy as np
 
 from drake_srs.kinematics import PA10, Config, SrsArm, capsules_in_world, solve_ik_batch
+from drake_srs.perception.self_filter import point_capsule_clearance
 
 TWO_PI = 2.0 * math.pi
 GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
@@ -121,16 +122,6 @@ def segment_segment_distance(p1, q1, p2, q2) -> np.ndarray:
     return np.linalg.norm(gap, axis=-1)
 
 
-def point_segment_distance(p, a, b) -> np.ndarray:
-    """Exact distance (...) from points p to the segments a-b (..., 3), broadcast (the sphere
-    case of segment_segment_distance, at a fraction of its arithmetic)."""
-    p, a, b = (np.asarray(x, dtype=float) for x in (p, a, b))
-    d, r = b - a, p - a
-    length2 = _dot(d, d)
-    s = np.clip(_dot(r, d) / np.where(length2 > 1e-18, length2, 1.0), 0.0, 1.0)
-    return np.linalg.norm(r - s[..., None] * d, axis=-1)
-
-
 def point_box_signed_distance(p_B, half) -> np.ndarray:
     """Exact signed distance (...) of points p_B (..., 3), in the box's frame, to the solid box
     centred there with half-extents `half` (3,): positive outside, minus the depth inside."""
@@ -186,7 +177,7 @@ def link_object_clearance(p_a, p_b, radii, obj: Object, k: np.ndarray, box_toler
         return segment_box_signed_distance(p_a, p_b, obj.X_WB, obj.size, box_tolerance_m) - radii
     centres = np.asarray(obj.centres, dtype=float)[k][:, None, None, :]
     if isinstance(obj, SphereObject):
-        return point_segment_distance(centres, p_a, p_b) - radii - obj.radius
+        return point_capsule_clearance(centres, p_a, p_b, radii) - obj.radius
     if isinstance(obj, CapsuleObject):
         offset = obj.half_length * np.asarray(obj.axis, dtype=float) / np.linalg.norm(obj.axis)
         return segment_segment_distance(p_a, p_b, centres - offset, centres + offset) - radii - obj.radius

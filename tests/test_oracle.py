@@ -16,10 +16,10 @@ from drake_srs.oracle import (
     bottleneck_dp,
     oracle,
     point_box_signed_distance,
-    point_segment_distance,
     segment_box_signed_distance,
     segment_segment_distance,
 )
+from drake_srs.perception.self_filter import point_capsule_clearance
 
 
 # --- the DP against brute force -------------------------------------------------------------
@@ -105,7 +105,7 @@ def test_segment_segment_and_point_segment_distances_match_sampling():
         sampled = np.linalg.norm(a[:, None] - b[None, :], axis=-1).min()
         step = (np.linalg.norm(q1 - p1) + np.linalg.norm(q2 - p2)) / 199
         assert exact <= sampled + 1e-12 and sampled - exact <= step
-        point = point_segment_distance(p1, p2, q2)
+        point = point_capsule_clearance(p1, p2, q2)
         assert point == pytest.approx(segment_segment_distance(p1, p1, p2, q2), abs=1e-12)
 
 

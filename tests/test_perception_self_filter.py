@@ -23,6 +23,7 @@ from drake_srs.perception import (
 )
 from drake_srs.perception.frames import inverse_pose
 from drake_srs.perception.scenes import look_at, render_depth
+from drake_srs.perception.self_filter import capsule_clearances, point_capsule_clearance
 
 CAMERA = CameraIntrinsics()
 
@@ -236,3 +237,13 @@ def test_bad_pose_configuration_or_points_raise():
     skewed[:3, :3] *= 1.1
     with pytest.raises(ValueError, match="rotation"):
         nearest_obstacle(build_cube_world(np.zeros((0, 3))), skewed, np.zeros(7))
+
+
+def test_the_broadcast_point_capsule_clearance_is_capsule_clearances_formula():
+    rng = np.random.default_rng(5)
+    points = rng.uniform(-1.0, 1.0, (6, 3))
+    p_a, p_b, radii = capsules_in_world(PA10, rng.uniform(PA10.lower, PA10.upper))
+    broadcast = point_capsule_clearance(points[:, None], p_a[None], p_b[None], radii)
+    np.testing.assert_array_equal(broadcast, capsule_clearances(points, p_a, p_b, radii))
+    one = point_capsule_clearance(points[0], p_a[2], p_b[2], radii[2])
+    assert np.ndim(one) == 0 and one == broadcast[0, 2]

@@ -59,7 +59,8 @@ def _segment_clearance(x, y, z, a, axis, inverse_length2, radius):
 
 
 def _inverse_length2(axis: np.ndarray) -> np.ndarray:
-    length2 = np.einsum("kj,kj->k", axis, axis)
+    """1 / |axis|² over the last axis (0 for a sphere's zero axis)."""
+    length2 = np.einsum("...j,...j->...", axis, axis)
     return np.divide(1.0, length2, out=np.zeros_like(length2), where=length2 > 0)
 
 
@@ -71,6 +72,20 @@ def capsule_clearances(points: np.ndarray, p_a: np.ndarray, p_b: np.ndarray, rad
     # One (N, K) array per coordinate: cheaper than (N, K, 3) einsums at these sizes.
     x, y, z = (points[:, j, None] for j in range(3))
     return _segment_clearance(x, y, z, p_a.T, axis.T, _inverse_length2(axis), radii)
+
+
+def point_capsule_clearance(points, p_a, p_b, radii=0.0) -> np.ndarray:
+    """(...): the distance from points (..., 3) to the surfaces of capsules (segments p_a-p_b
+    (..., 3) swept by radii), all broadcast against each other; radii 0 gives the distance to
+    the segments. The formula of capsule_clearances, for any leading dimensions."""
+    points, p_a = np.asarray(points, dtype=float), np.asarray(p_a, dtype=float)
+    axis = np.asarray(p_b, dtype=float) - p_a
+    one = points.ndim == p_a.ndim == 1  # one point, one segment: arrays of one (the formula works in place)
+    if one:
+        points, p_a, axis = points[None], p_a[None], axis[None]
+    clearance = _segment_clearance(*np.moveaxis(points, -1, 0), np.moveaxis(p_a, -1, 0), np.moveaxis(axis, -1, 0),
+                                   _inverse_length2(axis), radii)
+    return clearance[0] if one else clearance
 
 
 def capsule_clearance(points: np.ndarray, p_a: np.ndarray, p_b: np.ndarray, radii: np.ndarray) -> np.ndarray:
