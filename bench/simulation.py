@@ -56,7 +56,7 @@ def simulate_once(scenario: str, replay: bool, camera_worker: bool, overrides: l
     with tempfile.TemporaryDirectory(prefix="drake_srs_bench_") as out_dir:
         start = time.perf_counter()
         figures = simulate(load_scenario(scenario, overrides), out_dir, replay=replay, progress=None,
-                           camera_worker=camera_worker)
+                           camera="worker" if camera_worker else "in_process")
         run_s = time.perf_counter() - start
         replay_bytes = sum(f.stat().st_size for f in Path(out_dir).glob("replay.html"))
     return {**{key: figures[key] for key in KEYS}, "run_s": run_s,

@@ -246,7 +246,7 @@ def loop_in_child(scenario: str, camera_worker: bool, profile: bool, overrides: 
 
     cost = profiler_cost_s() if profile else None
     loaded = load_scenario(scenario, overrides)
-    built = build_diagram(loaded, camera_worker=camera_worker)
+    built = build_diagram(loaded, camera="worker" if camera_worker else "in_process")
     present = class_names(built.diagram)
     scene = getattr(built.camera_frames, "scene", None)  # the in-process frame source's camera scene
     if scene is not None:

@@ -31,7 +31,7 @@ def _simulate(args) -> int:
     out = Path(args.out or f"out/{scenario.name}{'' if scenario.avoidance else '_no_avoidance'}")
     try:
         figures = simulate(scenario, out, replay=not args.no_replay, progress=None if args.quiet else sys.stderr,
-                           camera_worker=not args.camera_in_process, stop_at_contact=args.stop_at_contact)
+                           camera="in_process" if args.camera_in_process else "worker", stop_at_contact=args.stop_at_contact)
     except OutputFolderError as error:
         print(f"drake-srs simulate: {error}", file=sys.stderr)
         return 2
@@ -45,7 +45,7 @@ def _graph(args) -> int:
     from drake_srs.report import write_system_graph
 
     out = Path(args.out)
-    built = build_diagram(load_scenario(args.scenario), camera_worker=False)
+    built = build_diagram(load_scenario(args.scenario), camera="in_process")
     for diagram, path in ((built.diagram, out), (built.camera_frames.scene.diagram, out.with_stem("camera_scene"))):
         written = write_system_graph(diagram, path)
         print(f"wrote {written}" + ("" if written.suffix == path.suffix else

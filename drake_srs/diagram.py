@@ -34,7 +34,8 @@ from drake_srs.systems.servo import add_joint_servo, servo_gains
 class Built(NamedTuple):
     """The diagram and the parts a caller reads: the plant, the arm's model instance, the
     monitor (its measurements are the run's ground truth), the initial joint positions, the
-    camera module's frame source (close() it when done: it may be a worker process), the
+    camera module's frame source (close() it when done: it may be a worker process; None with
+    the camera off), the
     desired flange trajectory and the Meshcat visualizer (or None)."""
 
     diagram: Diagram
@@ -42,7 +43,7 @@ class Built(NamedTuple):
     arm: object
     monitor: Monitor
     q_initial: np.ndarray
-    camera_frames: FrameSource
+    camera_frames: FrameSource | None
     trajectory: PoseTrajectory
     visualizer: MeshcatVisualizer | None = None
 
@@ -66,14 +67,24 @@ def add_servoed_world(builder: DiagramBuilder, scenario: Scenario, q_initial) ->
     return world, add_joint_servo(builder, world.plant, world.arm, gains)
 
 
-def build_diagram(scenario: Scenario, meshcat=None, camera_worker: bool = True) -> Built:
+CAMERAS = ("worker", "in_process", "off")
+"""Where build_diagram's camera frames are computed: in a worker process (on the other core,
+while the simulation goes on), in this process (the same results), or nowhere (a blind run)."""
+
+
+def build_diagram(scenario: Scenario, meshcat=None, camera: str = "worker") -> Built:
     """The diagram of `scenario` (its `avoidance` flag decides whether the camera's obstacle
-    reaches the controller; the camera module runs either way), drawn in `meshcat` if given.
-    camera_worker: compute the camera frames in a worker process (on the other core, while the
-    simulation goes on), else in this process; the results are the same."""
+    reaches the controller; the camera module runs either way unless camera is "off"), drawn in
+    `meshcat` if given. camera: one of CAMERAS; "off" only for a blind scenario (avoidance
+    false), whose runs it makes cheaper (no rendering) and leaves otherwise identical."""
+    if camera not in CAMERAS:
+        raise ValueError(f"camera must be one of {CAMERAS}, got {camera!r}")
+    if camera == "off" and scenario.avoidance:
+        raise ValueError("camera='off' needs a blind scenario (avoidance false): the controller reads the camera")
     rates, config = scenario.rates, Config(*scenario.task.config)
     q_initial = initial_configuration(scenario)
-    frames = WorkerFrames(scenario) if camera_worker else InProcessFrames(build_camera_scene(scenario))
+    frames = {"worker": lambda: WorkerFrames(scenario), "off": lambda: None,
+              "in_process": lambda: InProcessFrames(build_camera_scene(scenario))}[camera]()
     builder = DiagramBuilder()
     world, servo = add_servoed_world(builder, scenario, q_initial)
     plant, arm = world.plant, world.arm
@@ -83,9 +94,15 @@ def build_diagram(scenario: Scenario, meshcat=None, camera_worker: bool = True) 
     builder.Connect(plant.get_state_output_port(arm), joints.get_input_port())
     q_measured = joints.get_output_port(0)
 
-    camera = builder.AddSystem(CameraModule(
-        frames, period_s=rates.camera_period_s, offset_s=rates.camera_offset_s, latency_s=rates.camera_latency_s))
-    builder.Connect(q_measured, camera.GetInputPort("q"))
+    if frames is None:
+        no_camera = builder.AddSystem(ConstantVectorSource([np.nan]))
+        no_camera.set_name("camera_off")
+        camera_cycle = no_camera.get_output_port()
+    else:
+        camera_module = builder.AddSystem(CameraModule(
+            frames, period_s=rates.camera_period_s, offset_s=rates.camera_offset_s, latency_s=rates.camera_latency_s))
+        builder.Connect(q_measured, camera_module.GetInputPort("q"))
+        camera_cycle = camera_module.GetOutputPort("camera_cycle_s")
 
     trajectory = builder.AddSystem(TrajectoryGenerator(scenario.task.waypoints, scenario.task.psi_nominal_rad))
     controller = builder.AddSystem(ArmAngleController(
@@ -95,7 +112,7 @@ def build_diagram(scenario: Scenario, meshcat=None, camera_worker: bool = True) 
         builder.Connect(trajectory.GetOutputPort("X_WE_desired"), system.GetInputPort("X_WE_desired"))
     builder.Connect(trajectory.GetOutputPort("psi_nominal"), controller.GetInputPort("psi_nominal"))
     if scenario.avoidance:
-        obstacle_seen = camera.GetOutputPort("obstacle_W")
+        obstacle_seen = camera_module.GetOutputPort("obstacle_W")
     else:
         blind = builder.AddSystem(ConstantVectorSource(OBSTACLE_REPORT.empty()))
         blind.set_name("avoidance_off")
@@ -112,13 +129,13 @@ def build_diagram(scenario: Scenario, meshcat=None, camera_worker: bool = True) 
         "ik_status": ik.GetOutputPort("ik_status"),
         "controller_compute_s": controller.GetOutputPort("compute_s"),
         "ik_compute_s": ik.GetOutputPort("compute_s"),
-        "camera_cycle_s": camera.GetOutputPort("camera_cycle_s"),
+        "camera_cycle_s": camera_cycle,
         "obstacle_W": obstacle_seen,
     }, world)
     visualizer = None if meshcat is None else MeshcatVisualizer.AddToBuilder(builder, world.scene_graph, meshcat)
 
     diagram = builder.Build()
     diagram.set_name(f"drake_srs_{scenario.name or 'scenario'}")
-    if camera_worker:
+    if camera == "worker":
         frames.wait_ready()
     return Built(diagram, plant, arm, monitor, q_initial, frames, PoseTrajectory(scenario.task.waypoints), visualizer)

@@ -265,7 +265,7 @@ def _obstacle_checks(obstacle: Obstacle, key: str) -> list:
 _SCALARS = {float: (int, float), int: (int,), bool: (bool,), str: (str,)}
 
 
-def _schema_problems(data, schema, path=""):
+def schema_problems(data, schema, path=""):
     """What is wrong with YAML data against a schema (a dataclass, list[...] or a scalar
     type): unknown keys and wrong types, each naming its dotted key."""
     if dataclasses.is_dataclass(schema):
@@ -277,14 +277,14 @@ def _schema_problems(data, schema, path=""):
                     for key in data if key not in hints]
         for key, value in data.items():
             if key in hints:
-                problems += _schema_problems(value, hints[key], f"{path}{key}.")
+                problems += schema_problems(value, hints[key], f"{path}{key}.")
         return problems
     key = path.rstrip(".")
     if typing.get_origin(schema) is list:
         if not isinstance(data, list):
             return [f"'{key}' must be a list, got {data!r}"]
         (item,) = typing.get_args(schema)
-        return [problem for i, element in enumerate(data) for problem in _schema_problems(element, item, f"{key}[{i}].")]
+        return [problem for i, element in enumerate(data) for problem in schema_problems(element, item, f"{key}[{i}].")]
     allowed = _SCALARS[schema]
     if not isinstance(data, allowed) or (schema is not bool and isinstance(data, bool)):
         return [f"'{key}' must be {schema.__name__}, got {data!r}"]
@@ -292,7 +292,7 @@ def _schema_problems(data, schema, path=""):
 
 
 def _load(data: dict, where: str, defaults: Scenario | None = None) -> Scenario:
-    problems = _schema_problems(data, Scenario)
+    problems = schema_problems(data, Scenario)
     if problems:
         raise ScenarioError(f"{where}: {'; '.join(problems)}")
     return yaml_load_typed(schema=Scenario, data=yaml.safe_dump(data), defaults=defaults)

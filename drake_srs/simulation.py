@@ -29,14 +29,14 @@ def _progress(fraction: float, wall_s: float, stream) -> None:
 
 
 def simulate(
-    scenario: Scenario, out_dir: str | Path, *, replay: bool = True, progress=sys.stderr, camera_worker: bool = True,
+    scenario: Scenario, out_dir: str | Path, *, replay: bool = True, progress=sys.stderr, camera: str = "worker",
     stop_at_contact: bool = False, plots: bool = True,
 ) -> dict:
     """Simulates the scenario, writes metrics.json, timeseries.csv, system.svg (or .dot), with
     plots plots.png and with replay replay.html (a Meshcat recording) into out_dir (see
     drake_srs.output_folder: it replaces an earlier run's folder, whole); returns the metrics.
-    progress: a stream for the progress bar, or None. camera_worker: the camera frames in a
-    worker process (see build_diagram; the results are the same either way).
+    progress: a stream for the progress bar, or None. camera: where the camera frames are
+    computed (diagram.CAMERAS: in a worker process, in this one, or "off" for a blind run).
 
     stop_at_contact: end the run at the first STEP_S step after which the obstacle touches or
     penetrates an arm link (for blind runs that only need to show the collision). The metrics
@@ -49,7 +49,7 @@ def simulate(
         from pydrake.geometry import StartMeshcat
 
         meshcat = StartMeshcat()
-    built = build_diagram(scenario, meshcat=meshcat, camera_worker=camera_worker)
+    built = build_diagram(scenario, meshcat=meshcat, camera=camera)
     stopped_at = None
     try:
         simulator = Simulator(built.diagram)
@@ -68,13 +68,14 @@ def simulate(
                 break
         wall_s = time.perf_counter() - start
     finally:
-        built.camera_frames.close()
+        if built.camera_frames is not None:
+            built.camera_frames.close()
     if progress is not None:
         progress.write("\n" if stopped_at is None else f"  stopped at contact, t = {stopped_at:.2f} s\n")
     if meshcat is not None:
         built.visualizer.StopRecording()
         built.visualizer.PublishRecording()
-    worker_mb = built.camera_frames.peak_memory_mb()
+    worker_mb = 0.0 if built.camera_frames is None else built.camera_frames.peak_memory_mb()
     peak_mb = peak_memory_mb() + worker_mb
     measured = built.monitor.measurements(built.diagram, simulator.get_context())
     times, data = measured.times, ground_truth(measured, built.trajectory)

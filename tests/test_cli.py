@@ -175,7 +175,7 @@ def test_simulate_options_reach_simulate(capsys, fake_simulate, monkeypatch, tmp
     (scenario, out_dir, options), = fake_simulate
     assert scenario.name == "fig7_from_right" and scenario.avoidance is False
     assert out_dir == Path("out/fig7_from_right_no_avoidance")
-    assert options == {"replay": False, "progress": None, "camera_worker": True, "stop_at_contact": True}
+    assert options == {"replay": False, "progress": None, "camera": "worker", "stop_at_contact": True}
     assert json.loads(out[: out.rindex("}") + 1]) == {key: None for key in SUMMARY_KEYS}
     # And by default: avoidance on, the whole run, a replay, a progress bar, the camera worker.
     fake_simulate.clear()
@@ -183,7 +183,7 @@ def test_simulate_options_reach_simulate(capsys, fake_simulate, monkeypatch, tmp
     (scenario, out_dir, options), = fake_simulate
     assert scenario.avoidance is True and out_dir == Path("out/fig7_from_right")
     assert options["stop_at_contact"] is False and options["replay"] is True and options["progress"] is not None
-    assert options["camera_worker"] is False
+    assert options["camera"] == "in_process"
 
 
 def test_simulate_refuses_a_folder_holding_other_files(capsys, tmp_path):

@@ -92,12 +92,12 @@ class Run(NamedTuple):
         return f"Run({self.scenario.name}, avoidance={self.scenario.avoidance}, out={self.out})"
 
 
-def run(tmp_path_factory, name: str, overrides=(), camera_worker: bool = True, stop_at_contact: bool = False,
+def run(tmp_path_factory, name: str, overrides=(), camera: str = "worker", stop_at_contact: bool = False,
         plots: bool = False) -> Run:
     scenario = load_scenario(name, list(overrides))
     label = "_".join([name, *(o.replace("=", "-").replace(".", "_") for o in overrides)])
     out = tmp_path_factory.mktemp(label[:100])  # a file name has at most 255 bytes
-    figures = simulate(scenario, out, replay=False, progress=None, camera_worker=camera_worker,
+    figures = simulate(scenario, out, replay=False, progress=None, camera=camera,
                        stop_at_contact=stop_at_contact, plots=plots)
     table = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1, ndmin=2)
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
@@ -128,8 +128,10 @@ def short_runs(tmp_path_factory) -> dict:
     camera worker): seed 0 and seed 1, both with the camera frames computed in this process
     (for so short a run that is quicker than starting a worker)."""
     return {
-        "seed0_in_process": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=0"], camera_worker=False),
-        "seed1": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=1"], camera_worker=False),
+        "seed0_in_process": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=0"], camera="in_process"),
+        "seed1": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=1"], camera="in_process"),
+        "blind_camera_off": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "avoidance=false"],
+                                camera="off"),
     }
 
 
@@ -411,6 +413,19 @@ def test_same_seed_gives_the_same_numbers_wherever_the_camera_frames_are_compute
     for column in COLUMNS:
         if column not in ("robot_cycle_s", "camera_cycle_s"):  # wall-clock measurements
             assert np.array_equal(a.column(column), b.column(column), equal_nan=True), column
+
+
+def test_a_blind_run_without_the_camera_is_the_blind_run_with_it(short_runs, full_runs):
+    a, b = full_runs["fig7_from_right", False].until(0.3), short_runs["blind_camera_off"]
+    assert np.isnan(b.column("camera_cycle_s")).all() and np.isfinite(a.column("camera_cycle_s")).any()
+    for column in COLUMNS:
+        if column not in ("robot_cycle_s", "camera_cycle_s"):
+            assert np.array_equal(a.column(column), b.column(column), equal_nan=True), column
+
+
+def test_the_camera_cannot_be_off_when_the_controller_reads_it():
+    with pytest.raises(ValueError, match="blind scenario"):
+        build_diagram(load_scenario("fig7_from_right"), camera="off")
 
 
 def test_another_seed_changes_the_sensor_noise(short_runs, full_runs):

@@ -56,7 +56,7 @@ def tiny_diagram():
 
 def simulate_tiny(out: Path) -> dict:
     return simulate(load_scenario("fig7_from_right", TINY_RUN), out, replay=False, progress=None,
-                    camera_worker=False)
+                    camera="in_process")
 
 
 # --- a failing dot ---------------------------------------------------------------------------

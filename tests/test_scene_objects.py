@@ -132,7 +132,7 @@ def test_the_monitor_measures_every_object_against_every_link(world_and_diagram,
 def short_run(tmp_path_factory):
     scenario = load_scenario("fig7_from_right", [*SCENE, "duration_s=0.4"])
     out = tmp_path_factory.mktemp("objects") / "run"
-    simulate(scenario, out, replay=False, progress=None, camera_worker=False, plots=False)
+    simulate(scenario, out, replay=False, progress=None, camera="in_process", plots=False)
     return scenario, json.loads((out / "metrics.json").read_text()), out / "timeseries.csv"
 
 
