@@ -1,12 +1,14 @@
-"""Runs a scenario's diagram in a Simulator and writes what it measured into a run folder
-(drake_srs.output_folder: it appears whole or not at all)."""
+"""Runs a scenario's diagram in a Simulator and measures it (run), and writes what it measured
+into a run folder (simulate; drake_srs.output_folder: it appears whole or not at all)."""
 
 from __future__ import annotations
 
 import sys
 import time
 from pathlib import Path
+from typing import NamedTuple
 
+import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from drake_srs.diagram import build_diagram
@@ -28,22 +30,30 @@ def _progress(fraction: float, wall_s: float, stream) -> None:
     stream.flush()
 
 
-def simulate(
-    scenario: Scenario, out_dir: str | Path, *, replay: bool = True, progress=sys.stderr, camera: str = "worker",
-    stop_at_contact: bool = False, plots: bool = True,
-) -> dict:
-    """Simulates the scenario, writes metrics.json, timeseries.csv, system.svg (or .dot), with
-    plots plots.png and with replay replay.html (a Meshcat recording) into out_dir (see
-    drake_srs.output_folder: it replaces an earlier run's folder, whole); returns the metrics.
+class Run(NamedTuple):
+    """A finished run: its metrics (report.metrics, plus camera_worker_peak_memory_mb), the
+    monitor's sample times and the ground-truth table (ground_truth.columns of its objects ×
+    samples), the diagram that ran, and its Meshcat (None without a replay)."""
+
+    figures: dict
+    times: np.ndarray
+    data: np.ndarray
+    diagram: object
+    meshcat: object = None
+
+
+def run(scenario: Scenario, *, replay: bool = False, progress=None, camera: str = "worker",
+        stop_at_contact: bool = False) -> Run:
+    """Simulates the scenario and measures it, writing nothing (simulate() writes the folder).
+
     progress: a stream for the progress bar, or None. camera: where the camera frames are
     computed (diagram.CAMERAS: in a worker process, in this one, or "off" for a blind run).
-
-    stop_at_contact: end the run at the first STEP_S step after which the obstacle touches or
-    penetrates an arm link (for blind runs that only need to show the collision). The metrics
-    then say when ("stopped_at_contact_s"; None when the run went the whole way), the time
-    series and every figure cover the run up to there, duration_s stays the scenario's and the
+    replay: record the run in a Meshcat (for replay.html).
+    stop_at_contact: end the run at the first STEP_S step after which an object touches or
+    penetrates an arm link (for runs that only need to show the collision). The metrics then
+    say when ("stopped_at_contact_s"; None when the run went the whole way), the time series
+    and every figure cover the run up to there, duration_s stays the scenario's and the
     realtime factor is that of the simulated time."""
-    check_output_folder(out_dir)  # before the work, not after
     meshcat = None
     if replay:
         from pydrake.geometry import StartMeshcat
@@ -77,12 +87,26 @@ def simulate(
         built.visualizer.PublishRecording()
     worker_mb = 0.0 if built.camera_frames is None else built.camera_frames.peak_memory_mb()
     peak_mb = peak_memory_mb() + worker_mb
-    measured = built.monitor.measurements(built.diagram, simulator.get_context())
+    measured = built.monitor.measurements(built.diagram, context)
     times, data = measured.times, ground_truth(measured, built.trajectory)
     figures = metrics(scenario, times, data, wall_s, peak_mb, stopped_at)
     figures["camera_worker_peak_memory_mb"] = worker_mb
+    return Run(figures, times, data, built.diagram, meshcat)
+
+
+def simulate(
+    scenario: Scenario, out_dir: str | Path, *, replay: bool = True, progress=sys.stderr, camera: str = "worker",
+    stop_at_contact: bool = False, plots: bool = True,
+) -> dict:
+    """Simulates the scenario (run()), then writes metrics.json, timeseries.csv, system.svg (or
+    .dot), with plots plots.png and with replay replay.html (a Meshcat recording) into out_dir
+    (see drake_srs.output_folder: it replaces an earlier run's folder, whole; checked before
+    the run); returns the metrics, with the files written."""
+    check_output_folder(out_dir)  # before the work, not after
+    done = run(scenario, replay=replay, progress=progress, camera=camera, stop_at_contact=stop_at_contact)
+    figures = done.figures
     with replacing_folder(out_dir) as staging:
-        written = write_outputs(staging, scenario, times, data, figures, built.diagram, meshcat, plots=plots)
-    files = [Path(out_dir) / path.name for path in written]
-    figures["files"] = [str(f) for f in files]
+        written = write_outputs(staging, scenario, done.times, done.data, figures, done.diagram, done.meshcat,
+                                plots=plots)
+    figures["files"] = [str(Path(out_dir) / path.name) for path in written]
     return figures
