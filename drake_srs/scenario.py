@@ -19,6 +19,7 @@ from pydrake.common.yaml import yaml_load_typed
 
 from drake_srs.control import AvoidanceParams, PoseTrajectory
 from drake_srs.control.trajectory import Waypoint
+from drake_srs.faults import CORRUPTIONS
 from drake_srs.kinematics import LINK_NAMES
 from drake_srs.models import MODELS_DIR
 from drake_srs.perception import CameraIntrinsics, PerceptionParams
@@ -153,6 +154,39 @@ class Perception:
 
 
 @dataclass
+class Faults:
+    """Camera faults injected into the running loop (all off by default); drawn per frame from
+    the scenario's seed, so a run is reproducible (drake_srs.faults.FaultPlan)."""
+
+    drop_probability: float = 0.0
+    """A frame is lost (the robot module keeps the last one)."""
+    late_probability: float = 0.0
+    """A frame arrives late_by_s later than it should."""
+    late_by_s: float = 0.0
+    stale_start_s: float = -1.0
+    """No new frame from this time (-1: never) ..."""
+    stale_duration_s: float = 0.0
+    """... for this long (k·T_c)."""
+    corrupt_probability: float = 0.0
+    """A frame's depth image is corrupted ..."""
+    corruption: str = "nan"
+    """... by "nan", "zeros", "saturated" or "shape" (a wrong image shape)."""
+
+
+@dataclass
+class Watchdog:
+    """The robot module's camera watchdog (active with avoidance on): past this frame age the
+    task pauses and the arm angle is held, until fresh frames return."""
+
+    max_frame_age_s: float = 0.0
+    """The oldest the shown frame may be (s); 0: auto, 3·T_c + camera_latency_s — a healthy
+    camera's shown frame is at most 2·T_c + latency old, so one lost frame never trips it."""
+    ramp_s: float = 0.2
+    """How long the task takes to ease from full speed to a pause and back (a smoothstep of
+    the task-time rate, so a moving flange does not jerk)."""
+
+
+@dataclass
 class Scenario:
     """One simulation: the task, the objects (moving obstacles and static boxes), the camera,
     the rates and the avoidance."""
@@ -168,6 +202,8 @@ class Scenario:
     camera: Camera = field(default_factory=Camera)
     controller: Controller = field(default_factory=Controller)
     perception: Perception = field(default_factory=Perception)
+    faults: Faults = field(default_factory=Faults)
+    watchdog: Watchdog = field(default_factory=Watchdog)
     name: str = ""
 
     def object_names(self) -> list[str]:
@@ -209,6 +245,9 @@ class Scenario:
             (self.rates.monitor_period_s > 0, "rates.monitor_period_s", "must be > 0"),
             (len(self.task.config) == 3 and all(s in (1, -1) for s in self.task.config),
              "task.config", "must be three signs, each 1 or -1"),
+            *_fault_checks(self.faults),
+            (self.watchdog.max_frame_age_s >= 0, "watchdog.max_frame_age_s", "must be >= 0 (0: auto)"),
+            (self.watchdog.ramp_s > 0, "watchdog.ramp_s", "must be > 0"),
             (len(self.obstacles) + len(self.static) >= 1, "obstacles",
              "and 'static' hold no object: the monitor needs one"),
             (len(set(self.object_names())) == len(self.object_names()), "obstacles/static",
@@ -242,6 +281,18 @@ def _good_name(name: str) -> bool:
 
 def _good_size(size) -> bool:
     return len(size) == 3 and all(math.isfinite(v) and v > 0 for v in size)
+
+
+def _fault_checks(faults: Faults) -> list:
+    """(ok, key, problem) of the Faults section."""
+    return [
+        *((0.0 <= getattr(faults, name) <= 1.0, f"faults.{name}", "must be in [0, 1]")
+          for name in ("drop_probability", "late_probability", "corrupt_probability")),
+        (faults.late_by_s >= 0, "faults.late_by_s", "must be >= 0"),
+        (faults.stale_start_s == -1 or faults.stale_start_s >= 0, "faults.stale_start_s", "must be >= 0 or -1 (never)"),
+        (faults.stale_duration_s >= 0, "faults.stale_duration_s", "must be >= 0"),
+        (faults.corruption in CORRUPTIONS, "faults.corruption", f"must be one of {', '.join(CORRUPTIONS)}"),
+    ]
 
 
 def _obstacle_checks(obstacle: Obstacle, key: str) -> list:
