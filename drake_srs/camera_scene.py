@@ -20,6 +20,7 @@ from pydrake.geometry import SceneGraph
 from pydrake.systems.framework import Diagram, DiagramBuilder, InputPort, OutputPort
 from pydrake.systems.primitives import Demultiplexer
 
+from drake_srs.faults import FaultPlan
 from drake_srs.frame_source import CameraFrame
 from drake_srs.kinematics import PA10, SrsArm
 from drake_srs.perception import PerceptionParams, Sr4000Params
@@ -57,21 +58,22 @@ def add_camera_chain(
     builder: DiagramBuilder, scene_graph: SceneGraph, X_WC, *, params: PerceptionParams = PerceptionParams(),
     sr4000: Sr4000Params = Sr4000Params(), period_s: float = 0.020, offset_s: float = 0.0, seed: int = 0,
     arm: SrsArm = PA10, renderer_name: str = DEFAULT_RENDERER, reflectivity=1.0,
-    q_source: OutputPort | None = None, report: ObstacleReport = OBSTACLE_REPORT,
+    q_source: OutputPort | None = None, report: ObstacleReport = OBSTACLE_REPORT, faults: FaultPlan | None = None,
 ) -> CameraChain:
     """Adds TofCamera at X_WC -> JumpEdgeFilter -> SelfFilter -> CubeWorldBuilder ->
     ObstacleExtractor, connects SceneGraph's query output to the camera and, when given,
     q_source (a (7,) output: the arm's joint positions) to both q inputs. The renderer
     `renderer_name` must already be in scene_graph (add_renderer). The camera's intrinsics and
     the stages' parameters come from params, the noise from (seed, frame index of the tick
-    period_s / offset_s)."""
+    period_s / offset_s); faults (a faults.FaultPlan, or None) corrupts the camera's frames
+    (see Sr4000Emulator), and a frame the camera rejects reaches the extractor as invalid."""
     if not scene_graph.HasRenderer(renderer_name):
         raise ValueError(
             f"SceneGraph has no renderer named {renderer_name!r}; call add_renderer(scene_graph, {renderer_name!r}) first"
         )
     camera = builder.AddSystem(TofCamera(
         X_WC, intrinsics=params.intrinsics, sr4000=sr4000, seed=seed, frame_period_s=period_s,
-        frame_offset_s=offset_s, reflectivity=reflectivity, renderer_name=renderer_name,
+        frame_offset_s=offset_s, reflectivity=reflectivity, renderer_name=renderer_name, faults=faults,
     ))
     jump_edge = builder.AddSystem(JumpEdgeFilter(params.jump_edge))
     self_filter = builder.AddSystem(SelfFilter(X_WC, arm=arm, intrinsics=params.intrinsics, params=params.self_filter))
@@ -85,6 +87,7 @@ def add_camera_chain(
     builder.Connect(camera.GetOutputPort("points_C"), cube_world.GetInputPort("points_C"))
     builder.Connect(self_filter.GetOutputPort("keep_mask"), cube_world.GetInputPort("keep_mask"))
     builder.Connect(cube_world.GetOutputPort("cubes"), extractor.GetInputPort("free_cubes"))
+    builder.Connect(camera.GetOutputPort("frame_valid"), extractor.GetInputPort("frame_valid"))
     q_inputs = (self_filter.GetInputPort("q"), extractor.GetInputPort("q"))
     if q_source is not None:
         for q_input in q_inputs:
@@ -141,7 +144,8 @@ class CameraScene:
 
 def build_camera_scene(scenario: Scenario) -> CameraScene:
     """The camera module's own diagram: add_world's scene, a renderer and the camera chain
-    reading the plant's joint positions."""
+    reading the plant's joint positions, its frames corrupted as the scenario's faults say
+    (fault_plan)."""
     builder = DiagramBuilder()
     world = add_world(builder, scenario)
     joints = builder.AddSystem(Demultiplexer([7, 7]))
@@ -153,10 +157,17 @@ def build_camera_scene(scenario: Scenario) -> CameraScene:
         params=scenario.perception_params(),
         sr4000=Sr4000Params() if scenario.perception.sr4000_errors else Sr4000Params.ideal(),
         period_s=rates.camera_period_s, offset_s=rates.camera_offset_s, seed=scenario.seed,
-        q_source=joints.get_output_port(0))
+        q_source=joints.get_output_port(0), faults=fault_plan(scenario))
     diagram = builder.Build()
     diagram.set_name("camera_scene")
     return CameraScene(diagram, world.plant, world.arm, chain)
+
+
+def fault_plan(scenario: Scenario) -> FaultPlan | None:
+    """The scenario's camera faults on its camera ticks, or None where it injects none."""
+    rates = scenario.rates
+    plan = FaultPlan(scenario.faults, scenario.seed, rates.camera_period_s, rates.camera_offset_s)
+    return plan if plan.active else None
 
 
 class InProcessFrames:

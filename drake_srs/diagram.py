@@ -4,7 +4,10 @@
         scene: in a worker process, or here) ─► obstacle_W (held)
     trajectory ─► arm-angle controller ─► analytic IK (every T_r) ─► q, q̇ desired (held)
     ─► joint servo (PD, implicit) ─► MultibodyPlant PA-10 (discrete at T_r, gravity off for the arm)
-    monitor: records every monitor period (C++); the ground truth is computed from the record
+    camera watchdog (with avoidance on): a too old obstacle_W pauses the trajectory's task
+        clock and holds the controller's arm angle
+    monitor and run log: record every monitor period (C++); the ground truth is computed from
+        the record
 """
 
 from __future__ import annotations
@@ -17,17 +20,19 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer
 
-from drake_srs.camera_scene import InProcessFrames, build_camera_scene
+from drake_srs.camera_scene import InProcessFrames, build_camera_scene, fault_plan
 from drake_srs.camera_worker import WorkerFrames
-from drake_srs.control import PoseTrajectory
+from drake_srs.control import PoseTrajectory, auto_max_frame_age
 from drake_srs.frame_source import FrameSource
 from drake_srs.kinematics import PA10, Config, solve_ik
 from drake_srs.scenario import Scenario, ScenarioError
 from drake_srs.scene import World, add_world
-from drake_srs.signals import OBSTACLE_REPORT
+from drake_srs.signals import OBSTACLE_REPORT, CameraFaults, WatchdogState
 from drake_srs.station import make_pa10_plant
 from drake_srs.systems import AnalyticIk, ArmAngleController, CameraModule, TrajectoryGenerator
 from drake_srs.systems.monitor import Monitor, add_monitor
+from drake_srs.systems.robot import FrameWatchdog
+from drake_srs.systems.run_log import add_run_log
 from drake_srs.systems.servo import add_joint_servo, servo_gains
 
 
@@ -98,13 +103,20 @@ def build_diagram(scenario: Scenario, meshcat=None, camera: str = "worker") -> B
         no_camera = builder.AddSystem(ConstantVectorSource([np.nan]))
         no_camera.set_name("camera_off")
         camera_cycle = no_camera.get_output_port()
+        no_faults = builder.AddSystem(ConstantVectorSource(np.zeros(len(CameraFaults.get_fields()))))
+        no_faults.set_name("camera_off_faults")
+        fault_counts = no_faults.get_output_port()
     else:
         camera_module = builder.AddSystem(CameraModule(
-            frames, period_s=rates.camera_period_s, offset_s=rates.camera_offset_s, latency_s=rates.camera_latency_s))
+            frames, period_s=rates.camera_period_s, offset_s=rates.camera_offset_s, latency_s=rates.camera_latency_s,
+            faults=fault_plan(scenario)))
         builder.Connect(q_measured, camera_module.GetInputPort("q"))
         camera_cycle = camera_module.GetOutputPort("camera_cycle_s")
+        fault_counts = camera_module.GetOutputPort("fault_counts")
 
-    trajectory = builder.AddSystem(TrajectoryGenerator(scenario.task.waypoints, scenario.task.psi_nominal_rad))
+    trajectory = builder.AddSystem(TrajectoryGenerator(
+        scenario.task.waypoints, scenario.task.psi_nominal_rad, ramp_s=scenario.watchdog.ramp_s,
+        period_s=rates.robot_period_s if scenario.avoidance else None))
     controller = builder.AddSystem(ArmAngleController(
         PA10, config, scenario.avoidance_params(), rates.robot_period_s, psi_initial_rad=scenario.task.psi_nominal_rad))
     ik = builder.AddSystem(AnalyticIk(PA10, config, rates.robot_period_s, q_initial=q_initial))
@@ -113,10 +125,20 @@ def build_diagram(scenario: Scenario, meshcat=None, camera: str = "worker") -> B
     builder.Connect(trajectory.GetOutputPort("psi_nominal"), controller.GetInputPort("psi_nominal"))
     if scenario.avoidance:
         obstacle_seen = camera_module.GetOutputPort("obstacle_W")
+        watchdog = builder.AddSystem(FrameWatchdog(
+            scenario.watchdog.max_frame_age_s or auto_max_frame_age(rates.camera_period_s, rates.camera_latency_s),
+            first_frame_s=rates.camera_offset_s, period_s=rates.robot_period_s))
+        builder.Connect(obstacle_seen, watchdog.GetInputPort("obstacle_W"))
+        builder.Connect(watchdog.GetOutputPort("task_rate"), trajectory.GetInputPort("task_rate"))
+        builder.Connect(watchdog.GetOutputPort("hold"), controller.GetInputPort("hold"))
+        watchdog_state = watchdog.GetOutputPort("watchdog")
     else:
         blind = builder.AddSystem(ConstantVectorSource(OBSTACLE_REPORT.empty()))
         blind.set_name("avoidance_off")
         obstacle_seen = blind.get_output_port()
+        no_watchdog = builder.AddSystem(ConstantVectorSource(np.zeros(len(WatchdogState.get_fields()))))
+        no_watchdog.set_name("watchdog_off")
+        watchdog_state = no_watchdog.get_output_port()
     builder.Connect(obstacle_seen, controller.GetInputPort("obstacle_W"))
     builder.Connect(controller.GetOutputPort("psi_command"), ik.GetInputPort("psi_command"))
     builder.Connect(ik.GetOutputPort("ik_status"), controller.GetInputPort("ik_status"))
@@ -132,6 +154,11 @@ def build_diagram(scenario: Scenario, meshcat=None, camera: str = "worker") -> B
         "camera_cycle_s": camera_cycle,
         "obstacle_W": obstacle_seen,
     }, world)
+    monitor = add_run_log(builder, monitor, rates.monitor_period_s, {
+        "watchdog": watchdog_state,
+        "task_time_s": trajectory.GetOutputPort("task_time_s"),
+        "camera_faults": fault_counts,
+    })
     visualizer = None if meshcat is None else MeshcatVisualizer.AddToBuilder(builder, world.scene_graph, meshcat)
 
     diagram = builder.Build()

@@ -53,10 +53,17 @@ class FrameBuffer:
             raise ValueError(f"a frame row has {self.width} entries, got {newest.shape}")
         return np.concatenate([newest, frames[: -self.width]])
 
-    def visible(self, frames: np.ndarray, now: float, delay_s: float) -> np.ndarray:
-        """The newest row with frame_time + delay_s <= now (within SAME_INSTANT_S), else
-        empty_row. Empty slots (NaN time) never show."""
-        for start in range(0, self.slots * self.width, self.width):
-            if frames[start] + delay_s - now < SAME_INSTANT_S:  # NaN compares False
+    def visible(self, frames: np.ndarray, now: float, delay_s: float, late_s=None) -> np.ndarray:
+        """The newest row with frame_time + delay_s (+ late_s[slot], a late frame's extra delay,
+        when given: one per slot, newest first) <= now (within SAME_INSTANT_S), else empty_row.
+        Empty slots (NaN time) never show; a late row not yet shown leaves the one before it
+        showing, and once a newer row shows, an older late one never does."""
+        for slot, start in enumerate(range(0, self.slots * self.width, self.width)):
+            extra = 0.0 if late_s is None else late_s[slot]
+            if frames[start] + delay_s + extra - now < SAME_INSTANT_S:  # NaN compares False
                 return frames[start : start + self.width]
         return self.empty_row
+
+    def pushed_lateness(self, late_s: np.ndarray, newest: float) -> np.ndarray:
+        """The per-slot extra delays (see visible) after a push of a row late by newest (s)."""
+        return np.concatenate([[float(newest)], late_s[:-1]])

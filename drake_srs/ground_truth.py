@@ -1,8 +1,9 @@
 """The ground truth of a run, as a pure function of what the monitor measured: the clearance of
 every link to the nearest object and of every object to the nearest link, the flange's pose
 error against the task, ψ, the joints' margins to their limits, what the modules reported and
-how long their cycles took — the columns of timeseries.csv (COLUMNS, then one
-clearance_<object>_m per object: columns()). The monitor (drake_srs.systems.monitor) records
+how long their cycles took, the camera watchdog, the task's time and the camera faults — the
+columns of timeseries.csv (COLUMNS, then one clearance_<object>_m per object, then
+RUN_COLUMNS: columns()). The monitor (drake_srs.systems.monitor) records
 the signals and asks SceneGraph for the distances; everything else is computed here, with the
 kinematics."""
 
@@ -13,6 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from drake_srs.control import PoseTrajectory
+from drake_srs.faults import FAULT_KINDS
 from drake_srs.kinematics import LINK_NAMES, PA10, SrsArm, arm_angle, forward_kinematics, rotation_error
 
 COLUMNS = (
@@ -41,10 +43,18 @@ COLUMN = {name: i for i, name in enumerate(COLUMNS)}
 """The index of each column in the table's rows (the fixed ones; per-object ones follow)."""
 
 
+FAULT_COLUMNS = tuple(f"fault_{kind}" for kind in (*FAULT_KINDS, "rejected"))
+RUN_COLUMNS = ("watchdog_tripped", "watchdog_trips", "watchdog_tripped_s", "task_time_s", *FAULT_COLUMNS)
+"""The last rows, after the per-object ones: the robot module's camera watchdog (1.0 while
+tripped; how many times, and for how long in all, it has tripped), the task's time (s; it
+falls behind time_s while the task is paused), and the camera module's fault counts since
+the start (fault_<kind> for each faults.FAULT_KINDS, then the frames rejected as bad)."""
+
+
 def columns(object_names=()) -> tuple[str, ...]:
     """Every row of the table of a scene with these objects: COLUMNS, then clearance_<name>_m
-    for each object (its signed distance to the nearest link)."""
-    return COLUMNS + tuple(f"clearance_{name}_m" for name in object_names)
+    for each object (its signed distance to the nearest link), then RUN_COLUMNS."""
+    return COLUMNS + tuple(f"clearance_{name}_m" for name in object_names) + RUN_COLUMNS
 
 
 ELBOW_LINK = LINK_NAMES.index("E1")
@@ -56,7 +66,9 @@ class Measurements(NamedTuple):
     the camera module's per frame (n,) s, whether an obstacle was reported (n,) and the nearest
     reported point (n, 3) in W, the signed distance of the nearest object to every link
     (n, len(LINK_NAMES)) m, the first moving object's true centre (n, 3) in W, and the signed
-    distance of every object to the nearest link (n, len(object_names)) m with their names."""
+    distance of every object to the nearest link (n, len(object_names)) m with their names, and
+    the rows of RUN_COLUMNS as the run log recorded them (n, len(RUN_COLUMNS); None: not
+    recorded, as in measurements made by hand)."""
 
     times: np.ndarray
     q: np.ndarray
@@ -71,15 +83,17 @@ class Measurements(NamedTuple):
     obstacle_W: np.ndarray
     object_clearances: np.ndarray = np.zeros((0, 0))
     object_names: tuple[str, ...] = ()
+    run: np.ndarray | None = None
 
 
 def ground_truth(measured: Measurements, trajectory: PoseTrajectory, arm: SrsArm = PA10) -> np.ndarray:
     """The table columns(measured.object_names) × n of a run whose flange was asked to follow
-    `trajectory`."""
+    `trajectory` (without RUN_COLUMNS' rows where measured.run is None)."""
     n = len(measured.times)
     objects = np.asarray(measured.object_clearances, dtype=float).reshape(n, len(measured.object_names))
     q = np.asarray(measured.q, dtype=float).reshape(n, 7)
     clearances = np.asarray(measured.link_clearances, dtype=float).reshape(n, len(LINK_NAMES))
+    run = np.zeros((0, n)) if measured.run is None else np.asarray(measured.run, dtype=float).reshape(n, -1).T
     flange = [_flange_error(arm, configuration, trajectory.pose(t)) for t, configuration in zip(measured.times, q)]
     return np.vstack([
         clearances.T,
@@ -98,7 +112,8 @@ def ground_truth(measured: Measurements, trajectory: PoseTrajectory, arm: SrsArm
         measured.seen,
         np.asarray(measured.seen_W, dtype=float).reshape(n, 3).T,
         objects.T,
-    ]).reshape(len(COLUMNS) + len(measured.object_names), n)
+        run,
+    ]).reshape(-1, n)
 
 
 def _flange_error(arm: SrsArm, q: np.ndarray, X_desired: np.ndarray) -> tuple[float, float]:

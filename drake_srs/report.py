@@ -10,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_srs.ground_truth import COLUMN, COLUMNS, columns
+from drake_srs.faults import FAULT_KINDS
+from drake_srs.ground_truth import COLUMN, COLUMNS, RUN_COLUMNS, columns
 from drake_srs.kinematics import PA10
 
 
@@ -36,7 +37,8 @@ def metrics(scenario, times: np.ndarray, data: np.ndarray, wall_s: float, peak_m
     """The run's figures (DESIGN.md's keys): ground-truth clearances (min_clearance_m over every
     object, moving and static, and min_clearance_per_object_m: each object's, by name), flange
     error, joint limits, cycle times, realtime factor (of the time simulated: up to
-    stopped_at_contact_s when the run stopped there). data: the table of ground_truth, whose
+    stopped_at_contact_s when the run stopped there), the camera watchdog and the faults
+    (_run_figures). data: the table of ground_truth, whose
     per-object rows are scenario.object_names()'s."""
     simulated_s = scenario.duration_s if stopped_at_contact_s is None else stopped_at_contact_s
     column = dict(zip(columns(scenario.object_names()), data))
@@ -69,6 +71,21 @@ def metrics(scenario, times: np.ndarray, data: np.ndarray, wall_s: float, peak_m
         "stopped_at_contact_s": stopped_at_contact_s,
         "peak_memory_mb": float(peak_memory_mb),
         "samples": int(len(times)),
+        **_run_figures(times, column),
+    }
+
+
+def _run_figures(times: np.ndarray, column: dict) -> dict:
+    """The camera watchdog's trips and time tripped, how far the task fell behind (s), and the
+    count of each injected camera fault kind (faults.FAULT_KINDS) and of the frames the camera
+    chain rejected, as of the run's last sample."""
+    last = {name: column[name][-1] if len(times) else 0.0 for name in RUN_COLUMNS}
+    return {
+        "watchdog_trips": int(last["watchdog_trips"]),
+        "watchdog_tripped_s": float(last["watchdog_tripped_s"]),
+        "task_delay_s": float(times[-1] - last["task_time_s"]) if len(times) else 0.0,
+        "faults": {kind: int(last[f"fault_{kind}"]) for kind in FAULT_KINDS},
+        "camera_frames_rejected": int(last["fault_rejected"]),
     }
 
 

@@ -12,7 +12,13 @@ monitor and the tests name the entries through these, never by index.
 - ControllerState: the arm-angle controller's discrete state — the law's state
   (control.ArmAngleState), then the feasible interval's cache: the pose it was computed at
   (16 entries, row-major) and the interval's ends.
+- CameraFaults: the camera module's counts of the faults it met (faults.FAULT_KINDS, then the
+  frames the camera chain rejected as bad).
+- WatchdogState: the robot module's camera watchdog — whether it is tripped, how many times it
+  tripped and for how long in all.
+- TaskClockState: the trajectory's task clock (control.TaskClock).
 - MonitorSample: what the monitor records at each sample (MONITOR_SIGNALS, in order).
+- RunSample: what the run log records beside it (RUN_SIGNALS, in order).
 """
 
 from __future__ import annotations
@@ -20,7 +26,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.containers import namedview
 
-from drake_srs.control import ArmAngleState
+from drake_srs.control import ArmAngleState, TaskClock
+from drake_srs.faults import FAULT_KINDS
 from drake_srs.kinematics import PA10
 
 JOINTS = PA10.joint_names
@@ -98,6 +105,14 @@ PendingFrame = namedview("PendingFrame", ["frame_time", *(f"q_{j}" for j in JOIN
 ControllerState = namedview("ControllerState", [
     *ArmAngleState._fields, *(f"X_WE_{i}{j}" for i in range(4) for j in range(4)), "interval_lo", "interval_hi"])
 
+CameraFaults = namedview("CameraFaults", [*FAULT_KINDS, "rejected"])
+"""Counts since the start: each injected fault kind (faults.FAULT_KINDS) and the frames the
+camera chain rejected as bad (a wrong image shape), which are treated as missing."""
+WatchdogState = namedview("WatchdogState", ["tripped", "trips", "tripped_s"])
+"""tripped: 1.0 while the shown frame is too old; trips: how many times it tripped; tripped_s:
+the time (s) it has been tripped in all."""
+TaskClockState = namedview("TaskClockState", list(TaskClock._fields))
+
 MONITOR_SIGNALS = {
     "q": tuple(f"q_{j}" for j in JOINTS),
     "psi_command": ("psi_command",),
@@ -112,3 +127,13 @@ MONITOR_SIGNALS = {
 (rad), C_f (m), the IK status, the wall seconds of the controller's and the IK's last tick and
 of the camera module's last frame, and the camera module's report (ObstacleReport)."""
 MonitorSample = namedview("MonitorSample", [field for fields in MONITOR_SIGNALS.values() for field in fields])
+
+RUN_SIGNALS = {
+    "watchdog": tuple(f"watchdog_{f}" for f in WatchdogState.get_fields()),
+    "task_time_s": ("task_time_s",),
+    "camera_faults": tuple(f"fault_{f}" for f in CameraFaults.get_fields()),
+}
+"""What the run log records beside the monitor (systems.run_log), in order: the camera
+watchdog (WatchdogState), the task's time (s) and the camera module's fault counts
+(CameraFaults) — ground_truth.RUN_COLUMNS."""
+RunSample = namedview("RunSample", [field for fields in RUN_SIGNALS.values() for field in fields])

@@ -125,6 +125,15 @@ def controller_tick(
     return ControllerTick(arm_angle_step(arm, config, state, law_inputs, params, dt), cache)
 
 
+def held_tick(state: ArmAngleState, cache: FeasibleIntervalCache, last_command_applied: bool = True) -> ControllerTick:
+    """The tick of a controller told to hold (its camera watchdog has tripped): the last safe
+    command (the last one, or the last one the IK carried out if it refused it) is commanded
+    again and the law's state is frozen (no wind-up while the obstacle is unknown)."""
+    psi = state.current_psi(last_command_applied)
+    held = state._replace(psi_command_rad=psi, psi_applied_rad=psi)
+    return ControllerTick(ArmAngleResult(held, psi, math.nan, False), cache)
+
+
 class RobotModuleState(NamedTuple):
     """Everything the robot module holds between ticks: the law's state, the feasible
     interval, the joint command sent and the IK's status when it was computed."""

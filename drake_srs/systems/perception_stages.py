@@ -107,9 +107,12 @@ class ObstacleExtractor(LeafSystem):
 
     X_WC: the camera pose in W (RigidTransform or 4x4). arm: the S-R-S arm (its elbow).
     params: ObstacleParams (the search distance). report: the layout of obstacle_W.
-    Inputs: free_cubes (CubeWorld in C, already without the arm), q (7,) rad.
+    Inputs: free_cubes (CubeWorld in C, already without the arm), q (7,) rad, frame_valid (1,)
+    (optional, the camera's: 0.0 for a frame rejected as bad; unconnected: every frame is good).
     Output: obstacle_W (report.size): the frame taken now (frame_time = the context's time)
-    with the nearest obstacle as its one point (count 0 when none within the search distance).
+    with the nearest obstacle as its one point (count 0 when none within the search distance);
+    for a rejected frame the report of no frame (frame_time NaN, report.empty()), which the
+    camera module's boundary treats as a missing frame.
     """
 
     def __init__(
@@ -121,10 +124,14 @@ class ObstacleExtractor(LeafSystem):
         self._X_WC, self._arm, self._params, self._report = pose_matrix(X_WC), arm, params, report
         self._cubes_port = self.DeclareAbstractInputPort("free_cubes", object_value(CubeWorld.empty(0.1)))
         self._q_port = self.DeclareVectorInputPort("q", 7)
+        self._valid_port = self.DeclareVectorInputPort("frame_valid", 1)
         self.DeclareVectorOutputPort(
             "obstacle_W", report.size, self._calc_obstacle, {self.time_ticket(), self.all_input_ports_ticket()})
 
     def _calc_obstacle(self, context, output):
+        if self._valid_port.HasValue(context) and self._valid_port.Eval(context)[0] < 0.5:
+            output.SetFromVector(self._report.empty())
+            return
         cubes = self._cubes_port.Eval(context)
         obstacle = nearest_obstacle(cubes, self._X_WC, self._q_port.Eval(context), arm=self._arm, params=self._params)
         points, distances = ([obstacle.p_WO], [obstacle.distance_m]) if obstacle.found else (np.zeros((0, 3)), [])

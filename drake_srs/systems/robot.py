@@ -1,5 +1,6 @@
 """The robot module as Drake LeafSystems: TrajectoryGenerator → ArmAngleController →
-AnalyticIk. Thin adapters of drake_srs.control: ports and events here, the math there.
+AnalyticIk, and the camera watchdog (FrameWatchdog) that pauses the first and holds the
+second. Thin adapters of drake_srs.control: ports and events here, the math there.
 
 One held boundary per tick of T_r, no extra latency. ArmAngleController and AnalyticIk both
 update on the same periodic event (period_s, offset_s), and every discrete update of a tick
@@ -18,6 +19,7 @@ Poses on ports are RigidTransform (AbstractValue); obstacle_W is the camera modu
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from typing import NamedTuple
@@ -35,8 +37,13 @@ from drake_srs.control import (
     IkStatus,
     PoseTrajectory,
     RobotModuleInputs,
+    TaskClock,
     controller_tick,
+    frame_age,
+    held_tick,
     ik_step,
+    task_clock_step,
+    tripped,
 )
 from drake_srs.kinematics import PA10, Config, SrsArm
 from drake_srs.signals import (
@@ -46,8 +53,12 @@ from drake_srs.signals import (
     ControllerState,
     ObstacleReport,
     StateCommand,
+    TaskClockState,
+    WatchdogState,
     fields_slice,
 )
+
+_log = logging.getLogger(__name__)
 
 _LAW = fields_slice(ControllerState, ArmAngleState._fields[0], len(ArmAngleState._fields))
 _CACHED_POSE = fields_slice(ControllerState, "X_WE_00", 16)
@@ -64,27 +75,57 @@ class _TickValue(NamedTuple):
 
 
 class TrajectoryGenerator(LeafSystem):
-    """The desired flange pose and nominal arm angle as functions of time; no state.
+    """The desired flange pose and nominal arm angle as functions of the task's time.
 
     waypoints: drake_srs.control.Waypoint, sorted by time (see PoseTrajectory: hold before
     the first and after the last, minimum-jerk lines between, a step where two share a time).
     psi_nominal_rad: the arm angle (rad) to hold when nothing is in the way.
-    Outputs: X_WE_desired (RigidTransform), psi_nominal (1,).
+    period_s: None, the task runs on the simulation's time (no state, no input); else the
+    task clock's tick (the robot tick T_r, with offset_s), and the task runs on its own time
+    τ = t - delay, whose rate eases toward the `task_rate` input over ramp_s (s) (see
+    drake_srs.control.watchdog: what pauses the task sets the input, 1 runs it at full speed).
+    Input (with a clock): task_rate (1,) in [0, 1].
+    Outputs: X_WE_desired (RigidTransform), psi_nominal (1,), task_time_s (1,) τ (s).
+    Discrete state (with a clock): signals.TaskClockState.
     """
 
-    def __init__(self, waypoints, psi_nominal_rad: float = 0.0):
+    def __init__(self, waypoints, psi_nominal_rad: float = 0.0, *, period_s: float | None = None,
+                 ramp_s: float = 0.2, offset_s: float = 0.0):
         super().__init__()
         self.set_name("trajectory_generator")
         self._trajectory = PoseTrajectory(waypoints)
         self._psi_nominal = float(psi_nominal_rad)
         self._last_pose = (b"", RigidTransform())  # (pose bytes, its RigidTransform): a pure memo
+        self._clock = None
+        pose_depends = {self.time_ticket()}
+        if period_s is not None:
+            if not ramp_s > 0:
+                raise ValueError(f"TrajectoryGenerator.ramp_s must be > 0, got {ramp_s}")
+            self._period, self._ramp = float(period_s), float(ramp_s)
+            self._rate_port = self.DeclareVectorInputPort("task_rate", 1)
+            self._clock = self.DeclareDiscreteState(np.array(TaskClock(), dtype=float))
+            self.DeclarePeriodicDiscreteUpdateEvent(self._period, offset_s, self._tick)
+            pose_depends.add(self.xd_ticket())
         self.DeclareAbstractOutputPort(
-            "X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose, {self.time_ticket()}
+            "X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose, pose_depends
         )
         self.DeclareVectorOutputPort("psi_nominal", 1, self._calc_psi, {self.nothing_ticket()})
+        self.DeclareVectorOutputPort("task_time_s", 1, self._calc_task_time, pose_depends)
+
+    def task_time(self, context) -> float:
+        """τ (s) in this system's context."""
+        if self._clock is None:
+            return context.get_time()
+        return context.get_time() - TaskClockState(context.get_discrete_state(self._clock).value()).delay_s
+
+    def _tick(self, context, discrete_state):
+        clock = TaskClock(*context.get_discrete_state(self._clock).value().tolist())
+        rate = float(self._rate_port.Eval(context)[0])
+        discrete_state.set_value(self._clock, np.array(task_clock_step(clock, rate, self._period, self._ramp)))
+        return EventStatus.Succeeded()
 
     def _calc_pose(self, context, value):
-        X_WE = self._trajectory.pose(context.get_time())
+        X_WE = self._trajectory.pose(self.task_time(context))
         key = X_WE.tobytes()
         if key != self._last_pose[0]:  # a held pose is not converted again at every tick
             self._last_pose = (key, RigidTransform(X_WE))
@@ -92,6 +133,66 @@ class TrajectoryGenerator(LeafSystem):
 
     def _calc_psi(self, context, output):
         output.SetAtIndex(0, self._psi_nominal)
+
+    def _calc_task_time(self, context, output):
+        output.SetAtIndex(0, self.task_time(context))
+
+
+class FrameWatchdog(LeafSystem):
+    """The robot module's camera watchdog, one tick every period_s: while the obstacle report it
+    shows is older than max_frame_age_s (control.watchdog.frame_age; before the first frame,
+    the time since first_frame_s, when the first frame is taken), it is tripped: the task
+    pauses (task_rate 0) and the arm-angle controller holds its last safe command (hold 1).
+    A trip and a resume are logged as warnings with their times.
+
+    max_frame_age_s: the oldest frame (s) that is still fresh. first_frame_s: the time of the
+    camera's first frame. period_s, offset_s: the robot tick T_r (s) and its phase.
+    report: the layout of obstacle_W.
+    Input: obstacle_W (report.size). Outputs (from the state): hold (1,) 1.0 while tripped,
+    task_rate (1,) 0.0 while tripped, else 1.0, watchdog (signals.WatchdogState).
+    Discrete state: signals.WatchdogState.
+    """
+
+    def __init__(self, max_frame_age_s: float, *, first_frame_s: float = 0.0, period_s: float = 1e-3,
+                 offset_s: float = 0.0, report: ObstacleReport = OBSTACLE_REPORT):
+        super().__init__()
+        self.set_name("frame_watchdog")
+        if not max_frame_age_s > 0:
+            raise ValueError(f"FrameWatchdog.max_frame_age_s must be > 0, got {max_frame_age_s}")
+        self._max_age, self._first_frame, self._period = float(max_frame_age_s), float(first_frame_s), float(period_s)
+        self._frame_time = report.fields.index("frame_time")
+        self._obstacle_port = self.DeclareVectorInputPort("obstacle_W", report.size)
+        self._state = self.DeclareDiscreteState(np.zeros(len(WatchdogState.get_fields())))
+        self.DeclareVectorOutputPort("hold", 1, self._calc_hold, {self.xd_ticket()})
+        self.DeclareVectorOutputPort("task_rate", 1, self._calc_rate, {self.xd_ticket()})
+        self.DeclareStateOutputPort("watchdog", self._state)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, offset_s, self._tick)
+
+    def _tick(self, context, discrete_state):
+        now = context.get_time()
+        before = WatchdogState(context.get_discrete_state(self._state).value())
+        state = WatchdogState(discrete_state.get_mutable_value(self._state))  # starts as the current state
+        frame_time = float(self._obstacle_port.Eval(context)[self._frame_time])
+        age = frame_age(frame_time, now, self._first_frame)
+        now_tripped = tripped(age, self._max_age)
+        if before.tripped:
+            state.tripped_s = before.tripped_s + self._period
+        if now_tripped != bool(before.tripped):
+            state.tripped = float(now_tripped)
+            if now_tripped:
+                state.trips = before.trips + 1
+                _log.warning("camera watchdog tripped at t = %.3f s: the shown frame is %.3f s old (max %.3f s); "
+                             "the task pauses and the arm angle is held", now, age, self._max_age)
+            else:
+                _log.warning("camera watchdog: fresh frames again at t = %.3f s (after %.3f s tripped in all); "
+                             "the task resumes", now, state.tripped_s)
+        return EventStatus.Succeeded()
+
+    def _calc_hold(self, context, output):
+        output.SetAtIndex(0, WatchdogState(context.get_discrete_state(self._state).value()).tripped)
+
+    def _calc_rate(self, context, output):
+        output.SetAtIndex(0, 1.0 - WatchdogState(context.get_discrete_state(self._state).value()).tripped)
 
 
 class ArmAngleController(LeafSystem):
@@ -127,6 +228,7 @@ class ArmAngleController(LeafSystem):
         self._psi_nominal_port = self.DeclareVectorInputPort("psi_nominal", 1)
         self._obstacle_port = self.DeclareVectorInputPort("obstacle_W", report.size)
         self._ik_status_port = self.DeclareVectorInputPort("ik_status", 1)
+        self._hold_port = self.DeclareVectorInputPort("hold", 1)
         initial = np.full(len(ControllerState.get_fields()), np.nan)
         initial[_LAW] = ArmAngleState.at_rest(float(psi_initial_rad))
         self._state = self.DeclareDiscreteState(initial)
@@ -156,7 +258,10 @@ class ArmAngleController(LeafSystem):
         lo, hi = stored[_INTERVAL].tolist()
         cache = FeasibleIntervalCache(stored[_CACHED_POSE].reshape(4, 4), None if math.isnan(lo) else (lo, hi))
         applied = float(self._ik_status_port.Eval(context)[0]) == IkStatus.OK  # (numpy against an enum is slow)
-        tick = controller_tick(self._arm, self._config, state, cache, inputs, self._params, self._period, applied)
+        if self._hold_port.HasValue(context) and float(self._hold_port.Eval(context)[0]) > 0.5:
+            tick = held_tick(state, cache, applied)
+        else:
+            tick = controller_tick(self._arm, self._config, state, cache, inputs, self._params, self._period, applied)
         value.set_value(_TickValue(tick, time.perf_counter() - start, tick.interval_cache is not cache))
 
     def _calc_psi(self, context, output):
