@@ -26,8 +26,17 @@ from drake_srs.control import (
     rotation_from_rpy,
 )
 from drake_srs.kinematics import PA10, arm_angle, config_of, elbow_position, forward_kinematics, solve_ik
-from drake_srs.signals import OBSTACLE_REPORT, STATE_Q, STATE_V, ControllerState, StateCommand, fields_slice
+from drake_srs.signals import (
+    OBSTACLE_REPORT,
+    STATE_Q,
+    STATE_V,
+    ControllerState,
+    StateCommand,
+    WatchdogState,
+    fields_slice,
+)
 from drake_srs.systems import AnalyticIk, ArmAngleController, TrajectoryGenerator
+from drake_srs.systems.robot import FrameWatchdog
 
 T_R = 1e-3
 Q0 = np.array([0.0, 0.5, 0.0, 1.5, 0.0, 1.1, 0.0])
@@ -120,6 +129,71 @@ def test_controller_moves_psi_away_from_an_obstacle_near_the_elbow():
     assert psi < PSI0 - 0.1
     elbow = redundancy_circle(PA10, X0, psi, CONFIG).p_elbow
     assert np.linalg.norm(elbow - NEAR_ELBOW) > np.linalg.norm(CIRCLE.p_elbow - NEAR_ELBOW) + 0.05
+
+
+def test_the_controller_holds_its_last_command_while_told_to():
+    """With hold on (the camera watchdog tripped) the obstacle near the elbow moves nothing: ψ
+    and the law's state stay as they were; with hold off again the law goes on from there."""
+    controller, context = controller_with_inputs(obstacle(NEAR_ELBOW))
+    tick(controller, context, 50)
+    before = law_state(controller, context)
+    controller.GetInputPort("hold").FixValue(context, [1.0])
+    tick(controller, context, 100)
+    assert controller.GetOutputPort("psi_command").Eval(context)[0] == before.psi_command_rad
+    assert law_state(controller, context) == before._replace(psi_applied_rad=before.psi_command_rad)
+    assert math.isnan(controller.GetOutputPort("intrusion").Eval(context)[0])
+    controller.GetInputPort("hold").FixValue(context, [0.0])
+    tick(controller, context, 50)
+    assert law_state(controller, context).psi_command_rad < before.psi_command_rad
+
+
+def test_the_task_clock_eases_to_a_pause_and_back():
+    """task_rate 0: the task's time slows along a smoothstep over ramp_s and stops; 1: it
+    eases back to full speed, keeping the delay it gathered; at full speed τ is t exactly."""
+    ramp_s = 0.05
+    generator = TrajectoryGenerator([Waypoint(0.0, [0.5, 0.0, 0.6], [math.pi, 0.0, 0.0]),
+                                     Waypoint(1.0, [0.5, 0.3, 0.6], [math.pi, 0.0, 0.0])],
+                                    period_s=T_R, ramp_s=ramp_s)
+    context = generator.CreateDefaultContext()
+    task_time = generator.GetOutputPort("task_time_s")
+    generator.GetInputPort("task_rate").FixValue(context, [1.0])
+    tick(generator, context, 100)
+    assert task_time.Eval(context)[0] == context.get_time()
+    generator.GetInputPort("task_rate").FixValue(context, [0.0])
+    times = []
+    for _ in range(100):
+        tick(generator, context)
+        times.append(task_time.Eval(context)[0])
+    rates = np.diff(times) / T_R
+    assert np.all(np.diff(rates) <= 1e-9) and rates[0] > 0.99 and np.all(np.abs(rates[60:]) < 1e-9)
+    assert np.max(np.abs(np.diff(rates))) < 2.0 * T_R / ramp_s  # no step in the rate
+    paused_at = times[-1]
+    np.testing.assert_allclose(generator.GetOutputPort("X_WE_desired").Eval(context).translation()[1],
+                               0.3 * minimum_jerk(paused_at), atol=1e-12)
+    generator.GetInputPort("task_rate").FixValue(context, [1.0])
+    tick(generator, context, 100)
+    delay = context.get_time() - task_time.Eval(context)[0]
+    assert 0.05 < delay < 0.15
+    tick(generator, context, 10)
+    assert context.get_time() - task_time.Eval(context)[0] == pytest.approx(delay, abs=1e-12)
+
+
+def test_the_frame_watchdog_trips_on_an_old_frame_and_resumes_on_a_fresh_one():
+    watchdog = FrameWatchdog(0.06, first_frame_s=0.0, period_s=T_R)
+    context = watchdog.CreateDefaultContext()
+    watchdog.GetInputPort("obstacle_W").FixValue(context, NO_OBSTACLE)  # no frame yet
+    tick(watchdog, context, 60)
+    assert watchdog.GetOutputPort("hold").Eval(context)[0] == 0.0
+    tick(watchdog, context, 2)
+    assert watchdog.GetOutputPort("hold").Eval(context)[0] == 1.0
+    assert watchdog.GetOutputPort("task_rate").Eval(context)[0] == 0.0
+    watchdog.GetInputPort("obstacle_W").FixValue(context, obstacle(NEAR_ELBOW, frame_time=context.get_time() - 0.03))
+    tick(watchdog, context, 10)
+    state = WatchdogState(watchdog.GetOutputPort("watchdog").Eval(context))
+    assert (state.tripped, state.trips) == (0.0, 1.0) and state.tripped_s == pytest.approx(T_R)
+    assert watchdog.GetOutputPort("task_rate").Eval(context)[0] == 1.0
+    with pytest.raises(ValueError, match="max_frame_age_s"):
+        FrameWatchdog(0.0)
 
 
 def test_analytic_ik_solves_then_holds_an_unreachable_pose():

@@ -64,22 +64,23 @@ class _HeldObstacle(LeafSystem):
         self._counts = self.DeclareDiscreteState(np.zeros(len(CameraFaults.get_fields())))
         self.DeclareStateOutputPort("obstacle_W", self._shown)
         self.DeclareStateOutputPort("camera_cycle_s", self._cycle)
-        self.DeclareStateOutputPort("fault_counts", self._counts)
         self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), float(offset_s), self._tick)
         for show_offset in show_offsets:
             if not _whole_periods(show_offset, period_s):
                 self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), float(offset_s) + show_offset, self._show)
 
-    def _take(self, context, discrete_state) -> CameraFrame | None:
+    def _take(self, context, discrete_state) -> tuple[float, CameraFrame] | None:
+        """The frame to push at this tick, and the time it was taken (None: none)."""
         raise NotImplementedError
 
     def _tick(self, context, discrete_state):
         frames = context.get_discrete_state(self._frames).value()
         late = context.get_discrete_state(self._late).value()
-        newest = self._take(context, discrete_state)
-        if newest is not None:
+        taken = self._take(context, discrete_state)
+        if taken is not None:
+            frame_time, newest = taken
             discrete_state.get_mutable_vector(self._cycle).SetAtIndex(0, newest.compute_s)
-            late_by = self._arrival(newest.obstacle_W, discrete_state.get_mutable_value(self._counts))
+            late_by = self._arrival(frame_time, newest.obstacle_W, discrete_state.get_mutable_value(self._counts))
             if late_by is not None:
                 frames = self._buffer.pushed(frames, newest.obstacle_W)
                 late = self._buffer.pushed_lateness(late, late_by)
@@ -89,16 +90,17 @@ class _HeldObstacle(LeafSystem):
             discrete_state.set_value(self._shown, self._buffer.visible(frames, context.get_time(), self._delay, late))
         return EventStatus.Succeeded()
 
-    def _arrival(self, obstacle_W, counts) -> float | None:
-        """How late (s) the frame of report obstacle_W arrives, or None where it is lost or
-        rejected; counts (CameraFaults, updated in place) gets its faults."""
-        frame_time = float(obstacle_W[self._frame_time])
-        if math.isnan(frame_time):
-            counts[_FAULT_INDEX["rejected"]] += 1
-        faults = NO_FAULTS if self._faults is None or math.isnan(frame_time) else self._faults.at(frame_time)
+    def _arrival(self, frame_time: float, obstacle_W, counts) -> float | None:
+        """How late (s) the frame taken at frame_time (its report obstacle_W) arrives, or None
+        where it is lost or the chain rejected it (its report's frame_time NaN); counts
+        (CameraFaults, updated in place) gets its faults."""
+        faults = NO_FAULTS if self._faults is None else self._faults.at(frame_time)
         for kind in faults.kinds():
             counts[_FAULT_INDEX[kind]] += 1
-        if math.isnan(frame_time) or faults.lost:
+        rejected = math.isnan(obstacle_W[self._frame_time])
+        if rejected:
+            counts[_FAULT_INDEX["rejected"]] += 1
+        if rejected or faults.lost:
             return None
         return self._late_by if faults.late else 0.0
 
@@ -125,8 +127,7 @@ class ObstacleHold(_HeldObstacle):
     frame.
     Outputs (state): obstacle_W, the newest frame taken at t_k with t_k + L <= t (frame_time
     NaN and count 0 before the first); camera_cycle_s (1,), the wall seconds the last tick's
-    pull of the chain took (a measurement: not reproducible; NaN before the first);
-    fault_counts (signals.CameraFaults): here only the frames the chain rejected.
+    pull of the chain took (a measurement: not reproducible; NaN before the first).
     """
 
     def __init__(self, *, period_s: float = 0.020, offset_s: float = 0.0, latency_s: float = 0.0,
@@ -134,10 +135,10 @@ class ObstacleHold(_HeldObstacle):
         super().__init__("obstacle_hold", period_s, offset_s, latency_s, latency_s, report)
         self._frame_port = self.DeclareVectorInputPort("frame_obstacle_W", report.size)
 
-    def _take(self, context, discrete_state) -> CameraFrame:
+    def _take(self, context, discrete_state) -> tuple[float, CameraFrame]:
         start = time.perf_counter()
         obstacle_W = self._frame_port.Eval(context)
-        return CameraFrame(obstacle_W, time.perf_counter() - start)
+        return context.get_time(), CameraFrame(obstacle_W, time.perf_counter() - start)
 
 
 class CameraModule(_HeldObstacle):
@@ -162,13 +163,15 @@ class CameraModule(_HeldObstacle):
                  latency_s: float = 0.0, report: ObstacleReport = OBSTACLE_REPORT, faults: FaultPlan | None = None):
         super().__init__("camera_module", period_s, offset_s, latency_s, period_s + latency_s, report, faults)
         self.frame_source = frames
+        self.DeclareStateOutputPort("fault_counts", self._counts)
         self._q_port = self.DeclareVectorInputPort("q", 7)
         self._pending = self.DeclareDiscreteState(np.full(len(PendingFrame.get_fields()), np.nan))
 
-    def _take(self, context, discrete_state) -> CameraFrame | None:
+    def _take(self, context, discrete_state) -> tuple[float, CameraFrame] | None:
         pending = context.get_discrete_state(self._pending).value()
-        frame_time = PendingFrame(pending).frame_time
-        newest = None if math.isnan(frame_time) else self.frame_source.result(float(frame_time), pending[_PENDING_Q])
+        frame_time = float(PendingFrame(pending).frame_time)
+        newest = None if math.isnan(frame_time) else (
+            frame_time, self.frame_source.result(frame_time, pending[_PENDING_Q]))
         now, q = context.get_time(), self._q_port.Eval(context)
         self.frame_source.submit(now, q)
         started = discrete_state.get_mutable_value(self._pending)
