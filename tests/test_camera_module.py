@@ -16,7 +16,8 @@ from drake_srs.diagram import initial_configuration
 from drake_srs.frame_source import CameraFrame, FrameSourceError
 from drake_srs.kinematics import PA10, elbow_position
 from drake_srs.scenario import load_scenario
-from drake_srs.signals import OBSTACLE_REPORT
+from drake_srs.faults import NO_FAULTS, FrameFaults
+from drake_srs.signals import OBSTACLE_REPORT, CameraFaults
 from drake_srs.systems import CameraModule
 
 T_C = 0.020
@@ -46,9 +47,9 @@ class FakeFrames:
         return CameraFrame(fake_report(t, q), FAKE_COMPUTE_S)
 
 
-def module_simulator(latency_s=0.0, offset_s=0.0):
-    frames = FakeFrames()
-    module = CameraModule(frames, period_s=T_C, offset_s=offset_s, latency_s=latency_s)
+def module_simulator(latency_s=0.0, offset_s=0.0, faults=None, frames=None):
+    frames = frames or FakeFrames()
+    module = CameraModule(frames, period_s=T_C, offset_s=offset_s, latency_s=latency_s, faults=faults)
     context = module.CreateDefaultContext()
     module.GetInputPort("q").FixValue(context, Q)
     return module, frames, Simulator(module, context)
@@ -99,6 +100,54 @@ def test_camera_module_holds_state_only_and_checks_its_arguments():
         CameraModule(FakeFrames(), period_s=0.0)
     with pytest.raises(ValueError, match="latency_s"):
         CameraModule(FakeFrames(), latency_s=-0.01)
+
+
+class PlannedFaults:
+    """A fault plan (faults.FaultPlan's at) that gives each listed frame index its faults."""
+
+    late_by_s = 0.013
+
+    def __init__(self, faults_by_index):
+        self.faults_by_index = faults_by_index
+
+    def at(self, t):
+        return self.faults_by_index.get(round(t / T_C), NO_FAULTS)
+
+
+class RejectingFrames(FakeFrames):
+    """FakeFrames whose frames of the listed indices the chain rejected (the report of no frame)."""
+
+    def __init__(self, rejected):
+        super().__init__()
+        self.rejected = rejected
+
+    def result(self, t, q):
+        frame = super().result(t, q)
+        return frame._replace(obstacle_W=OBSTACLE_REPORT.empty()) if round(t / T_C) in self.rejected else frame
+
+
+def test_lost_late_and_rejected_frames_at_the_boundary():
+    """Frame 1 dropped, 2 stale, 3 rejected by the chain: frame 0 stays shown until frame 4
+    shows; frame 5 late: frame 4 shows until 5's own time plus late_by_s; all counted."""
+    plan = PlannedFaults({1: FrameFaults(dropped=True), 2: FrameFaults(stale=True),
+                          3: FrameFaults(corruption="shape"), 5: FrameFaults(late=True)})
+    module, _, simulator = module_simulator(faults=plan, frames=RejectingFrames({3}))
+    for k in (1, 2, 3):
+        assert shown_frame_time(module, simulator, k * T_C + T_C + 1e-6) == 0.0
+    assert shown_frame_time(module, simulator, 5 * T_C + 1e-6) == pytest.approx(4 * T_C)
+    assert shown_frame_time(module, simulator, 6 * T_C + 0.013 - 1e-6) == pytest.approx(4 * T_C)
+    assert shown_frame_time(module, simulator, 6 * T_C + 0.013 + 1e-6) == pytest.approx(5 * T_C)
+    assert shown_frame_time(module, simulator, 7 * T_C + 1e-6) == pytest.approx(6 * T_C)
+    counts = CameraFaults(module.GetOutputPort("fault_counts").Eval(simulator.get_context()))
+    assert (counts.dropped, counts.stale, counts.corrupt_shape, counts.rejected, counts.late) == (1, 1, 1, 1, 1)
+
+
+def test_a_late_frame_overtaken_by_the_next_is_never_shown():
+    plan = PlannedFaults({2: FrameFaults(late=True)})
+    plan.late_by_s = 0.030  # more than T_c: frame 3 shows first
+    module, _, simulator = module_simulator(faults=plan)
+    shown = {round(shown_frame_time(module, simulator, t) / T_C) for t in np.arange(0.0205, 0.2, 0.001)}
+    assert shown == {0, 1, 3, 4, 5, 6, 7, 8}
 
 
 # --- the camera's own scene, here and in a worker process ------------------------------------
