@@ -24,7 +24,7 @@ import harness
 from drake_srs.camera_scene import CameraScene, InProcessFrames, add_camera_chain
 from drake_srs.control import auto_max_frame_age
 from drake_srs.diagram import initial_configuration
-from drake_srs.faults import CORRUPTIONS, FAULT_KINDS, FaultPlan
+from drake_srs.faults import CORRUPTIONS, FAULT_KINDS, FaultPlan, FrameFaults
 from drake_srs.perception import Sr4000Params
 from drake_srs.perception.scenes import look_at
 from drake_srs.scenario import Faults, load_scenario
@@ -59,7 +59,7 @@ class SoakPlan:
         index = max(0, round(t / self.period_s))
         faults = self._plans[index % len(self._plans)].at(t)
         if index % STALE_EVERY_FRAMES >= STALE_EVERY_FRAMES - STALE_FRAMES:
-            return dataclasses.replace(faults, stale=True, dropped=False, late=False, corruption="")
+            return FrameFaults(stale=True)
         return faults
 
 
