@@ -172,7 +172,7 @@ def fig7_sphere(times=TIMES):
 
 
 def test_fig7_approach_is_avoidable_by_moving_psi():
-    verdict = oracle(TIMES, fig7_pose(), [fig7_sphere()], 0.0, config=(1, 1, 1))
+    verdict = oracle(TIMES, fig7_pose(), [fig7_sphere()], 0.0, config=(1, 1, 1), exact_grid=True)
     assert verdict.avoidable and verdict.reason == ""
     assert verdict.best_min_clearance_m > 0
     path = verdict.best_path_psi
@@ -203,7 +203,7 @@ def test_capsules_and_boxes_enter_the_clearance():
     sphere = fig7_sphere(times)
     capsule = CapsuleObject(sphere.centres + [0.0, 0.0, 0.1], 0.05, 0.1)
     table = BoxObject(np.eye(4), (2.0, 2.0, 0.1))  # through the base: every cell touches it
-    verdict = oracle(times, fig7_pose(), [sphere, capsule, table], 0.0)
+    verdict = oracle(times, fig7_pose(), [sphere, capsule, table], 0.0, exact_grid=True)
     assert verdict.object_clearance.shape[-1] == 3
     assert np.all(verdict.object_clearance[..., 2][verdict.feasible] < 0) and not verdict.avoidable
 
