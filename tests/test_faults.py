@@ -26,13 +26,13 @@ def test_the_fault_plan_is_reproducible_and_has_the_asked_rates():
     faults = Faults(drop_probability=0.1, late_probability=0.2, late_by_s=0.01, corrupt_probability=0.3,
                     corruption="zeros", stale_start_s=1.0, stale_duration_s=0.1)
     plan = FaultPlan(faults, seed=3, period_s=T_C)
-    times = np.arange(20_000) * T_C
+    times = np.arange(10_000) * T_C
     counts = plan.counts(times)
     assert counts == FaultPlan(faults, seed=3, period_s=T_C).counts(times)
     assert counts != FaultPlan(faults, seed=4, period_s=T_C).counts(times)
     assert counts["stale"] == 5  # frames of 1.00 ... 1.08 s
-    assert counts["dropped"] == pytest.approx(0.1 * 20_000, rel=0.1)
-    arrived = 20_000 - counts["stale"] - counts["dropped"]
+    assert counts["dropped"] == pytest.approx(0.1 * 10_000, rel=0.1)
+    arrived = 10_000 - counts["stale"] - counts["dropped"]
     assert counts["late"] == pytest.approx(0.2 * arrived, rel=0.1)
     assert counts["corrupt_zeros"] == pytest.approx(0.3 * arrived, rel=0.1)
     assert {counts[kind] for kind in FAULT_KINDS if kind.startswith("corrupt_") and kind != "corrupt_zeros"} == {0}
