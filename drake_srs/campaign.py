@@ -26,6 +26,7 @@ from pydrake.common.yaml import yaml_load_typed
 
 from drake_srs.control import PoseTrajectory
 from drake_srs.control.trajectory import Waypoint
+from drake_srs.faults import FAULT_KINDS
 from drake_srs.kinematics import PA10, Config, capsules_in_world, link_poses, solve_ik
 from drake_srs.scenario import (OBSTACLE_SHAPES, SCENARIOS_DIR, Obstacle, PointWaypoint, Scenario, ScenarioError,
                                 StaticObject, load_scenario, schema_problems)
@@ -34,8 +35,6 @@ DEFAULT_CAMPAIGNS = SCENARIOS_DIR / "campaigns.yaml"
 APPROACH_LINKS = ("upper_arm", "elbow", "forearm", "wrist", "hand")
 """The points an object may be aimed at: along the upper arm (shoulder to elbow), the elbow
 centre, along the forearm (elbow to wrist), the wrist centre, along the hand (wrist to flange)."""
-FAULT_KINDS = ("dropped", "late", "stale", "nan", "zeros", "saturated", "shape")
-"""The camera faults a campaign may inject, one kind per faulty trial (scenario.Faults)."""
 EARLIEST_MOVE_S = 0.2
 """No object starts moving before this time (the camera has sent its first frames)."""
 FLOOR_MARGIN_M = 0.02
@@ -124,7 +123,9 @@ class CameraDraw:
 
 @dataclass
 class FaultDraw:
-    """Camera faults: in a share of trials, one kind (FAULT_KINDS) drawn uniformly from kinds."""
+    """Camera faults: in a share of trials, one kind drawn uniformly from kinds (of
+    drake_srs.faults.FAULT_KINDS: dropped, late or stale frames, or frames corrupted to NaN,
+    zeros, saturation or a wrong shape), its strength drawn too (_faults_of)."""
 
     probability: float = 0.0
     kinds: list[str] = field(default_factory=lambda: list(FAULT_KINDS))
@@ -458,16 +459,18 @@ def _camera_at(draw: CameraDraw, azimuth_deg: float, distance: float, height: fl
 
 
 def _faults_of(kind: str, rng, base: Scenario, duration_s: float):
-    """The scenario.Faults of one fault kind (FAULT_KINDS) with drawn strength."""
+    """The scenario.Faults of one fault kind (FAULT_KINDS) with drawn strength: 10-50 % of the
+    frames dropped, or late by 20-90 % of a camera period (later still, the next frame would
+    overtake it: a drop), a stale window of 3-25 periods, or 5-30 % of the frames corrupted."""
     period = base.rates.camera_period_s
     faults = dataclasses.replace(base.faults)
     if kind == "dropped":
         faults.drop_probability = _uniform(rng, (0.1, 0.5))
     elif kind == "late":
-        faults.late_probability, faults.late_by_s = _uniform(rng, (0.1, 0.5)), period * int(rng.integers(1, 4))
+        faults.late_probability, faults.late_by_s = _uniform(rng, (0.1, 0.5)), period * _uniform(rng, (0.2, 0.9))
     elif kind == "stale":
         faults.stale_start_s = _uniform(rng, (0.5, max(0.5, duration_s - 1.0)))
         faults.stale_duration_s = period * int(rng.integers(3, 26))
     else:
-        faults.corrupt_probability, faults.corruption = _uniform(rng, (0.05, 0.3)), kind
+        faults.corrupt_probability, faults.corruption = _uniform(rng, (0.05, 0.3)), kind[len("corrupt_"):]
     return faults

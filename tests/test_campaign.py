@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from drake_srs.campaign import (APPROACH_LINKS, DEFAULT_CAMPAIGNS, FAULT_KINDS, FLOOR_MARGIN_M, campaign_names,
-                                draw_trial, load_campaign)
+from drake_srs.campaign import APPROACH_LINKS, DEFAULT_CAMPAIGNS, FLOOR_MARGIN_M, campaign_names, draw_trial, load_campaign
 from drake_srs.control import PoseTrajectory
+from drake_srs.faults import FAULT_KINDS
 from drake_srs.kinematics import PA10, Config, solve_ik
 from drake_srs.scenario import ScenarioError
 
@@ -133,14 +133,14 @@ def test_a_faulty_trial_sets_its_faults():
         kinds[trial.parameters["fault"]] = trial.scenario.faults
     assert set(kinds) <= set(FAULT_KINDS) and len(kinds) >= 5
     for kind, faults in kinds.items():
-        if kind in ("nan", "zeros", "saturated", "shape"):
-            assert faults.corruption == kind and faults.corrupt_probability > 0
+        if kind.startswith("corrupt_"):
+            assert faults.corruption == kind[len("corrupt_"):] and faults.corrupt_probability > 0
         elif kind == "stale":
             assert faults.stale_start_s >= 0 and faults.stale_duration_s > 0
         elif kind == "dropped":
             assert faults.drop_probability > 0
         else:
-            assert faults.late_probability > 0 and faults.late_by_s > 0
+            assert faults.late_probability > 0 and 0 < faults.late_by_s < trial.scenario.rates.camera_period_s
     assert draw_trial(load_campaign("elbow_sides"), 0).parameters["fault"] is None
 
 
