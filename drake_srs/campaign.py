@@ -63,8 +63,10 @@ class Approach:
     hold_s: list[float] = field(default_factory=lambda: [0.2, 1.0])
     """How long it stays there before leaving the way it came, at the same speed."""
     start_distance_m: list[float] = field(default_factory=lambda: [0.5, 0.8])
-    """How far from the end of its approach it starts (less for a slow object that would have to
-    start moving before EARLIEST_MOVE_S)."""
+    """How far from the end of its approach it starts. An object too slow to come that far
+    between EARLIEST_MOVE_S and arrive_s starts nearer, but never nearer than min_travel_m: it
+    then arrives later than arrive_s."""
+    min_travel_m: float = 0.3
     gap_m: list[float] = field(default_factory=lambda: [-0.05, 0.10])
     """At the end of its approach, the distance from the aimed point (on the link's axis) to the
     object's surface: below the link's radius (4–9 cm), a blind arm is hit."""
@@ -183,6 +185,7 @@ class Campaign:
             (self.approach.arrive_s[0] > EARLIEST_MOVE_S, "approach.arrive_s", f"must be > {EARLIEST_MOVE_S} s"),
             (self.approach.hold_s[0] >= 0 and self.approach.start_distance_m[0] > 0, "approach.hold_s",
              "and approach.start_distance_m must be >= 0 and > 0"),
+            (self.approach.min_travel_m >= 0, "approach.min_travel_m", "must be >= 0"),
             (1 <= self.objects.count[0], "objects.count", "must be at least 1"),
             (bool(self.objects.shapes) and set(self.objects.shapes) <= set(OBSTACLE_SHAPES), "objects.shapes",
              f"must be some of {list(OBSTACLE_SHAPES)}, got {self.objects.shapes}"),
@@ -401,6 +404,11 @@ def _draw_obstacle(rng, campaign: Campaign, name: str, trajectory: PoseTrajector
     size = [_uniform(rng, objects.box_side_m) for _ in range(3)]
     speed, arrive = _uniform(rng, approach.speed_m_s), _uniform(rng, approach.arrive_s)
     hold, gap = _uniform(rng, approach.hold_s), _uniform(rng, approach.gap_m)
+    travel = _uniform(rng, approach.start_distance_m)
+    room = speed * (arrive - EARLIEST_MOVE_S)
+    if room < travel:
+        travel = max(room, min(travel, approach.min_travel_m))
+        arrive = EARLIEST_MOVE_S + travel / speed
     X = _blind_links(trajectory, arrive, psi, config)
     target = _aim_point(rng, link, X, trajectory.pose(arrive)[:3, 3])
     below = lambda point, d: point[2] - _support(shape, radius, length, size, d)  # noqa: E731 (lowest surface z)
@@ -411,7 +419,6 @@ def _draw_obstacle(rng, campaign: Campaign, name: str, trajectory: PoseTrajector
         a, e = math.radians(azimuth), math.radians(elevation)
         direction = np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
         end = target + direction * (_support(shape, radius, length, size, -direction) + gap)
-        travel = min(_uniform(rng, approach.start_distance_m), speed * (arrive - EARLIEST_MOVE_S))
         start = end + direction * travel
         down = np.array([0.0, 0.0, -1.0])
         if min(below(end, down), below(start, down)) >= FLOOR_MARGIN_M:

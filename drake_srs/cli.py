@@ -1,5 +1,5 @@
-"""The drake-srs command line: simulate a scenario, draw the system graph, list the scenarios,
-run the benchmarks."""
+"""The drake-srs command line: simulate a scenario, evaluate a campaign, draw the system graph,
+list the scenarios and campaigns, run the benchmarks."""
 
 from __future__ import annotations
 
@@ -10,13 +10,14 @@ import os
 import sys
 from pathlib import Path
 
+from drake_srs.campaign import DEFAULT_CAMPAIGNS
 from drake_srs.frame_source import FrameSourceError
 from drake_srs.models import MODELS_DIR
 from drake_srs.scenario import DEFAULT_FILE, DEFAULT_SCENARIO, ScenarioError, load_scenario, scenario_names
 
 BENCH_DIR = MODELS_DIR.parent / "bench"
 BENCHMARKS = ("ik", "camera_stages", "camera_tables", "camera_render", "robot_module", "simulation",
-              "simulation_profile", "plant_floor")
+              "simulation_profile", "plant_floor", "oracle", "evaluate", "faults_soak")
 """Scripts in bench/, each with run(out_dir) -> dict (bench/harness.py is what they share)."""
 SUMMARY_KEYS = ("collision", "min_clearance_m", "min_elbow_clearance_m", "ee_position_error_max_m",
                 "ee_orientation_error_max_rad", "joint_limit_violation", "realtime_factor", "stopped_at_contact_s")
@@ -40,6 +41,24 @@ def _simulate(args) -> int:
     return 0
 
 
+def _evaluate(args) -> int:
+    from drake_srs.campaign import load_campaign
+    from drake_srs.evaluate import CampaignFolderError, evaluate, summary_table
+
+    campaign = load_campaign(args.campaign, list(args.set))
+    out = Path(args.out or f"out/campaign_{campaign.name}")
+    try:
+        summary = evaluate(campaign, out, trials=args.trials, workers=args.workers, scheduler=args.scheduler,
+                           resume=args.resume, progress=not args.quiet)
+    except CampaignFolderError as error:
+        print(f"drake-srs evaluate: {error}", file=sys.stderr)
+        return 2
+    print(summary_table(summary))
+    rate = summary["throughput"]["trials_per_minute"]
+    print(f"\nwrote {out}/trials.jsonl, summary.json, plots.png" + ("" if rate is None else f" ({rate:.1f} trials/min)"))
+    return 0
+
+
 def _graph(args) -> int:
     from drake_srs.diagram import build_diagram
     from drake_srs.report import write_system_graph
@@ -56,6 +75,14 @@ def _graph(args) -> int:
 
 def _scenarios(args) -> int:
     for name, description in scenario_names(args.file).items():
+        print(f"{name}\n    {description}")
+    return 0
+
+
+def _campaigns(args) -> int:
+    from drake_srs.campaign import campaign_names
+
+    for name, description in campaign_names(args.file).items():
         print(f"{name}\n    {description}")
     return 0
 
@@ -92,6 +119,25 @@ def parser() -> argparse.ArgumentParser:
                           help="compute the camera frames in this process, not in a worker (slower, same results)")
     simulate.set_defaults(run=_simulate)
 
+    evaluate = commands.add_parser(
+        "evaluate", help="run a campaign's randomized trials (with avoidance, blind, oracle); write trials.jsonl, "
+        "summary.json, plots.png")
+    evaluate.add_argument("--campaign", default="elbow_sides",
+                          help="a name in diagrams/campaigns.yaml, or FILE[:NAME] (default: elbow_sides)")
+    evaluate.add_argument("--trials", type=int, help="run trials 0..N-1 (default: the campaign's count)")
+    evaluate.add_argument("--workers", type=int, default=max(1, os.cpu_count() or 1),
+                          help="local worker processes (default: one per core)")
+    evaluate.add_argument("--scheduler", metavar="ADDRESS",
+                          help="run the trials on this Dask scheduler instead, e.g. tcp://10.0.0.5:8786 "
+                          "(pip install -e '.[cluster]')")
+    evaluate.add_argument("--out", help="output folder (default: out/campaign_<name>)")
+    evaluate.add_argument("--resume", action="store_true", help="go on with the trials already in --out")
+    evaluate.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                          help="override a campaign key, e.g. --set approach.speed_m_s=[0.5,1.5]; "
+                          "base.KEY=VALUE overrides the base scenario's (repeatable)")
+    evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
+    evaluate.set_defaults(run=_evaluate)
+
     graph = commands.add_parser(
         "graph", help="the system graphs of a scenario's diagram and of the camera module's scene (SVG, PNG or DOT)")
     graph.add_argument("--out", default="diagrams/system.svg",
@@ -102,6 +148,10 @@ def parser() -> argparse.ArgumentParser:
     scenarios = commands.add_parser("scenarios", help="list the named scenarios")
     scenarios.add_argument("--file", default=DEFAULT_FILE)
     scenarios.set_defaults(run=_scenarios)
+
+    campaigns = commands.add_parser("campaigns", help="list the named campaigns")
+    campaigns.add_argument("--file", default=DEFAULT_CAMPAIGNS)
+    campaigns.set_defaults(run=_campaigns)
 
     bench = commands.add_parser("bench", help="run every benchmark, print tables, write JSON")
     bench.add_argument("--out", default="bench/results", help="folder for the JSON results")

@@ -90,6 +90,14 @@ def test_the_task_is_reachable_at_the_nominal_arm_angle_throughout(drawn, name):
             assert solve_ik(PA10, trajectory.pose(t), task.psi_nominal_rad, Config(*task.config)) is not None
 
 
+def test_a_slow_object_starts_far_enough_and_arrives_later():
+    campaign = load_campaign("whole_arm", ["approach.speed_m_s=[0.1, 0.1]", "approach.arrive_s=[1.0, 1.0]"])
+    for trial in (draw_trial(campaign, i) for i in range(10)):
+        for drawn_object in trial.parameters["objects"]:
+            assert drawn_object["travel_m"] == pytest.approx(campaign.approach.min_travel_m)
+            assert drawn_object["arrive_s"] == pytest.approx(0.2 + campaign.approach.min_travel_m / 0.1)
+
+
 def test_a_sphere_ends_its_approach_at_the_drawn_gap_from_the_aimed_point(drawn):
     campaign, trials = drawn["elbow_sides"]
     for trial in trials:

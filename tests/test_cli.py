@@ -194,3 +194,12 @@ def test_simulate_refuses_a_folder_holding_other_files(capsys, tmp_path):
     assert code == 2
     assert err.startswith("drake-srs simulate: ") and "notes.txt" in err and "Traceback" not in err, err
     assert [path.name for path in out_dir.iterdir()] == ["notes.txt"]
+
+
+def test_every_benchmark_named_has_a_script_with_run():
+    from drake_srs.cli import BENCH_DIR, BENCHMARKS
+
+    for name in BENCHMARKS:
+        script = BENCH_DIR / f"{name}.py"
+        assert script.is_file(), script
+        assert "\ndef run(out_dir" in script.read_text(), script

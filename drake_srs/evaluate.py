@@ -1,0 +1,389 @@
+"""`drake-srs evaluate`: a campaign's trials, each run with avoidance, blind and through the
+oracle, on local worker processes or a Dask cluster; their records in trials.jsonl and what
+they add up to in summary.json, plots.png and a printed table.
+
+A trial's record is a function of the campaign and its index alone (drake_srs.campaign), apart
+from its wall-clock fields (WALL_CLOCK_KEYS), so the same trials give the same records on any
+number of workers. Each run ends at its first contact (its outcome is decided there): the
+minimum clearance of a run with contact is its clearance at that sample (<= 0).
+"""
+
+import concurrent.futures
+import dataclasses
+import json
+import math
+import multiprocessing
+import time
+from pathlib import Path
+
+import numpy as np
+
+from drake_srs.campaign import Campaign, draw_trial
+from drake_srs.ground_truth import COLUMN
+from drake_srs.kinematics import LINK_NAMES, PA10, capsules_in_world
+
+RECORDS, SUMMARY, PLOTS, CAMPAIGN = "trials.jsonl", "summary.json", "plots.png", "campaign.json"
+AVOIDABLE_M = 0.02
+"""A trial is avoidable when the oracle's best achievable minimum clearance is at least this
+(issue 11's yardstick: a margin no controller on this grid can be blamed for missing)."""
+MOVING_M_S = 0.05
+"""A contact is 'while the arm moves' when the touching link moves faster than this."""
+SPEED_BANDS = ((0.0, 0.25), (0.25, 0.5), (0.5, 1.0), (1.0, math.inf))
+"""The approach-speed bands of the breakdown (m/s; a trial's fastest object)."""
+WALL_CLOCK_KEYS = ("wall_s",)
+"""Record keys that are measurements of the machine, not of the trial."""
+TASKS_PER_WORKER_PROCESS = 50
+"""A local worker process is replaced after this many trials (bounds what a leak could cost)."""
+
+
+class CampaignFolderError(ValueError):
+    """An output folder that cannot take this campaign's records (the message says why)."""
+
+
+def run_trial(campaign: Campaign, index: int) -> dict:
+    """The record of trial `index`: what was drawn, the outcome with avoidance and blind (the
+    same trial without it, no camera), and the oracle's verdict; an exception in the trial is
+    recorded as its error, so one bad trial does not end the campaign."""
+    from drake_srs.simulation import run
+    from drake_srs.trial_oracle import oracle_of
+
+    start, wall = time.perf_counter(), {}
+    try:
+        trial = draw_trial(campaign, index)
+        record = {"index": index, "parameters": trial.parameters}
+        for label, scenario, camera in (("avoidance", trial.scenario, "in_process"),
+                                        ("blind", dataclasses.replace(trial.scenario, avoidance=False), "off")):
+            started = time.perf_counter()
+            record[label] = outcome(run(scenario, camera=camera, stop_at_contact=True))
+            wall[label] = time.perf_counter() - started
+        started = time.perf_counter()
+        verdict = oracle_of(trial.scenario)
+        wall["oracle"] = time.perf_counter() - started
+        avoidable = bool(verdict.best_min_clearance_m >= AVOIDABLE_M)
+        reason = verdict.reason or ("" if avoidable else f"the best achievable minimum clearance, "
+                                    f"{verdict.best_min_clearance_m:.4f} m, is below {AVOIDABLE_M} m")
+        record["oracle"] = {"avoidable": avoidable, "best_min_clearance_m": _number(verdict.best_min_clearance_m),
+                            "latest_start_s": verdict.latest_start_s, "reason": reason}
+    except Exception as error:  # noqa: BLE001 (recorded, the campaign goes on)
+        record = {"index": index, "error": f"{type(error).__name__}: {error}"}
+    wall["trial"] = time.perf_counter() - start
+    record["wall_s"] = wall
+    return record
+
+
+def _number(value) -> float | None:
+    """A float for JSON (None for NaN and infinities, which JSON does not have)."""
+    return float(value) if value is not None and math.isfinite(value) else None
+
+
+def outcome(done) -> dict:
+    """What a run (simulation.Run) contributes to a record: its contact (when, which link, how
+    fast that link moved), its clearances, its flange error and what the camera path did."""
+    figures, data, times = done.figures, done.data, done.times
+    clearance = data[COLUMN["min_clearance_m"]]
+    touching = np.flatnonzero(clearance <= 0.0)
+    contact = None
+    if touching.size:
+        k = int(touching[0])
+        link = int(np.argmin(data[[COLUMN[f"clearance_{name}_m"] for name in LINK_NAMES], k]))
+        contact = {"time_s": float(times[k]), "link": LINK_NAMES[link],
+                   "link_speed_m_s": _link_speed(data, times, k, link)}
+    keys = ("watchdog_trips", "watchdog_tripped_s", "task_delay_s", "faults")
+    return {
+        "collision": bool(figures["collision"]), "contact": contact,
+        "moving_at_contact": None if contact is None else bool(contact["link_speed_m_s"] > MOVING_M_S),
+        "min_clearance_m": _number(figures["min_clearance_m"]),
+        "min_clearance_per_object_m": {name: _number(v) for name, v in figures["min_clearance_per_object_m"].items()},
+        "ee_position_error_max_m": _number(figures["ee_position_error_max_m"]),
+        "ee_orientation_error_max_rad": _number(figures["ee_orientation_error_max_rad"]),
+        "joint_limit_violation": bool(figures["joint_limit_violation"]),
+        "obstacle_seen_fraction": _number(figures["obstacle_seen_fraction"]),
+        "stopped_at_contact_s": figures["stopped_at_contact_s"],
+        **{key: figures[key] for key in keys if key in figures},
+    }
+
+
+def _link_speed(data: np.ndarray, times: np.ndarray, k: int, link: int) -> float:
+    """The fastest point of the link's collision capsule's axis at sample k (m/s), from the
+    joints at samples k - 1 and k (0 at the first sample)."""
+    if k == 0:
+        return 0.0
+    q = data[[COLUMN[f"q_{joint}_rad"] for joint in PA10.joint_names]][:, [k - 1, k]].T  # (2, 7)
+    p_a, p_b, _ = capsules_in_world(PA10, q)
+    ends = np.stack([p_a[:, link], p_b[:, link]], axis=1)  # (2 samples, 2 ends, 3)
+    return float(np.linalg.norm(ends[1] - ends[0], axis=-1).max() / (times[k] - times[k - 1]))
+
+
+# ---------------------------------------------------------------------------------------------
+# Running a campaign
+# ---------------------------------------------------------------------------------------------
+
+def campaign_data(campaign: Campaign) -> dict:
+    """The campaign as plain data (campaign.json), its trial count aside: what --resume compares."""
+    data = dataclasses.asdict(campaign)
+    data.pop("trials")
+    return data
+
+
+def prepare_folder(out_dir: Path, campaign: Campaign, resume: bool) -> dict[int, dict]:
+    """Checks the output folder before any trial runs and returns the finished records in it
+    (index -> record; those of --resume), writing campaign.json in a new folder. Refuses a
+    folder with another campaign's records, or with records and no --resume."""
+    records_path, campaign_path = out_dir / RECORDS, out_dir / CAMPAIGN
+    if out_dir.exists() and not out_dir.is_dir():
+        raise CampaignFolderError(f"{out_dir}: exists and is not a folder")
+    if records_path.exists() and not resume:
+        raise CampaignFolderError(f"{out_dir}: holds a campaign's trials already: --resume to go on with them, "
+                                  "or another --out")
+    finished = {}
+    if records_path.exists():
+        try:
+            earlier = json.loads(campaign_path.read_text())
+        except (OSError, ValueError) as error:
+            raise CampaignFolderError(f"{campaign_path}: cannot read the campaign of the trials there: {error}") from None
+        if earlier != campaign_data(campaign):
+            raise CampaignFolderError(f"{out_dir}: its trials are of another campaign (or other settings) than this "
+                                      "one: --resume needs the same campaign, file and --set")
+        for line in records_path.read_text().splitlines():
+            try:
+                record = json.loads(line)
+            except ValueError:
+                continue  # a line cut short when a run was killed: that trial runs again
+            if "error" not in record:
+                finished[record["index"]] = record
+    else:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        campaign_path.write_text(json.dumps(campaign_data(campaign), indent=1) + "\n")
+    return finished
+
+
+def _local_results(campaign: Campaign, indices: list[int], workers: int):
+    """Records as trials finish, on `workers` local processes."""
+    context = multiprocessing.get_context("spawn")  # a clean process: no copy of this one's Drake state
+    with concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                                max_tasks_per_child=TASKS_PER_WORKER_PROCESS) as pool:
+        futures = [pool.submit(run_trial, campaign, index) for index in indices]
+        try:
+            for future in concurrent.futures.as_completed(futures):
+                yield future.result()
+        finally:
+            for future in futures:
+                future.cancel()
+
+
+def _dask_results(campaign: Campaign, indices: list[int], scheduler: str):
+    """Records as trials finish, on the Dask cluster whose scheduler is at `scheduler`."""
+    from distributed import Client, as_completed
+
+    with Client(scheduler) as client:
+        futures = [client.submit(run_trial, campaign, index, pure=False, key=f"trial-{campaign.name}-{index}")
+                   for index in indices]
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+        finally:
+            client.cancel(futures)
+
+
+def evaluate(campaign: Campaign, out_dir: str | Path, *, trials: int | None = None, workers: int = 1,
+             scheduler: str | None = None, resume: bool = False, progress: bool = True) -> dict:
+    """Runs trials 0..trials-1 (default: the campaign's count) not yet in out_dir (--resume),
+    appending each record to trials.jsonl as it finishes, then writes summary.json and
+    plots.png; returns the summary. workers: local processes; scheduler: a Dask scheduler's
+    address instead (workers then unused)."""
+    out_dir = Path(out_dir)
+    count = campaign.trials if trials is None else trials
+    if count < 1 or workers < 1:
+        raise CampaignFolderError(f"--trials and --workers must be >= 1, got {count} and {workers}")
+    if scheduler:
+        try:
+            import distributed  # noqa: F401 (only checked here: the trials import it where they run)
+        except ImportError:
+            raise CampaignFolderError("--scheduler needs dask.distributed: pip install -e '.[cluster]'") from None
+    finished = prepare_folder(out_dir, campaign, resume)
+    todo = [index for index in range(count) if index not in finished]
+    results = _dask_results(campaign, todo, scheduler) if scheduler else _local_results(campaign, todo, workers)
+    start = time.perf_counter()
+    if todo:
+        with open(out_dir / RECORDS, "a") as stream, _bar(len(todo), progress) as bar:
+            for record in results:
+                stream.write(json.dumps(record) + "\n")
+                stream.flush()
+                finished[record["index"]] = record
+                bar.update(1)
+    wall_s = time.perf_counter() - start
+    records = [finished[i] for i in sorted(finished) if i < count]
+    summary = summarize(records, campaign)
+    summary["throughput"] = {"trials_run": len(todo), "wall_s": wall_s, "workers": None if scheduler else workers,
+                             "scheduler": scheduler,
+                             "trials_per_minute": 60.0 * len(todo) / wall_s if todo and wall_s > 0 else None}
+    _write_atomically(out_dir / SUMMARY, json.dumps(summary, indent=1) + "\n")
+    write_plots(out_dir / PLOTS, records, campaign.name)
+    return summary
+
+
+def _bar(total: int, show: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="trial", disable=not show, smoothing=0.1, dynamic_ncols=True)
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    staging = path.with_name(f".{path.name}.partial")
+    staging.write_text(text)
+    staging.replace(path)
+
+
+# ---------------------------------------------------------------------------------------------
+# What the records add up to
+# ---------------------------------------------------------------------------------------------
+
+def _rate(hits, among) -> float | None:
+    return float(np.count_nonzero(hits & among) / np.count_nonzero(among)) if np.any(among) else None
+
+
+def _percentile(values, q) -> float | None:
+    values = np.asarray([v for v in values if v is not None], dtype=float)
+    return float(np.percentile(values, q)) if values.size else None
+
+
+def _band(speed: float) -> str:
+    low, high = next(b for b in SPEED_BANDS if b[0] <= speed < b[1])
+    return f"{low:g}-{high:g} m/s" if math.isfinite(high) else f">= {low:g} m/s"
+
+
+def _run_figures(runs: list[dict], avoidable: np.ndarray) -> dict:
+    contact = np.array([r["collision"] for r in runs])
+    moving = np.array([bool(r["moving_at_contact"]) for r in runs])
+    everyone = np.ones(len(runs), dtype=bool)
+    return {
+        "contact_rate": _rate(contact, everyone),
+        "contact_rate_avoidable": _rate(contact, avoidable),
+        "contacts": int(contact.sum()),
+        "contacts_while_moving": int((contact & moving).sum()),
+        "contacts_at_rest": int((contact & ~moving).sum()),
+        "min_clearance_median_m": _percentile([r["min_clearance_m"] for r in runs], 50),
+        "min_clearance_p5_m": _percentile([r["min_clearance_m"] for r in runs], 5),
+        "ee_position_error_max_m": max((r["ee_position_error_max_m"] or 0.0) for r in runs),
+        "ee_orientation_error_max_rad": max((r["ee_orientation_error_max_rad"] or 0.0) for r in runs),
+    }
+
+
+def _breakdown(records: list[dict], groups: list[list[str]]) -> dict:
+    """Per group (a trial may be in several: one per object), the trials, the avoidable ones
+    and the contact rates with and without avoidance."""
+    table = {}
+    for name in sorted({g for trial_groups in groups for g in trial_groups}):
+        mine = [r for r, trial_groups in zip(records, groups) if name in trial_groups]
+        avoidable = np.array([r["oracle"]["avoidable"] for r in mine])
+        with_, blind = (np.array([r[label]["collision"] for r in mine]) for label in ("avoidance", "blind"))
+        table[name] = {"trials": len(mine), "avoidable": int(avoidable.sum()),
+                       "contact_rate": _rate(with_, np.ones(len(mine), bool)),
+                       "contact_rate_avoidable": _rate(with_, avoidable),
+                       "blind_contact_rate": _rate(blind, np.ones(len(mine), bool))}
+    return table
+
+
+def summarize(records: list[dict], campaign: Campaign) -> dict:
+    """summary.json: the contact rates with and without avoidance, among all trials and among
+    the avoidable ones, contacts while the arm moves and at rest, the minimum clearance's
+    median and 5th percentile, the worst flange error; by approach link and speed band; the
+    trials with each injected fault; the failed trials (their errors)."""
+    done = [r for r in records if "error" not in r]
+    failed = [r for r in records if "error" in r]
+    summary = {"campaign": campaign.name, "trials": len(records), "finished": len(done), "failed": len(failed),
+               "failures": [{"index": r["index"], "error": r["error"]} for r in failed][:20]}
+    if not done:
+        return summary
+    avoidable = np.array([r["oracle"]["avoidable"] for r in done])
+    faults = {}
+    for r in done:
+        kind = r["parameters"]["fault"]
+        if kind is not None:
+            faults[kind] = faults.get(kind, 0) + 1
+    summary.update({
+        "avoidable": int(avoidable.sum()),
+        "avoidable_threshold_m": AVOIDABLE_M,
+        "with_avoidance": _run_figures([r["avoidance"] for r in done], avoidable),
+        "blind": _run_figures([r["blind"] for r in done], avoidable),
+        "by_link": _breakdown(done, [[o["link"] for o in r["parameters"]["objects"]] for r in done]),
+        "by_speed": _breakdown(done, [[_band(max(o["speed_m_s"] for o in r["parameters"]["objects"]))] for r in done]),
+        "trials_with_fault": faults,
+        "trials_with_watchdog_trip": sum(1 for r in done if r["avoidance"].get("watchdog_trips", 0)),
+    })
+    return summary
+
+
+def _percent(value) -> str:
+    return "-" if value is None else f"{100 * value:.1f} %"
+
+
+def _mm(value) -> str:
+    return "-" if value is None else f"{1e3 * value:.1f} mm"
+
+
+def summary_table(summary: dict) -> str:
+    """The printed table of a summary."""
+    if not summary.get("finished"):
+        return f"campaign {summary['campaign']}: no finished trial ({summary['failed']} failed)"
+    lines = [f"campaign {summary['campaign']}: {summary['finished']} trials ({summary['failed']} failed), "
+             f"{summary['avoidable']} avoidable (oracle: best minimum clearance >= {_mm(AVOIDABLE_M)})", ""]
+    header = f"{'':16}{'contact':>10}{'avoidable':>11}{'moving':>8}{'at rest':>9}{'median':>10}{'p5':>10}{'flange':>10}"
+    lines += [header, f"{'':16}{'(all)':>10}{'(contact)':>11}{'':>8}{'':>9}{'min clr':>10}{'min clr':>10}{'error':>10}"]
+    for label, key in (("with avoidance", "with_avoidance"), ("blind", "blind")):
+        f = summary[key]
+        lines.append(f"{label:16}{_percent(f['contact_rate']):>10}{_percent(f['contact_rate_avoidable']):>11}"
+                     f"{f['contacts_while_moving']:>8}{f['contacts_at_rest']:>9}{_mm(f['min_clearance_median_m']):>10}"
+                     f"{_mm(f['min_clearance_p5_m']):>10}{_mm(f['ee_position_error_max_m']):>10}")
+    for title, key in (("approach link", "by_link"), ("approach speed", "by_speed")):
+        lines += ["", f"{title:16}{'trials':>8}{'avoidable':>11}{'contact':>10}{'avoidable':>11}{'blind':>10}",
+                  f"{'':16}{'':>8}{'':>11}{'(all)':>10}{'(contact)':>11}{'(contact)':>10}"]
+        for name, row in summary[key].items():
+            lines.append(f"{name:16}{row['trials']:>8}{row['avoidable']:>11}{_percent(row['contact_rate']):>10}"
+                         f"{_percent(row['contact_rate_avoidable']):>11}{_percent(row['blind_contact_rate']):>10}")
+    if summary["trials_with_fault"]:
+        lines += ["", "trials with a fault: " + ", ".join(f"{k} {v}" for k, v in summary["trials_with_fault"].items())
+                  + f"; with a watchdog trip: {summary['trials_with_watchdog_trip']}"]
+    return "\n".join(lines)
+
+
+def write_plots(path: Path, records: list[dict], title: str) -> None:
+    """plots.png: minimum clearance with vs without avoidance (avoidable trials apart), and the
+    contact rate with and without avoidance against approach speed and against approach link."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    done = [r for r in records if "error" not in r]
+    figure, axes = plt.subplots(1, 3, figsize=(15, 4.6))
+    if done:
+        avoidable = np.array([r["oracle"]["avoidable"] for r in done])
+        blind, with_ = (np.array([np.nan if r[k]["min_clearance_m"] is None else r[k]["min_clearance_m"] for r in done])
+                        for k in ("blind", "avoidance"))
+        for mask, label, colour in ((avoidable, "avoidable", "tab:blue"), (~avoidable, "not avoidable", "tab:red")):
+            axes[0].scatter(1e2 * blind[mask], 1e2 * with_[mask], s=10, alpha=0.7, label=label, color=colour)
+        limits = [min(np.nanmin(blind), np.nanmin(with_), 0) * 1e2, max(np.nanmax(blind), np.nanmax(with_)) * 1e2]
+        axes[0].plot(limits, limits, "k:", lw=0.8)
+        axes[0].axhline(0, color="k", lw=0.8)
+        axes[0].axvline(0, color="k", lw=0.8)
+        axes[0].set_xlabel("minimum clearance, blind (cm)")
+        axes[0].set_ylabel("minimum clearance, with avoidance (cm)")
+        axes[0].legend(loc="lower right")
+        speed_groups = [[_band(max(o["speed_m_s"] for o in r["parameters"]["objects"]))] for r in done]
+        link_groups = [[o["link"] for o in r["parameters"]["objects"]] for r in done]
+        for axis, groups, xlabel in ((axes[1], speed_groups, "approach speed"), (axes[2], link_groups, "approach link")):
+            table = _breakdown(done, groups)
+            names = list(table)
+            x = np.arange(len(names))
+            for offset, key, label in ((-0.2, "blind_contact_rate", "blind"), (0.2, "contact_rate", "with avoidance")):
+                axis.bar(x + offset, [100 * (table[n][key] or 0) for n in names], width=0.4, label=label)
+            axis.set_xticks(x, [f"{n}\n({table[n]['trials']})" for n in names])
+            axis.set_xlabel(f"{xlabel} (trials)")
+            axis.set_ylabel("trials with contact (%)")
+            axis.set_ylim(0, 100)
+            axis.legend(loc="upper left")
+    figure.suptitle(f"campaign {title}: {len(done)} trials")
+    figure.tight_layout()
+    figure.savefig(path, dpi=100)
+    plt.close(figure)

@@ -1,0 +1,126 @@
+"""drake-srs evaluate: records, resume, the summary, and the same records on local processes
+and on a Dask cluster of 1 or 2 workers (a LocalCluster started here), on half-second trials."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drake_srs.campaign import load_campaign
+from drake_srs.cli import main
+from drake_srs.evaluate import (AVOIDABLE_M, CAMPAIGN, PLOTS, RECORDS, SUMMARY, WALL_CLOCK_KEYS, CampaignFolderError,
+                                _link_speed, evaluate, summary_table)
+from drake_srs.ground_truth import COLUMN, COLUMNS
+from drake_srs.kinematics import PA10, elbow_position
+
+TINY = Path(__file__).parent / "data" / "tiny.campaigns.yaml"
+TRIALS = 3
+
+
+def tiny(*overrides):
+    return load_campaign(f"{TINY}:tiny", list(overrides))
+
+
+def records_of(out: Path) -> dict:
+    """index -> record of a campaign folder, its wall-clock fields aside."""
+    records = [json.loads(line) for line in (out / RECORDS).read_text().splitlines()]
+    return {r["index"]: {k: v for k, v in r.items() if k not in WALL_CLOCK_KEYS} for r in records}
+
+
+@pytest.fixture(scope="module")
+def local(tmp_path_factory) -> dict:
+    """The tiny campaign on 2 local processes (trials 0, 1), then resumed to TRIALS on 1."""
+    out = tmp_path_factory.mktemp("local") / "campaign"
+    first = evaluate(tiny(), out, trials=TRIALS - 1, workers=2, progress=False)
+    after_first = records_of(out)
+    resumed = evaluate(tiny(), out, trials=TRIALS, workers=1, resume=True, progress=False)
+    return {"out": out, "first": first, "after_first": after_first, "resumed": resumed, "records": records_of(out)}
+
+
+def test_a_campaign_folder_holds_its_records_summary_and_plots(local):
+    out = local["out"]
+    for name in (RECORDS, SUMMARY, PLOTS, CAMPAIGN):
+        assert (out / name).is_file(), name
+    assert sorted(local["records"]) == list(range(TRIALS))
+    for record in local["records"].values():
+        assert "error" not in record, record.get("error")
+        assert {"parameters", "avoidance", "blind", "oracle"} <= set(record)
+        assert record["blind"]["obstacle_seen_fraction"] == 0.0  # the blind run has no camera
+        assert record["oracle"]["avoidable"] == (record["oracle"]["best_min_clearance_m"] >= AVOIDABLE_M)
+        for run in ("avoidance", "blind"):
+            outcome = record[run]
+            assert outcome["collision"] == (outcome["contact"] is not None) == (outcome["min_clearance_m"] <= 0)
+            if outcome["collision"]:  # the run stopped at its contact
+                assert outcome["stopped_at_contact_s"] is not None
+                assert outcome["contact"]["link"] in [name[len("clearance_"):-2] for name in COLUMNS[:8]]
+
+
+def test_resume_runs_only_the_trials_not_yet_done(local):
+    assert local["first"]["throughput"]["trials_run"] == TRIALS - 1
+    assert local["resumed"]["throughput"]["trials_run"] == 1
+    for index, record in local["after_first"].items():
+        assert local["records"][index] == record
+
+
+def test_the_summary_adds_up_the_records(local):
+    summary = json.loads((local["out"] / SUMMARY).read_text())
+    records = list(local["records"].values())
+    assert summary["finished"] == TRIALS and summary["failed"] == 0
+    for run, key in (("avoidance", "with_avoidance"), ("blind", "blind")):
+        contacts = [r[run]["collision"] for r in records]
+        assert summary[key]["contacts"] == sum(contacts)
+        assert summary[key]["contact_rate"] == pytest.approx(np.mean(contacts))
+        assert summary[key]["contacts_while_moving"] + summary[key]["contacts_at_rest"] == sum(contacts)
+        assert summary[key]["min_clearance_median_m"] == pytest.approx(
+            np.median([r[run]["min_clearance_m"] for r in records]))
+    assert summary["avoidable"] == sum(r["oracle"]["avoidable"] for r in records)
+    assert sum(row["trials"] for row in summary["by_speed"].values()) == TRIALS
+    text = summary_table(summary)
+    assert "with avoidance" in text and "blind" in text and "approach link" in text
+
+
+def test_dask_with_one_or_two_workers_gives_the_local_records(local, tmp_path):
+    distributed = pytest.importorskip("distributed", reason="dask.distributed is the [cluster] extra")
+    for workers in (1, 2):
+        with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                      dashboard_address=None, silence_logs=50) as cluster:
+            out = tmp_path / f"dask_{workers}"
+            summary = evaluate(tiny(), out, trials=TRIALS, scheduler=cluster.scheduler_address, progress=False)
+        assert summary["throughput"]["scheduler"] == cluster.scheduler_address
+        assert records_of(out) == local["records"], f"{workers} Dask workers"
+
+
+def test_a_used_folder_needs_resume_and_the_same_campaign(local):
+    with pytest.raises(CampaignFolderError, match="--resume"):
+        evaluate(tiny(), local["out"], trials=1, progress=False)
+    with pytest.raises(CampaignFolderError, match="another campaign"):
+        evaluate(tiny("seed=6"), local["out"], trials=1, resume=True, progress=False)
+
+
+def test_bad_arguments_exit_2_and_write_nothing(tmp_path, capsys):
+    out = tmp_path / "never"
+    for argv, message in (
+        (["--campaign", "no_such_campaign"], "no campaign 'no_such_campaign'"),
+        (["--campaign", f"{TINY}:tiny", "--set", "approach.speed_m_s=[2, 1]"], "'approach.speed_m_s'"),
+        (["--campaign", f"{TINY}:tiny", "--trials", "0"], "--trials"),
+    ):
+        assert main(["evaluate", *argv, "--out", str(out), "--quiet"]) == 2
+        assert message in capsys.readouterr().err
+        assert not out.exists()
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    assert main(["evaluate", "--campaign", f"{TINY}:tiny", "--out", str(a_file), "--quiet"]) == 2
+    assert "is not a folder" in capsys.readouterr().err and a_file.read_text() == "x"
+
+
+def test_the_link_speed_at_contact_is_that_of_its_fastest_point():
+    # S1 turns at 0.5 rad/s: the elbow centre moves at 0.5 rad/s times its distance from the z axis.
+    times = np.array([0.0, 0.01])
+    q = np.array([[0.0, 0.6, 0.0, 1.0, 0.0, 0.5, 0.0], [0.005, 0.6, 0.0, 1.0, 0.0, 0.5, 0.0]])
+    data = np.zeros((len(COLUMNS), 2))
+    data[[COLUMN[f"q_{j}_rad"] for j in PA10.joint_names]] = q.T
+    elbow = elbow_position(PA10, q[0])
+    expected = 0.5 * np.hypot(elbow[0], elbow[1])
+    assert _link_speed(data, times, 1, 4) == pytest.approx(expected, rel=1e-4)
+    assert _link_speed(data, times, 0, 4) == 0.0
