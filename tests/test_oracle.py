@@ -1,5 +1,7 @@
 """The ground-truth oracle (drake_srs.oracle): its DP against brute force over every path, its
-distances against sampling, the PA-10 end to end (Fig. 7's held pose), and its errors."""
+distances against sampling, the PA-10 end to end (Fig. 7's held pose), its fast path against the
+fully measured grid and against the verdicts of the oracle before it, moving boxes, and its
+errors."""
 
 import itertools
 import math
@@ -224,3 +226,133 @@ def test_bad_input_names_the_problem():
         oracle(TIMES[::-1], fig7_pose(), [sphere], 0.0)
     with pytest.raises(ValueError, match="box"):
         oracle(TIMES, fig7_pose(), [BoxObject(np.eye(3), (1, 1, 1))], 0.0)
+
+
+# --- the fast path against the fully measured grid (and today's numbers) -------------------
+
+def line_task(times):
+    """The flange 40 cm along y (minimum-jerk), as diagrams/paper.scenarios.yaml
+    line_with_crossing_forearm, with that forearm, a hand from +y and a table under the flange."""
+    from drake_srs.control import PoseTrajectory
+    from drake_srs.control.trajectory import Waypoint
+
+    rpy = [0.0, math.pi, 0.0]
+    trajectory = PoseTrajectory([Waypoint(0.0, [0.6, -0.2, 0.3], rpy), Waypoint(0.5, [0.6, -0.2, 0.3], rpy),
+                                 Waypoint(4.5, [0.6, 0.2, 0.3], rpy)])
+
+    def through(waypoint_times, points):
+        points = np.asarray(points, dtype=float)
+        return np.stack([np.interp(times, waypoint_times, points[:, axis]) for axis in range(3)], axis=1)
+
+    forearm = CapsuleObject(through([0, 1, 3, 5], [[0.25, -0.8, 0.75], [0.25, -0.8, 0.75], [0.25, 0.0, 0.75],
+                                                   [0.25, -0.8, 0.75]]), 0.05, 0.15)
+    hand = SphereObject(through([0, 1.5, 3.5, 5], [[0.3, 0.8, 0.6], [0.3, 0.8, 0.6], [0.3, 0.15, 0.7],
+                                                  [0.3, 0.8, 0.6]]), 0.06)
+    X_table = np.eye(4)
+    X_table[:3, 3] = [0.6, 0.0, 0.1]
+    return np.stack([trajectory.pose(t) for t in times]), [forearm, hand, BoxObject(X_table, (0.4, 0.6, 0.04))]
+
+
+def falling_crate(times, size=(0.1, 0.12, 0.14)):
+    """A box coming down over the elbow and back up (test_scene_objects' crate, lower)."""
+    z = np.interp(times, [0.0, 1.0, 2.0, 3.0], [1.2, 0.78, 0.78, 1.2])
+    return BoxObject(np.eye(4), size, "crate", np.stack([np.full_like(times, 0.25), np.zeros_like(times), z], axis=1))
+
+
+LINE_TIMES = np.arange(0.0, 5.0 + 1e-9, 0.02)
+CRATE_TIMES = np.arange(0.0, 3.0 + 1e-9, 0.01)
+CASES = {  # name: (times, X_WE, objects, oracle options)
+    "fig7": (TIMES, fig7_pose(), [fig7_sphere()], {}),
+    "fig7_5ms": (np.arange(0.0, 4.0 + 1e-9, 0.005), fig7_pose(), [fig7_sphere(np.arange(0.0, 4.0 + 1e-9, 0.005))],
+                 {"psi_step_rad": math.radians(1.0)}),
+    "line": (LINE_TIMES, *line_task(LINE_TIMES), {"psi_step_rad": math.radians(1.0)}),
+    "crate": (CRATE_TIMES, fig7_pose(), [falling_crate(CRATE_TIMES), fig7_sphere(CRATE_TIMES)], {}),
+}
+BEFORE = {  # the verdicts of the oracle before it measured only what matters (commit acb81c2)
+    "fig7": (True, 0.3150315206591826, 1.8),
+    "fig7_5ms": (True, 0.3150315206591826, 1.75),
+    "line": (True, 0.1549999999999999, 1.4),
+}
+
+
+@pytest.fixture(scope="module")
+def verdicts():
+    """Each case's verdict, fast and fully measured."""
+    return {name: (oracle(times, X, objects, 0.0, **options), oracle(times, X, objects, 0.0, exact_grid=True, **options))
+            for name, (times, X, objects, options) in CASES.items()}
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_the_fast_verdict_is_the_fully_measured_grids(verdicts, name):
+    fast, full = verdicts[name]
+    assert full.exact.all() and not fast.exact.all() and fast.link_clearance is None
+    assert fast.avoidable == full.avoidable and fast.latest_start_s == full.latest_start_s
+    assert fast.best_min_clearance_m == pytest.approx(full.best_min_clearance_m, abs=1e-12)
+    np.testing.assert_array_equal(fast.feasible, full.feasible)
+    exact = fast.exact & fast.feasible
+    np.testing.assert_allclose(fast.clearance[exact], full.clearance[exact], rtol=0, atol=1e-12)
+    assert np.all(fast.clearance[fast.feasible] <= full.clearance[fast.feasible] + 1e-12)  # a lower bound elsewhere
+    assert fast.exact[:, 0].all()  # the held arm angle's clearance, at every time
+    # the path it gives keeps the best it reports, on the fully measured grid
+    k = np.searchsorted(full.times, fast.dp_times_s)
+    cells = np.rint((np.unwrap(fast.best_path_psi[k]) - fast.psi_grid[0]) / (2 * math.pi / len(full.psi_grid)))
+    assert np.nanmin(full.clearance[k, cells.astype(int) % len(full.psi_grid)]) >= fast.best_min_clearance_m - 1e-12
+
+
+@pytest.mark.parametrize("name", list(BEFORE))
+def test_the_verdicts_are_those_of_the_oracle_before(verdicts, name):
+    avoidable, best, latest = BEFORE[name]
+    fast, _ = verdicts[name]
+    assert fast.avoidable == avoidable and fast.latest_start_s == pytest.approx(latest, abs=1e-12)
+    assert fast.best_min_clearance_m == pytest.approx(best, abs=1e-6)  # the box tolerance
+
+
+def test_capsules_placed_from_shoulder_elbow_and_wrist_are_fks():
+    from drake_srs.kinematics import capsules_in_world, forward_kinematics
+    from drake_srs.oracle import _capsule_ends, _placements
+
+    rng = np.random.default_rng(3)
+    q = rng.uniform(PA10.lower, PA10.upper, (50, 7))
+    X = forward_kinematics(PA10, q)
+    t1, t2 = q[:, 0], q[:, 1]
+    p_E = np.stack([np.cos(t1) * np.sin(t2), np.sin(t1) * np.sin(t2), np.cos(t2)], axis=1) * PA10.d_se
+    p_E[:, 2] += PA10.d_bs
+    p_W = X[:, :3, 3] - PA10.d_wf * X[:, :3, 2]
+    p_a, p_b = _capsule_ends(PA10, _placements(PA10), p_E, p_W, X[:, :3, 2])
+    expected_a, expected_b, _ = capsules_in_world(PA10, q)
+    np.testing.assert_allclose(p_a, expected_a, atol=1e-12)
+    np.testing.assert_allclose(p_b, expected_b, atol=1e-12)
+
+
+def test_an_arm_with_a_capsule_off_its_links_axis_is_refused():
+    import dataclasses
+
+    from drake_srs.kinematics import Capsule
+
+    off = dataclasses.replace(PA10, capsules=(*PA10.capsules[:3], Capsule(3, (0.01, 0.0, 0.1), (0.01, 0.0, 0.3), 0.06)))
+    with pytest.raises(ValueError, match="off"):
+        oracle(TIMES[:3], fig7_pose(), [], 0.0, arm=off)
+
+
+def test_a_moving_box_is_measured_where_it_is_at_each_time(verdicts):
+    from drake_srs.kinematics import capsules_in_world, solve_ik_batch
+
+    times, X, (crate, sphere), _ = CASES["crate"]
+    fast, _ = verdicts["crate"]
+    q, _ = solve_ik_batch(PA10, X, 0.0)
+    p_a, p_b, radii = capsules_in_world(PA10, q)
+    held = []
+    for k in range(0, len(times), 10):
+        X_box = np.eye(4)  # a static box where the crate is at t_k
+        X_box[:3, 3] = crate.centres[k]
+        d = [segment_box_signed_distance(p_a[i], p_b[i], X_box, crate.size, 1e-9) - radii[i] for i in range(len(radii))]
+        sphere_d = point_capsule_clearance(sphere.centres[k], p_a, p_b, radii) - sphere.radius
+        held.append(min(min(d), sphere_d.min()))
+    np.testing.assert_allclose(fast.clearance[::10, 0], held, atol=1e-6)
+    # holding ψ0 the crate comes down onto the arm; moving the elbow aside avoids it
+    assert min(held) < 0 and fast.avoidable and fast.latest_start_s is not None
+
+
+def test_a_moving_box_needs_one_centre_per_time():
+    with pytest.raises(ValueError, match="box centres"):
+        oracle(TIMES, fig7_pose(), [falling_crate(TIMES[:5])], 0.0)
