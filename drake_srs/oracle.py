@@ -792,14 +792,16 @@ def _swept(values, b, reduce):
 
 
 def _joint_steps(arm: SrsArm, q_from, q_to) -> np.ndarray:
-    """max over joints of |q_to - q_from| / v_max (the time the move needs), NaN where either
-    is NaN (no move compares below a time); joints whose range exceeds a turn compared modulo 2π."""
-    dq = q_to - q_from
-    for joint in np.flatnonzero((arm.upper - arm.lower) > TWO_PI):
-        dq[..., joint] = _wrap(dq[..., joint])
-    need = np.abs(dq, out=dq)
-    need /= np.asarray(arm.v_max, dtype=float)
-    return need.max(axis=-1)
+    """max over joints of |q_to - q_from| / v_max (the time the move needs) for joint-major q
+    (7, ...), NaN where either is NaN (no move compares below a time); joints whose range
+    exceeds a turn compared modulo 2π. A joint at a time: numpy reduces a last axis of 7 slowly."""
+    turns = (arm.upper - arm.lower) > TWO_PI
+    need = None
+    for joint, (v_max, turn) in enumerate(zip(arm.v_max, turns)):
+        dq = q_to[joint] - q_from[joint]
+        step = np.abs(dq - TWO_PI * np.rint(dq / TWO_PI) if turn else dq) / v_max  # (np.mod is slower)
+        need = step if need is None else np.maximum(need, step)  # NaN stays NaN
+    return need
 
 
 def _kinematic_moves(arm, times, q_unique, which, dp_index, N, band_cells):
@@ -812,9 +814,10 @@ def _kinematic_moves(arm, times, q_unique, which, dp_index, N, band_cells):
     start, stop = dp_index[:-1], dp_index[1:]
     steps, step_of = np.unique(np.stack([which[start], which[stop], times[stop] - times[start]], axis=1),
                                axis=0, return_inverse=True)
-    q_a, q_b = q_unique[steps[:, 0].astype(int)], q_unique[steps[:, 1].astype(int)]  # (S, N, 7)
+    joint_major = np.moveaxis(q_unique, -1, 0)
+    q_a, q_b = joint_major[:, steps[:, 0].astype(int)], joint_major[:, steps[:, 1].astype(int)]  # (7, S, N)
     dt = steps[:, 2][:, None]
-    pair = _joint_steps(arm, q_a, np.roll(q_a, -1, axis=1))  # (S, N): cell m to m+1
+    pair = _joint_steps(arm, q_a, np.roll(q_a, -1, axis=2))  # (S, N): cell m to m+1
     limit = N // 2 if band_cells is None else int(band_cells)
     columns = {}
     for sign in (1, -1):
@@ -823,7 +826,7 @@ def _kinematic_moves(arm, times, q_unique, which, dp_index, N, band_cells):
             if d > 0:  # the pair crossed entering cell i + sign*d (from i + sign*(d-1))
                 run_pair = np.maximum(run_pair, np.roll(pair, -(sign * (d - 1) if sign > 0 else sign * d), axis=1))
             interior = run_pair * d <= dt
-            columns[sign * d] = interior & (_joint_steps(arm, q_a, np.roll(q_b, -sign * d, axis=1)) <= dt)
+            columns[sign * d] = interior & (_joint_steps(arm, q_a, np.roll(q_b, -sign * d, axis=2)) <= dt)
             if band_cells is None and d > 0 and not interior.any():
                 break
     b = max(abs(d) for d in columns)
