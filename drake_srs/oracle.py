@@ -639,7 +639,8 @@ class _Grid:
     the DP times and at every sample of the ψ0 column; between DP times a sample's clearance is
     bounded below by its nearest DP time's minus how far the objects and the elbow and wrist
     centres moved since (distances are 1-Lipschitz in both), and a window's minimum above by its
-    ends'. refine(best) measures exactly every window whose bounds straddle the DP's best or 0."""
+    ends' (boxes: bounds at the DP times too, _segment_box_bounds). undecided() says which
+    windows' bounds could be on the wrong side of the best or of 0; measure() measures them."""
 
     def __init__(self, arm, placements, objects, times, poses, which, q_unique, ok, dp_index, box_tolerance_m,
                  chunk_cells, exact_grid):
