@@ -6,8 +6,7 @@
     ─► joint servo (PD, implicit) ─► MultibodyPlant PA-10 (discrete at T_r, gravity off for the arm)
     camera watchdog (with avoidance on): a too old obstacle_W pauses the trajectory's task
         clock and holds the controller's arm angle
-    monitor and run log: record every monitor period (C++); the ground truth is computed from
-        the record
+    monitor: records every monitor period (C++); the ground truth is computed from the record
 """
 
 from __future__ import annotations
@@ -29,10 +28,8 @@ from drake_srs.scenario import Scenario, ScenarioError
 from drake_srs.scene import World, add_world
 from drake_srs.signals import OBSTACLE_REPORT, CameraFaults, WatchdogState
 from drake_srs.station import make_pa10_plant
-from drake_srs.systems import AnalyticIk, ArmAngleController, CameraModule, TrajectoryGenerator
+from drake_srs.systems import AnalyticIk, ArmAngleController, CameraModule, FrameWatchdog, TrajectoryGenerator
 from drake_srs.systems.monitor import Monitor, add_monitor
-from drake_srs.systems.robot import FrameWatchdog
-from drake_srs.systems.run_log import add_run_log
 from drake_srs.systems.servo import add_joint_servo, servo_gains
 
 
@@ -153,12 +150,10 @@ def build_diagram(scenario: Scenario, meshcat=None, camera: str = "worker") -> B
         "ik_compute_s": ik.GetOutputPort("compute_s"),
         "camera_cycle_s": camera_cycle,
         "obstacle_W": obstacle_seen,
-    }, world)
-    monitor = add_run_log(builder, monitor, rates.monitor_period_s, {
         "watchdog": watchdog_state,
         "task_time_s": trajectory.GetOutputPort("task_time_s"),
         "camera_faults": fault_counts,
-    })
+    }, world)
     visualizer = None if meshcat is None else MeshcatVisualizer.AddToBuilder(builder, world.scene_graph, meshcat)
 
     diagram = builder.Build()

@@ -17,7 +17,8 @@ import numpy as np
 CORRUPTIONS = ("nan", "zeros", "saturated", "shape")
 """What a corrupted frame's depth image becomes: every pixel NaN (no return), every pixel 0
 (too close: no return), every pixel at the sensor's full scale (its unambiguous range), or an
-image of the wrong shape (a row short), which the camera module rejects as a bad frame."""
+image of the wrong shape (a row short). The camera rejects each as a bad frame (the first
+three have no valid return: no_valid_return)."""
 FAULT_KINDS = ("dropped", "late", "stale", *(f"corrupt_{kind}" for kind in CORRUPTIONS))
 """The injected faults a run counts (metrics.json's `faults`)."""
 _STREAM = 0xFA17
@@ -97,6 +98,16 @@ class FaultPlan:
             for kind in self.at(float(t)).kinds():
                 counts[kind] += 1
         return counts
+
+
+def no_valid_return(depth: np.ndarray, full_scale_m: float) -> bool:
+    """Whether no pixel of the depth image is a valid return: finite, > 0 and below the sensor's
+    full scale (the SR4000 wraps every longer distance below its unambiguous range, so a pixel at
+    or over it is saturated). Such a frame is blank — a blinded, covered or corrupted camera —
+    not evidence of free space: a real view always holds the room."""
+    depth = np.asarray(depth)
+    full_scale = depth.dtype.type(full_scale_m)  # in depth's precision: a saturated pixel equals it
+    return not np.any((depth > 0) & (depth < full_scale))
 
 
 def corrupt_depth(depth: np.ndarray, corruption: str, full_scale_m: float) -> np.ndarray:

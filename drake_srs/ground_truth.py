@@ -65,10 +65,10 @@ class Measurements(NamedTuple):
     ψ (n,) rad, C_f (n,) m, the IK status (n,), the robot module's compute time per tick (n,) s,
     the camera module's per frame (n,) s, whether an obstacle was reported (n,) and the nearest
     reported point (n, 3) in W, the signed distance of the nearest object to every link
-    (n, len(LINK_NAMES)) m, the first moving object's true centre (n, 3) in W, and the signed
-    distance of every object to the nearest link (n, len(object_names)) m with their names, and
-    the rows of RUN_COLUMNS as the run log recorded them (n, len(RUN_COLUMNS); None: not
-    recorded, as in measurements made by hand)."""
+    (n, len(LINK_NAMES)) m, the first moving object's true centre (n, 3) in W, the camera
+    watchdog (each (n,): tripped 1.0 / 0.0, trips, time tripped s), the task's time (n,) s, the
+    camera module's fault counts (n, len(FAULT_COLUMNS), in that order), and the signed
+    distance of every object to the nearest link (n, len(object_names)) m with their names."""
 
     times: np.ndarray
     q: np.ndarray
@@ -81,19 +81,22 @@ class Measurements(NamedTuple):
     seen_W: np.ndarray
     link_clearances: np.ndarray
     obstacle_W: np.ndarray
+    watchdog_tripped: np.ndarray
+    watchdog_trips: np.ndarray
+    watchdog_tripped_s: np.ndarray
+    task_time_s: np.ndarray
+    camera_faults: np.ndarray
     object_clearances: np.ndarray = np.zeros((0, 0))
     object_names: tuple[str, ...] = ()
-    run: np.ndarray | None = None
 
 
 def ground_truth(measured: Measurements, trajectory: PoseTrajectory, arm: SrsArm = PA10) -> np.ndarray:
     """The table columns(measured.object_names) × n of a run whose flange was asked to follow
-    `trajectory` (without RUN_COLUMNS' rows where measured.run is None)."""
+    `trajectory`."""
     n = len(measured.times)
     objects = np.asarray(measured.object_clearances, dtype=float).reshape(n, len(measured.object_names))
     q = np.asarray(measured.q, dtype=float).reshape(n, 7)
     clearances = np.asarray(measured.link_clearances, dtype=float).reshape(n, len(LINK_NAMES))
-    run = np.zeros((0, n)) if measured.run is None else np.asarray(measured.run, dtype=float).reshape(n, -1).T
     flange = [_flange_error(arm, configuration, trajectory.pose(t)) for t, configuration in zip(measured.times, q)]
     return np.vstack([
         clearances.T,
@@ -112,7 +115,11 @@ def ground_truth(measured: Measurements, trajectory: PoseTrajectory, arm: SrsArm
         measured.seen,
         np.asarray(measured.seen_W, dtype=float).reshape(n, 3).T,
         objects.T,
-        run,
+        measured.watchdog_tripped,
+        measured.watchdog_trips,
+        measured.watchdog_tripped_s,
+        measured.task_time_s,
+        np.asarray(measured.camera_faults, dtype=float).reshape(n, len(FAULT_COLUMNS)).T,
     ]).reshape(-1, n)
 
 

@@ -18,7 +18,6 @@ monitor and the tests name the entries through these, never by index.
   tripped and for how long in all.
 - TaskClockState: the trajectory's task clock (control.TaskClock).
 - MonitorSample: what the monitor records at each sample (MONITOR_SIGNALS, in order).
-- RunSample: what the run log records beside it (RUN_SIGNALS, in order).
 """
 
 from __future__ import annotations
@@ -107,7 +106,8 @@ ControllerState = namedview("ControllerState", [
 
 CameraFaults = namedview("CameraFaults", [*FAULT_KINDS, "rejected"])
 """Counts since the start: each injected fault kind (faults.FAULT_KINDS) and the frames the
-camera chain rejected as bad (a wrong image shape), which are treated as missing."""
+camera chain rejected as bad (a wrong image shape, or no valid return: faults.no_valid_return),
+which are treated as missing."""
 WatchdogState = namedview("WatchdogState", ["tripped", "trips", "tripped_s"])
 """tripped: 1.0 while the shown frame is too old; trips: how many times it tripped; tripped_s:
 the time (s) it has been tripped in all."""
@@ -122,18 +122,13 @@ MONITOR_SIGNALS = {
     "ik_compute_s": ("ik_compute_s",),
     "camera_cycle_s": ("camera_cycle_s",),
     "obstacle_W": tuple(f"obstacle_{f}" for f in OBSTACLE_REPORT.fields),
-}
-"""The signals the monitor records, in order, and their entries: q (rad), the commanded ψ
-(rad), C_f (m), the IK status, the wall seconds of the controller's and the IK's last tick and
-of the camera module's last frame, and the camera module's report (ObstacleReport)."""
-MonitorSample = namedview("MonitorSample", [field for fields in MONITOR_SIGNALS.values() for field in fields])
-
-RUN_SIGNALS = {
     "watchdog": tuple(f"watchdog_{f}" for f in WatchdogState.get_fields()),
     "task_time_s": ("task_time_s",),
     "camera_faults": tuple(f"fault_{f}" for f in CameraFaults.get_fields()),
 }
-"""What the run log records beside the monitor (systems.run_log), in order: the camera
-watchdog (WatchdogState), the task's time (s) and the camera module's fault counts
-(CameraFaults) — ground_truth.RUN_COLUMNS."""
-RunSample = namedview("RunSample", [field for fields in RUN_SIGNALS.values() for field in fields])
+"""The signals the monitor records, in order, and their entries: q (rad), the commanded ψ
+(rad), C_f (m), the IK status, the wall seconds of the controller's and the IK's last tick and
+of the camera module's last frame, the camera module's report (ObstacleReport), the robot
+module's camera watchdog (WatchdogState), the task's time (s) and the camera module's fault
+counts (CameraFaults). The last three are named as ground_truth.RUN_COLUMNS."""
+MonitorSample = namedview("MonitorSample", [field for fields in MONITOR_SIGNALS.values() for field in fields])

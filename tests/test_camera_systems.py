@@ -1,7 +1,8 @@
 """The camera module's systems: each alone against its pure function (context, FixValue, Eval),
-the TofCamera on a scene rendered by Drake's VTK renderer, bad frames, deterministic noise, the
-held boundary (ObstacleHold) alone, and the two-rate rule: one render per camera tick, and a
-latency L that delays the obstacle by exactly L."""
+the TofCamera on a scene rendered by Drake's VTK renderer, bad and blank frames (no valid
+return: rejected, not free space), deterministic noise, the held boundary (ObstacleHold) alone,
+and the two-rate rule: one render per camera tick, and a latency L that delays the obstacle by
+exactly L."""
 
 import math
 
@@ -16,6 +17,7 @@ from pydrake.systems.sensors import ImageDepth32F
 
 import drake_srs.systems.tof_camera as tof_camera
 from drake_srs.camera_scene import add_camera_module
+from drake_srs.faults import FaultPlan, FrameFaults
 from drake_srs.kinematics import PA10, capsules_in_world, elbow_position
 from drake_srs.perception import (
     CameraIntrinsics,
@@ -35,6 +37,7 @@ from drake_srs.perception import (
 )
 from drake_srs.perception.frames import inverse_pose
 from drake_srs.perception.scenes import look_at, render_depth
+from drake_srs.scenario import Faults
 from drake_srs.signals import OBSTACLE_REPORT
 from drake_srs.station import add_pa10, add_room
 from drake_srs.systems import (
@@ -385,11 +388,12 @@ def test_the_module_finds_the_sphere_within_a_cube_with_the_arm_removed(station_
     assert 0 < evaluate(ports.camera_cycle_s, ports.hold, simulator)[0] < 0.5
 
 
-def processing_diagram(ideal_frame):
-    """Sr4000Emulator -> JumpEdgeFilter -> SelfFilter -> CubeWorldBuilder -> ObstacleExtractor
-    -> ObstacleHold on a fixed ideal frame, in a Simulator."""
+def processing_diagram(ideal_frame, faults=None):
+    """Sr4000Emulator (with the fault plan `faults`) -> JumpEdgeFilter -> SelfFilter ->
+    CubeWorldBuilder -> ObstacleExtractor (told the camera's frame_valid) -> ObstacleHold on a
+    fixed ideal frame, in a Simulator."""
     builder = DiagramBuilder()
-    emulator = builder.AddSystem(Sr4000Emulator(frame_period_s=T_C))
+    emulator = builder.AddSystem(Sr4000Emulator(frame_period_s=T_C, faults=faults))
     jump_edge = builder.AddSystem(JumpEdgeFilter())
     cube_world = builder.AddSystem(CubeWorldBuilder())
     self_filter = builder.AddSystem(SelfFilter(X_WC))
@@ -400,6 +404,7 @@ def processing_diagram(ideal_frame):
         (emulator, jump_edge, "points_C"), (emulator, jump_edge, "amplitude_image"),
         (emulator, self_filter, "points_C"), (jump_edge, self_filter, "keep_mask"),
         (emulator, cube_world, "points_C"), (self_filter, cube_world, "keep_mask"),
+        (emulator, extractor, "frame_valid"),
     ]:
         builder.Connect(source.GetOutputPort(name), destination.GetInputPort(name))
     builder.Connect(cube_world.GetOutputPort("cubes"), extractor.GetInputPort("free_cubes"))
@@ -414,21 +419,73 @@ def processing_diagram(ideal_frame):
     return simulator, diagram
 
 
-BAD_FRAMES = {
+BLANK_FRAMES = {
     "all_nan": np.full(CAMERA.shape, np.nan, np.float32),
     "all_zero": np.zeros(CAMERA.shape, np.float32),
     "all_too_far": np.full(CAMERA.shape, np.inf, np.float32),
-    "saturated_at_max_range": np.full(CAMERA.shape, 10.0, np.float32),
-    "beyond_the_unambiguous_range": np.full(CAMERA.shape, 14.0, np.float32),
+    "beyond_the_unambiguous_range": np.full(CAMERA.shape, 14.0, np.float32),  # wraps to 4 m, too faint
 }
+"""Ideal frames whose emulated frame has no valid return."""
 
 
-@pytest.mark.parametrize("name", BAD_FRAMES)
-def test_bad_frames_give_no_obstacle_inside_a_simulation(name):
-    simulator, diagram = processing_diagram(BAD_FRAMES[name])
+@pytest.mark.parametrize("name", BLANK_FRAMES)
+def test_a_frame_with_no_valid_return_is_rejected_not_free_space(name):
+    simulator, diagram = processing_diagram(BLANK_FRAMES[name])
+    simulator.AdvanceTo(0.05)
+    obstacle = diagram.GetOutputPort("obstacle_W").Eval(simulator.get_context())
+    np.testing.assert_array_equal(obstacle, OBSTACLE_REPORT.empty())  # no frame shown, not "nothing seen" at 0.04
+
+
+def test_a_frame_at_the_unambiguous_range_wraps_to_a_frame_with_no_obstacle():
+    simulator, diagram = processing_diagram(np.full(CAMERA.shape, 10.0, np.float32))
     simulator.AdvanceTo(0.05)
     obstacle = diagram.GetOutputPort("obstacle_W").Eval(simulator.get_context())
     assert header(obstacle).count == 0 and header(obstacle).frame_time == pytest.approx(2 * T_C)
+
+
+class CorruptFrom:
+    """A fault plan whose frames from start_s on are corrupted by `corruption`."""
+
+    def __init__(self, corruption, start_s):
+        self.corruption, self.start_s = corruption, start_s
+
+    def at(self, t):
+        return FrameFaults(corruption=self.corruption if t >= self.start_s - 1e-9 else "")
+
+
+@pytest.mark.parametrize("corruption", ["nan", "zeros", "saturated"])
+def test_a_blank_frame_leaves_the_last_frame_shown_with_its_obstacle(corruption):
+    """The sphere is seen in the frames of 0 and 20 ms; from 40 ms on the camera delivers blank
+    frames: the hold keeps the 20 ms frame, sphere and all (the boundary's missing frame)."""
+    simulator, diagram = processing_diagram(ideal_depth(), faults=CorruptFrom(corruption, 2 * T_C))
+    simulator.AdvanceTo(0.03)
+    seen = diagram.GetOutputPort("obstacle_W").Eval(simulator.get_context()).copy()
+    assert header(seen).count == 1 and header(seen).frame_time == pytest.approx(T_C)
+    simulator.AdvanceTo(0.07)
+    np.testing.assert_array_equal(diagram.GetOutputPort("obstacle_W").Eval(simulator.get_context()), seen)
+
+
+@pytest.mark.parametrize("corruption", ["nan", "zeros", "saturated"])
+def test_the_emulator_marks_a_delivered_frame_with_no_valid_return_invalid(corruption):
+    emulator = Sr4000Emulator(frame_period_s=T_C, faults=FaultPlan(
+        Faults(corrupt_probability=1.0, corruption=corruption), seed=0, period_s=T_C))
+    context = context_with(emulator, 0.04, depth_image_ideal=image(ideal_depth()))
+    assert emulator.GetOutputPort("frame_valid").Eval(context)[0] == 0.0
+    assert np.isnan(emulator.GetOutputPort("depth_image").Eval(context).data).all()
+    assert np.isnan(emulator.GetOutputPort("points_C").Eval(context)).all()
+
+
+def test_a_frame_with_a_few_valid_pixels_is_a_frame():
+    depth = np.full(CAMERA.shape, np.inf, np.float32)
+    depth[70:73, 85:88] = 1.5  # nine pixels of a near surface
+    emulator = Sr4000Emulator(frame_period_s=T_C)
+    context = context_with(emulator, 0.04, depth_image_ideal=image(depth))
+    assert emulator.GetOutputPort("frame_valid").Eval(context)[0] == 1.0
+    assert 0 < np.isfinite(emulator.GetOutputPort("depth_image").Eval(context).data).sum() <= 9
+    simulator, diagram = processing_diagram(depth)
+    simulator.AdvanceTo(0.05)
+    obstacle = diagram.GetOutputPort("obstacle_W").Eval(simulator.get_context())
+    assert header(obstacle).frame_time == pytest.approx(2 * T_C)  # processed (too sparse to be an obstacle)
 
 
 def test_a_good_frame_through_the_same_diagram_gives_the_sphere():
@@ -446,18 +503,38 @@ def test_a_frame_of_the_wrong_shape_stops_the_simulation_with_a_clear_error():
         simulator.AdvanceTo(0.01)
 
 
-def test_an_empty_scene_gives_no_obstacle():
+def camera_module_in(add_scene):
+    """The camera module at X_WC on a SceneGraph that add_scene(builder, scene_graph) fills,
+    run for 50 ms: (its shown obstacle_W, its camera's ideal depth)."""
     builder = DiagramBuilder()
-    scene_graph = builder.AddSystem(SceneGraph())
+    scene_graph = add_scene(builder)
     add_renderer(scene_graph)
     q = builder.AddSystem(ConstantVectorSource(Q))
     ports = add_camera_module(builder, scene_graph, X_WC, period_s=T_C, q_source=q.get_output_port())
     simulator = Simulator(builder.Build())
     simulator.AdvanceTo(0.05)
-    obstacle = evaluate(ports.obstacle_W, ports.hold, simulator)
-    assert header(obstacle).count == 0 and header(obstacle).frame_time == pytest.approx(2 * T_C)
     camera = ports.chain.camera
-    assert np.isinf(evaluate(camera.GetOutputPort("depth_image_ideal"), camera, simulator).data).all()
+    return (evaluate(ports.obstacle_W, ports.hold, simulator),
+            evaluate(camera.GetOutputPort("depth_image_ideal"), camera, simulator).data)
+
+
+def room_only(builder):
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=1e-3)
+    add_room(plant)
+    plant.Finalize()
+    return scene_graph
+
+
+def test_the_room_without_an_obstacle_gives_no_obstacle():
+    obstacle, ideal = camera_module_in(room_only)
+    assert header(obstacle).count == 0 and header(obstacle).frame_time == pytest.approx(2 * T_C)
+    assert np.isfinite(ideal).mean() > 0.9
+
+
+def test_an_empty_view_is_no_frame():
+    obstacle, ideal = camera_module_in(lambda builder: builder.AddSystem(SceneGraph()))
+    assert np.isinf(ideal).all()  # nothing returns light: a covered or blinded camera, not free space
+    np.testing.assert_array_equal(obstacle, OBSTACLE_REPORT.empty())
 
 
 def test_the_module_refuses_a_missing_renderer():

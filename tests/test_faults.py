@@ -1,7 +1,8 @@
 """Faults in the running loop (issue 10, item 6): the seeded fault plan, each corruption through
-the real camera chain, and short simulations in which the robot module's camera watchdog trips
-on a stale camera, pauses the task, holds the arm angle and resumes — while no fault ever makes
-an exception escape the simulation loop, and a blind run never trips."""
+the real camera chain (rejected: a blank frame is not free space), and short simulations in
+which the robot module's camera watchdog trips on a stale or blank camera, pauses the task,
+holds the arm angle and resumes — while no fault ever makes an exception escape the simulation
+loop, and a blind run never trips."""
 
 import dataclasses
 import logging
@@ -11,10 +12,10 @@ import pytest
 
 from drake_srs.camera_scene import build_camera_scene
 from drake_srs.diagram import initial_configuration
-from drake_srs.faults import CORRUPTIONS, FAULT_KINDS, FaultPlan, corrupt_depth
-from drake_srs.ground_truth import RUN_COLUMNS, columns
+from drake_srs.faults import CORRUPTIONS, FAULT_KINDS, FaultPlan, corrupt_depth, no_valid_return
+from drake_srs.ground_truth import columns
 from drake_srs.scenario import Faults, ScenarioError, load_scenario
-from drake_srs.signals import OBSTACLE_REPORT, RunSample
+from drake_srs.signals import OBSTACLE_REPORT
 from drake_srs.simulation import run
 
 T_C = 0.020
@@ -60,25 +61,36 @@ def test_corrupt_depth_makes_each_kind():
     assert {corrupt_depth(depth, kind, 10.0).dtype for kind in CORRUPTIONS} == {np.dtype(np.float32)}
 
 
-def test_run_columns_are_the_run_log_layout():
-    assert RUN_COLUMNS == tuple(RunSample.get_fields())
+def test_a_frame_has_no_valid_return_when_every_pixel_is_nan_0_or_at_full_scale():
+    depth = np.full((36, 44), 1.5, np.float32)
+    for corruption in ("nan", "zeros", "saturated"):
+        blank = corrupt_depth(depth, corruption, 10.0)
+        assert no_valid_return(blank, 10.0)
+        blank[3:5, 7] = 2.0  # two valid pixels make a frame
+        assert not no_valid_return(blank, 10.0)
+    assert no_valid_return(np.full((36, 44), np.inf, np.float32), 10.0)
+    assert no_valid_return(np.full((36, 44), 12.0, np.float32), 10.0)
+    assert not no_valid_return(depth, 10.0)
 
 
 @pytest.mark.parametrize("corruption", CORRUPTIONS)
-def test_each_corruption_goes_through_the_real_camera_chain_without_nan_or_exception(corruption):
+def test_each_corruption_is_rejected_by_the_real_camera_chain_without_exception(corruption):
+    """Every corruption leaves a frame of no use (a wrong shape, or no valid return): the report
+    of no frame, which the boundary treats as missing — never "nothing seen"."""
     scenario = load_scenario("fig7_from_right", SMALL + ["faults.corrupt_probability=1",
                                                           f"faults.corruption={corruption}"])
     scene = build_camera_scene(scenario)
     q = initial_configuration(scenario)
     for t in (0.3, 0.32):
-        report = scene.frame(t, q).obstacle_W
-        header = OBSTACLE_REPORT.header(report)
-        if corruption == "shape":  # rejected: the report of no frame, which the boundary skips
-            np.testing.assert_array_equal(report, OBSTACLE_REPORT.empty())
-            continue
-        assert header.frame_time == t
-        point = OBSTACLE_REPORT.point(report, 0)
-        assert header.count == 0 or np.isfinite([point.x, point.y, point.z, point.distance]).all()
+        np.testing.assert_array_equal(scene.frame(t, q).obstacle_W, OBSTACLE_REPORT.empty())
+
+
+def test_blank_frames_are_counted_as_rejected_and_trip_the_watchdog():
+    scenario = load_scenario("fig7_from_right", SMALL + [
+        "duration_s=0.3", "faults.corrupt_probability=1", "faults.corruption=nan"])
+    figures = run(scenario, camera="in_process").figures
+    assert figures["faults"]["corrupt_nan"] == figures["camera_frames_rejected"] > 0
+    assert figures["watchdog_trips"] == 1 and figures["watchdog_tripped_s"] > 0
 
 
 def run_log(done, scenario) -> dict:

@@ -12,7 +12,7 @@ from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, Mult
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_srs.control import PoseTrajectory, Waypoint, minimum_jerk
-from drake_srs.ground_truth import COLUMN, COLUMNS, Measurements, ground_truth
+from drake_srs.ground_truth import COLUMN, COLUMNS, FAULT_COLUMNS, RUN_COLUMNS, Measurements, columns, ground_truth
 from drake_srs.kinematics import LINK_NAMES, PA10, arm_angle, capsules_in_world, forward_kinematics
 from drake_srs.scenario import load_scenario
 from drake_srs.scene import add_world
@@ -26,6 +26,9 @@ FLANGE_OFFSET_M = 0.01
 """The desired flange position is this far above the arm's (along z)."""
 SCALARS = {"psi_command": 0.25, "intrusion": 0.03, "ik_status": 2.0, "controller_compute_s": 4e-6,
            "ik_compute_s": 6e-6, "camera_cycle_s": 5e-3}
+RUN = {"watchdog_tripped": 1.0, "watchdog_trips": 2.0, "watchdog_tripped_s": 0.3, "task_time_s": 0.02,
+       **{name: float(i + 1) for i, name in enumerate(FAULT_COLUMNS)}}
+"""The constant watchdog state, task time and fault counts the monitor records, by column."""
 OBSTACLE_PATH = ("obstacles.0.waypoints=[{time_s: 0.0, position_m: [0.25, -0.75, 0.69]}, "
                  "{time_s: 0.05, position_m: [0.25, -0.15, 0.69]}]")
 """The hand comes 60 cm closer during the run."""
@@ -51,6 +54,9 @@ def build(signal_overrides=None):
     reports = PiecewisePolynomial.ZeroOrderHold(
         [0.0, SEEN_FROM_S, 1.0], np.column_stack([OBSTACLE_REPORT.empty(), SEEN, SEEN]))
     signals["obstacle_W"] = builder.AddSystem(TrajectorySource(reports)).get_output_port()
+    for name in ("watchdog", "task_time_s", "camera_faults"):
+        values = [RUN[field] for field in MONITOR_SIGNALS[name]]
+        signals[name] = builder.AddSystem(ConstantVectorSource(values)).get_output_port()
     signals.update(signal_overrides(builder) if signal_overrides else {})
     X = forward_kinematics(PA10, Q)
     X[2, 3] += FLANGE_OFFSET_M
@@ -66,7 +72,7 @@ def recorded():
     simulator.AdvanceTo(DURATION_S)
     measured = monitor.measurements(diagram, simulator.get_context())
     table = ground_truth(measured, trajectory)
-    return measured, dict(zip(COLUMNS, table)), world, scenario, diagram, monitor, simulator
+    return measured, dict(zip(columns(world.object_names), table)), world, scenario, diagram, monitor, simulator
 
 
 def test_the_record_is_a_cpp_multiplexer_sampled_every_period(recorded):
@@ -125,6 +131,8 @@ def test_module_outputs_are_passed_through(recorded):
     seen_W = np.array([column[f"seen_{a}_m"] for a in "xyz"]).T
     assert np.isnan(seen_W[~seen]).all()
     np.testing.assert_array_equal(seen_W[seen], np.tile(SEEN[OBSTACLE_REPORT.position_slice(0)], (seen.sum(), 1)))
+    for name in RUN_COLUMNS:
+        assert np.all(column[name] == RUN[name]), name
 
 
 def test_signals_must_be_the_recorded_ones_in_order_and_size():
@@ -135,7 +143,8 @@ def test_signals_must_be_the_recorded_ones_in_order_and_size():
     with pytest.raises(ValueError, match=f"'obstacle_W' must have size {OBSTACLE_REPORT.size}"):
         build(lambda builder: {"obstacle_W": builder.AddSystem(ConstantVectorSource(np.zeros(5))).get_output_port()})
     assert list(MONITOR_SIGNALS) == ["q", "psi_command", "intrusion", "ik_status", "controller_compute_s",
-                                     "ik_compute_s", "camera_cycle_s", "obstacle_W"]
+                                     "ik_compute_s", "camera_cycle_s", "obstacle_W", "watchdog", "task_time_s",
+                                     "camera_faults"]
 
 
 # --- the ground truth alone, on hand-made measurements -------------------------------------------
@@ -160,7 +169,10 @@ def hand_made():
         ik_status=np.array([0.0, 1.0, 2.0]), robot_cycle_s=np.array([1e-5, 2e-5, 3e-5]),
         camera_cycle_s=np.array([np.nan, 4e-3, 5e-3]), seen=np.array([0.0, 1.0, 1.0]),
         seen_W=np.array([[np.nan] * 3, [0.1, 0.2, 0.3], [0.4, 0.5, 0.6]]), link_clearances=clearances,
-        obstacle_W=np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]]))
+        obstacle_W=np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]]),
+        watchdog_tripped=np.array([0.0, 1.0, 0.0]), watchdog_trips=np.array([0.0, 1.0, 1.0]),
+        watchdog_tripped_s=np.array([0.0, 0.2, 0.4]), task_time_s=np.array([0.0, 0.4, 0.6]),
+        camera_faults=np.arange(N * len(FAULT_COLUMNS), dtype=float).reshape(N, len(FAULT_COLUMNS)))
 
 
 def hand_made_trajectory():
@@ -173,13 +185,18 @@ def hand_made_trajectory():
 def test_ground_truth_puts_each_measurement_in_its_column():
     measured = hand_made()
     table = ground_truth(measured, hand_made_trajectory())
-    assert table.shape == (len(COLUMNS), N) and len(COLUMN) == len(COLUMNS)
+    assert table.shape == (len(columns()), N) and len(COLUMN) == len(COLUMNS)
     for i, link in enumerate(LINK_NAMES):
         np.testing.assert_array_equal(table[COLUMN[f"clearance_{link}_m"]], measured.link_clearances[:, i])
     for name, measurement in [("psi_command_rad", "psi_command"), ("intrusion_m", "intrusion"),
                               ("ik_status", "ik_status"), ("robot_cycle_s", "robot_cycle_s"),
                               ("camera_cycle_s", "camera_cycle_s"), ("seen", "seen")]:
         np.testing.assert_array_equal(table[COLUMN[name]], getattr(measured, measurement))
+    run = dict(zip(RUN_COLUMNS, table[len(COLUMNS):]))
+    for name in ("watchdog_tripped", "watchdog_trips", "watchdog_tripped_s", "task_time_s"):
+        np.testing.assert_array_equal(run[name], getattr(measured, name))
+    for i, name in enumerate(FAULT_COLUMNS):
+        np.testing.assert_array_equal(run[name], measured.camera_faults[:, i])
     for a, axis in zip("xyz", range(3)):
         np.testing.assert_array_equal(table[COLUMN[f"obstacle_{a}_m"]], measured.obstacle_W[:, axis])
         np.testing.assert_array_equal(table[COLUMN[f"seen_{a}_m"]], measured.seen_W[:, axis])

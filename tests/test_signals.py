@@ -1,5 +1,5 @@
-"""The signal layouts: an obstacle report carries one point or several by name, and every
-layout's size is the sum of its parts."""
+"""The signal layouts: an obstacle report carries one point or several by name, every layout's
+size is the sum of its parts, and the monitor's last fields are the ground truth's run columns."""
 
 import math
 
@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from drake_srs.control import ArmAngleState
+from drake_srs.ground_truth import RUN_COLUMNS
 from drake_srs.signals import (
     MONITOR_SIGNALS,
     OBSTACLE_REPORT,
@@ -56,3 +57,7 @@ def test_layout_sizes():
     assert len(ControllerState.get_fields()) == len(ArmAngleState._fields) + 16 + 2
     assert len(MonitorSample.get_fields()) == sum(len(fields) for fields in MONITOR_SIGNALS.values())
     assert len(MONITOR_SIGNALS["obstacle_W"]) == OBSTACLE_REPORT.size
+
+
+def test_the_monitor_records_the_run_columns_last_by_their_names():
+    assert tuple(MonitorSample.get_fields()[-len(RUN_COLUMNS):]) == RUN_COLUMNS

@@ -2,8 +2,9 @@
 
 In the diagram the monitor only records, with no Python call per sample (a Multiplexer and a
 VectorLogSink, both C++): the joints, what the robot and camera modules output and how long
-their cycles took (signals.MonitorSample). What that means is computed from the record
-afterwards: Monitor.measurements poses the arm at each recorded q and the moving obstacles at
+their cycles took, the camera watchdog, the task's time and the camera faults
+(signals.MonitorSample). What that means is computed from the record afterwards:
+Monitor.measurements poses the arm at each recorded q and the moving obstacles at
 each sample's time on a context of the diagram's own and asks SceneGraph for the signed
 distance of every object (moving and static, World.object_ids) to every link (the simulator's
 own ground truth); drake_srs.ground_truth turns the measurements into the run's table.
@@ -26,6 +27,7 @@ if TYPE_CHECKING:
 
 _Q = fields_slice(MonitorSample, MONITOR_SIGNALS["q"][0], len(MONITOR_SIGNALS["q"]))
 _OBSTACLE = fields_slice(MonitorSample, MONITOR_SIGNALS["obstacle_W"][0], OBSTACLE_REPORT.size)
+_FAULTS = fields_slice(MonitorSample, MONITOR_SIGNALS["camera_faults"][0], len(MONITOR_SIGNALS["camera_faults"]))
 
 
 class Monitor:
@@ -72,11 +74,16 @@ class Monitor:
         centre = (np.reshape([first.position_at(t) for t in times], (n, 3)) if first is not None
                   else np.full((n, 3), np.nan))
         return Measurements(
-            times, samples[:, _Q], sample.psi_command, sample.intrusion, sample.ik_status,
-            sample.controller_compute_s + sample.ik_compute_s, sample.camera_cycle_s,
-            (obstacle[:, OBSTACLE_REPORT.count_index] > 0).astype(float), obstacle[:, OBSTACLE_REPORT.position_slice(0)],
-            clearances.min(axis=1) if objects else np.full((n, links), np.inf), centre,
-            clearances.min(axis=2), self._world.object_names)
+            times=times, q=samples[:, _Q], psi_command=sample.psi_command, intrusion=sample.intrusion,
+            ik_status=sample.ik_status, robot_cycle_s=sample.controller_compute_s + sample.ik_compute_s,
+            camera_cycle_s=sample.camera_cycle_s,
+            seen=(obstacle[:, OBSTACLE_REPORT.count_index] > 0).astype(float),
+            seen_W=obstacle[:, OBSTACLE_REPORT.position_slice(0)],
+            link_clearances=clearances.min(axis=1) if objects else np.full((n, links), np.inf), obstacle_W=centre,
+            watchdog_tripped=sample.watchdog_tripped, watchdog_trips=sample.watchdog_trips,
+            watchdog_tripped_s=sample.watchdog_tripped_s, task_time_s=sample.task_time_s,
+            camera_faults=samples[:, _FAULTS],
+            object_clearances=clearances.min(axis=2), object_names=self._world.object_names)
 
 
 def add_monitor(builder: DiagramBuilder, period_s: float, signals: dict[str, OutputPort], world: "World") -> Monitor:

@@ -18,7 +18,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, ValueProducer
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
-from drake_srs.faults import FaultPlan, corrupt_depth
+from drake_srs.faults import FaultPlan, corrupt_depth, no_valid_return
 from drake_srs.perception import CameraIntrinsics, Sr4000Params, apply_sr4000_errors, depth_to_points
 from drake_srs.systems.values import image_value, object_value, pose_matrix
 
@@ -46,9 +46,11 @@ class Sr4000Emulator(LeafSystem):
     outputs are evaluated. Give the camera tick T_c and its phase.
     faults: a drake_srs.faults.FaultPlan whose corrupted frames (by their time) have their
     measured depth image corrupted (faults.corrupt_depth, full scale: the unambiguous range),
-    as a faulty camera would deliver it; None: none. A delivered image of the wrong shape is
-    rejected here, at the module's intake: the frame is marked invalid (frame_valid 0) and its
-    outputs carry no valid pixel.
+    as a faulty camera would deliver it; None: none. A delivered image of the wrong shape, or
+    one with no valid return (faults.no_valid_return: every pixel NaN, 0 or at the full scale,
+    however it came about), is rejected here, at the module's intake: the frame is marked
+    invalid (frame_valid 0) and its outputs carry no valid pixel — a blank frame is not
+    evidence of free space.
     Input: depth_image_ideal (ImageDepth32F; Drake's depth: inf too far, 0 too close, both
     taken as no return). Outputs: depth_image (ImageDepth32F, NaN where invalid),
     amplitude_image (ImageDepth32F, SR4000 amplitude units), points_C ((H, W, 3) float32 in C,
@@ -92,10 +94,11 @@ class Sr4000Emulator(LeafSystem):
         ideal = self._ideal_port.Eval(context).data[:, :, 0]
         rng = np.random.default_rng([self._seed, self.frame_index(context.get_time())])
         depth, amplitude = apply_sr4000_errors(ideal, self._intrinsics, self._sr4000, rng, self._reflectivity)
+        full_scale_m = self._sr4000.unambiguous_range_m
         corruption = "" if self._faults is None else self._faults.at(context.get_time()).corruption
         if corruption:
-            depth = corrupt_depth(depth, corruption, self._sr4000.unambiguous_range_m)
-        if depth.shape != self._intrinsics.shape:  # a bad frame: nothing of it is used
+            depth = corrupt_depth(depth, corruption, full_scale_m)
+        if depth.shape != self._intrinsics.shape or no_valid_return(depth, full_scale_m):  # bad: none of it is used
             value.set_value((np.full(self._intrinsics.shape, np.nan, depth.dtype), np.zeros_like(amplitude), False))
         else:
             value.set_value((depth, amplitude, True))
