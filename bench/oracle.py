@@ -156,7 +156,8 @@ def run(out_dir: str) -> dict:
             (name, f"{row['now']['median_us'] / 1e6:.3f}",
              f"{row['before']['median_us'] / 1e6:.2f}" if "before" in row else "-",
              f"{row['speedup']:.1f}x" if "speedup" in row else "-",
-             f"{row['now']['avoidable']} / {row['now']['best_min_clearance_m']:.4f} m / {row['now']['latest_start_s']}",
+             f"{row['now']['avoidable']} / {row['now']['best_min_clearance_m']:.4f} m / "
+             f"{'-' if row['now']['latest_start_s'] is None else format(row['now']['latest_start_s'], '.3g')} s",
              ("same" if row["same_verdict"] else "DIFFERENT") if "same_verdict" in row else "-",
              f"{row['loop_s']:.3f}")
             for name, row in results["trials"].items()
