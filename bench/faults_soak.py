@@ -138,7 +138,7 @@ def run(out_dir: str) -> dict:
     result["targets"] = {"rss_growth_mb": harness.target(result["rss_growth_mb"], "<=", TARGETS["rss_growth_mb"])}
     harness.print_table(f"{result['frames']} frames with random faults ({result['frame_ms']:.1f} ms per frame; "
                         f"`x += i` 3 M loop {loop_before:.3f} s before, {loop_after:.3f} s after)", [
-        *((kind, count) for kind, count in result["faults"].items()), ("rejected (bad shape)", result["rejected"]),
+        *((kind, count) for kind, count in result["faults"].items()), ("rejected (bad frame)", result["rejected"]),
         ("watchdog trips", result["watchdog_trips"]), ("watchdog tripped s", f"{result['watchdog_tripped_s']:.2f}"),
         ("RSS growth after the first interval, MB", f"{result['rss_growth_mb']:.1f}"),
         ("peak RSS growth after the first interval, MB", f"{result['peak_growth_mb']:.1f}"),

@@ -20,7 +20,8 @@ BENCHMARKS = ("ik", "camera_stages", "camera_tables", "camera_render", "robot_mo
               "simulation_profile", "plant_floor", "oracle", "evaluate", "faults_soak")
 """Scripts in bench/, each with run(out_dir) -> dict (bench/harness.py is what they share)."""
 SUMMARY_KEYS = ("collision", "min_clearance_m", "min_elbow_clearance_m", "ee_position_error_max_m",
-                "ee_orientation_error_max_rad", "joint_limit_violation", "realtime_factor", "stopped_at_contact_s")
+                "ee_orientation_error_max_rad", "joint_limit_violation", "realtime_factor", "stopped_at_contact_s",
+                "watchdog_trips")
 
 
 def _simulate(args) -> int:

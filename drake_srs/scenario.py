@@ -170,7 +170,8 @@ class Faults:
     corrupt_probability: float = 0.0
     """A frame's depth image is corrupted ..."""
     corruption: str = "nan"
-    """... by "nan", "zeros", "saturated" or "shape" (a wrong image shape)."""
+    """... by "nan", "zeros", "saturated" or "shape" (a wrong image shape); the camera module
+    rejects each such frame as missing (no valid return is no evidence of free space)."""
 
 
 @dataclass

@@ -4,7 +4,7 @@ every point; the nearest obstacle is the free cube nearest the elbow, reported i
 
 import numpy as np
 import pytest
-from hypothesis import given, reject, settings
+from hypothesis import assume, given, reject, settings
 from hypothesis import strategies as st
 
 from drake_srs.kinematics import PA10, capsules_in_world, elbow_position
@@ -160,9 +160,9 @@ def test_an_obstacle_10cm_from_a_link_is_kept(seed):
     p_WPoints = transform_points(X_WCamera, points)
     clearance_W = capsule_clearance(p_WPoints.reshape(-1, 3), *capsules_in_world(PA10, q)).reshape(CAMERA.shape)
     on_obstacle = np.abs(np.linalg.norm(p_WPoints - centre_W, axis=-1) - radius) < 0.045
-    assert on_obstacle.sum() > 100
     arm_alone = np.isfinite(points[..., 2]) & ~on_obstacle
-    assert arm_alone.sum() > 100
+    # another link between the camera and the obstacle (or the arm out of view): not this test's case
+    assume(on_obstacle.sum() > 100 and arm_alone.sum() > 100)
     params = CubeWorldParams(min_points=5)
     on_arm = arm_mask(points, X_WCamera, q)
     assert not on_arm[on_obstacle].any()  # the obstacle surface is >= 10 cm - noise from every link
