@@ -44,7 +44,7 @@ def _simulate(args) -> int:
 
 def _evaluate(args) -> int:
     from drake_srs.campaign import load_campaign
-    from drake_srs.evaluate import CampaignFolderError, evaluate, summary_table
+    from drake_srs.evaluate import CampaignFolderError, CampaignRunError, evaluate, summary_table
 
     campaign = load_campaign(args.campaign, list(args.set))
     out = Path(args.out or f"out/campaign_{campaign.name}")
@@ -54,6 +54,9 @@ def _evaluate(args) -> int:
     except CampaignFolderError as error:
         print(f"drake-srs evaluate: {error}", file=sys.stderr)
         return 2
+    except CampaignRunError as error:  # not the user's input: the workers failed
+        print(f"drake-srs evaluate: {error}; the finished trials are in {out}: --resume goes on", file=sys.stderr)
+        return 1
     print(summary_table(summary))
     rate = summary["throughput"]["trials_per_minute"]
     print(f"\nwrote {out}/trials.jsonl, summary.json, plots.png" + ("" if rate is None else f" ({rate:.1f} trials/min)"))

@@ -9,6 +9,7 @@ minimum clearance of a run with contact is its clearance at that sample (<= 0).
 """
 
 import concurrent.futures
+from concurrent.futures.process import BrokenProcessPool
 import dataclasses
 import json
 import math
@@ -30,14 +31,18 @@ MOVING_M_S = 0.05
 """A contact is 'while the arm moves' when the touching link moves faster than this."""
 SPEED_BANDS = ((0.0, 0.25), (0.25, 0.5), (0.5, 1.0), (1.0, math.inf))
 """The approach-speed bands of the breakdown (m/s; a trial's fastest object)."""
+SILENCE_S = 900.0
+"""No trial finishing for this long on local workers means they hang (a trial takes seconds)."""
 WALL_CLOCK_KEYS = ("wall_s",)
 """Record keys that are measurements of the machine, not of the trial."""
-TASKS_PER_WORKER_PROCESS = 50
-"""A local worker process is replaced after this many trials (bounds what a leak could cost)."""
 
 
 class CampaignFolderError(ValueError):
     """An output folder that cannot take this campaign's records (the message says why)."""
+
+
+class CampaignRunError(RuntimeError):
+    """The workers failed (a process died, or none finished a trial for SILENCE_S)."""
 
 
 def run_trial(campaign: Campaign, index: int) -> dict:
@@ -157,18 +162,29 @@ def prepare_folder(out_dir: Path, campaign: Campaign, resume: bool) -> dict[int,
     return finished
 
 
-def _local_results(campaign: Campaign, indices: list[int], workers: int):
-    """Records as trials finish, on `workers` local processes."""
+def _local_results(campaign: Campaign, indices: list[int], workers: int, trial=run_trial):
+    """Records as trials finish, trial(campaign, index) on `workers` local processes. A worker that dies, or no
+    trial finishing for SILENCE_S, ends the campaign with CampaignRunError (the records so far
+    are kept: --resume goes on), the workers killed, never left behind."""
     context = multiprocessing.get_context("spawn")  # a clean process: no copy of this one's Drake state
-    with concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                                                max_tasks_per_child=TASKS_PER_WORKER_PROCESS) as pool:
-        futures = [pool.submit(run_trial, campaign, index) for index in indices]
-        try:
-            for future in concurrent.futures.as_completed(futures):
-                yield future.result()
-        finally:
-            for future in futures:
-                future.cancel()
+    pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    try:
+        pending = {pool.submit(trial, campaign, index) for index in indices}
+        while pending:
+            done, pending = concurrent.futures.wait(pending, timeout=SILENCE_S,
+                                                    return_when=concurrent.futures.FIRST_COMPLETED)
+            if not done:
+                raise CampaignRunError(f"no trial finished in {SILENCE_S:.0f} s: the workers hang")
+            for future in done:
+                try:
+                    yield future.result()
+                except BrokenProcessPool as error:
+                    raise CampaignRunError(f"a worker process died ({error})") from None
+    finally:
+        workers_left = list(getattr(pool, "_processes", {}).values())  # the executor keeps no public handle
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in workers_left:
+            process.terminate()
 
 
 def _dask_results(campaign: Campaign, indices: list[int], scheduler: str):

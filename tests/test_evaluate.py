@@ -2,6 +2,8 @@
 and on a Dask cluster of 1 or 2 workers (a LocalCluster started here), on half-second trials."""
 
 import json
+import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -9,8 +11,9 @@ import pytest
 
 from drake_srs.campaign import load_campaign
 from drake_srs.cli import main
+import drake_srs.evaluate
 from drake_srs.evaluate import (AVOIDABLE_M, CAMPAIGN, PLOTS, RECORDS, SUMMARY, WALL_CLOCK_KEYS, CampaignFolderError,
-                                _link_speed, evaluate, summary_table)
+                                CampaignRunError, _link_speed, _local_results, evaluate, summary_table)
 from drake_srs.ground_truth import COLUMN, COLUMNS
 from drake_srs.kinematics import PA10, elbow_position
 
@@ -124,3 +127,27 @@ def test_the_link_speed_at_contact_is_that_of_its_fastest_point():
     expected = 0.5 * np.hypot(elbow[0], elbow[1])
     assert _link_speed(data, times, 1, 4) == pytest.approx(expected, rel=1e-4)
     assert _link_speed(data, times, 0, 4) == 0.0
+
+
+def dies_on_trial_1(campaign, index):
+    """A trial function whose worker process dies on trial 1 (run in a spawned worker)."""
+    if index == 1:
+        os._exit(3)
+    return {"index": index}
+
+
+def hangs(campaign, index):
+    time.sleep(60)
+
+
+def test_a_dying_worker_ends_the_campaign_with_a_clear_error():
+    start = time.perf_counter()
+    with pytest.raises(CampaignRunError, match="a worker process died"):
+        list(_local_results(tiny(), [0, 1, 2], 1, trial=dies_on_trial_1))
+    assert time.perf_counter() - start < 60
+
+
+def test_workers_that_finish_nothing_end_the_campaign(monkeypatch):
+    monkeypatch.setattr(drake_srs.evaluate, "SILENCE_S", 2.0)
+    with pytest.raises(CampaignRunError, match="no trial finished in 2 s"):
+        list(_local_results(tiny(), [0], 1, trial=hangs))
