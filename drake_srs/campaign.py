@@ -411,7 +411,12 @@ def _draw_obstacle(rng, campaign: Campaign, name: str, trajectory: PoseTrajector
         arrive = EARLIEST_MOVE_S + travel / speed
     X = _blind_links(trajectory, arrive, psi, config)
     target = _aim_point(rng, link, X, trajectory.pose(arrive)[:3, 3])
-    below = lambda point, d: point[2] - _support(shape, radius, length, size, d)  # noqa: E731 (lowest surface z)
+    lowest = np.array([0.0, 0.0, -1.0])
+
+    def bottom(centre) -> float:
+        """The height of the object's lowest point with its centre at `centre`."""
+        return centre[2] - _support(shape, radius, length, size, lowest)
+
     for _ in range(DRAW_ATTEMPTS):
         azimuth = _uniform_in_ranges(rng, approach.azimuth_deg)
         sin_low, sin_high = (math.sin(math.radians(e)) for e in approach.elevation_deg)
@@ -420,8 +425,7 @@ def _draw_obstacle(rng, campaign: Campaign, name: str, trajectory: PoseTrajector
         direction = np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
         end = target + direction * (_support(shape, radius, length, size, -direction) + gap)
         start = end + direction * travel
-        down = np.array([0.0, 0.0, -1.0])
-        if min(below(end, down), below(start, down)) >= FLOOR_MARGIN_M:
+        if min(bottom(end), bottom(start)) >= FLOOR_MARGIN_M:
             break
     else:
         raise ScenarioError(f"no direction above the floor drawn in {DRAW_ATTEMPTS} attempts for {link}: "

@@ -93,7 +93,6 @@ def outcome(done) -> dict:
         link = int(np.argmin(data[[COLUMN[f"clearance_{name}_m"] for name in LINK_NAMES], k]))
         contact = {"time_s": float(times[k]), "link": LINK_NAMES[link],
                    "link_speed_m_s": _link_speed(data, times, k, link)}
-    keys = ("watchdog_trips", "watchdog_tripped_s", "task_delay_s", "faults")
     return {
         "collision": bool(figures["collision"]), "contact": contact,
         "moving_at_contact": None if contact is None else bool(contact["link_speed_m_s"] > MOVING_M_S),
@@ -104,7 +103,7 @@ def outcome(done) -> dict:
         "joint_limit_violation": bool(figures["joint_limit_violation"]),
         "obstacle_seen_fraction": _number(figures["obstacle_seen_fraction"]),
         "stopped_at_contact_s": figures["stopped_at_contact_s"],
-        **{key: figures[key] for key in keys if key in figures},
+        **{key: figures[key] for key in ("watchdog_trips", "watchdog_tripped_s", "task_delay_s", "faults")},
     }
 
 
