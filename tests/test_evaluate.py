@@ -151,3 +151,15 @@ def test_workers_that_finish_nothing_end_the_campaign(monkeypatch):
     monkeypatch.setattr(drake_srs.evaluate, "SILENCE_S", 2.0)
     with pytest.raises(CampaignRunError, match="no trial finished in 2 s"):
         list(_local_results(tiny(), [0], 1, trial=hangs))
+
+
+def test_the_summary_counts_the_trials_with_each_fault(local):
+    from drake_srs.evaluate import summarize
+
+    records = [dict(r, parameters=dict(r["parameters"], fault=kind))
+               for r, kind in zip(local["records"].values(), ["stale", None, "stale"])]
+    records[0]["avoidance"] = dict(records[0]["avoidance"], watchdog_trips=2)
+    summary = summarize(records, tiny())
+    assert summary["trials_with_fault"] == {"stale": 2}
+    assert summary["trials_with_watchdog_trip"] == 1
+    assert "trials with a fault: stale 2" in summary_table(summary)
