@@ -28,6 +28,7 @@ from drake_srs.control import PoseTrajectory
 from drake_srs.control.trajectory import Waypoint
 from drake_srs.faults import FAULT_KINDS
 from drake_srs.kinematics import PA10, Config, capsules_in_world, link_poses, solve_ik
+from drake_srs.perception.self_filter import point_capsule_clearance
 from drake_srs.scenario import (OBSTACLE_SHAPES, SCENARIOS_DIR, Obstacle, PointWaypoint, Scenario, ScenarioError,
                                 StaticObject, load_scenario, schema_problems)
 
@@ -39,6 +40,9 @@ EARLIEST_MOVE_S = 0.2
 """No object starts moving before this time (the camera has sent its first frames)."""
 FLOOR_MARGIN_M = 0.02
 """Every object stays this far above the floor along its whole path."""
+START_CLEARANCE_M = 0.05
+"""Every object starts at least this far from the blind arm (its bounding sphere from the arm's
+collision capsules at time 0): a trial does not begin in contact."""
 DRAW_ATTEMPTS = 200
 """How often a trial redraws a task or a direction that fails its conditions before giving up."""
 _SHOULDER, _ELBOW, _WRIST = 1, 4, 6
@@ -411,6 +415,8 @@ def _draw_obstacle(rng, campaign: Campaign, name: str, trajectory: PoseTrajector
         arrive = EARLIEST_MOVE_S + travel / speed
     X = _blind_links(trajectory, arrive, psi, config)
     target = _aim_point(rng, link, X, trajectory.pose(arrive)[:3, 3])
+    arm_at_start = capsules_in_world(PA10, solve_ik(PA10, trajectory.pose(0.0), psi, config))
+    bounding_radius = _bounding_radius(shape, radius, length, size)
     lowest = np.array([0.0, 0.0, -1.0])
 
     def bottom(centre) -> float:
@@ -425,11 +431,12 @@ def _draw_obstacle(rng, campaign: Campaign, name: str, trajectory: PoseTrajector
         direction = np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
         end = target + direction * (_support(shape, radius, length, size, -direction) + gap)
         start = end + direction * travel
-        if min(bottom(end), bottom(start)) >= FLOOR_MARGIN_M:
+        starts_clear = np.min(point_capsule_clearance(start, *arm_at_start)) - bounding_radius >= START_CLEARANCE_M
+        if min(bottom(end), bottom(start)) >= FLOOR_MARGIN_M and starts_clear:
             break
     else:
-        raise ScenarioError(f"no direction above the floor drawn in {DRAW_ATTEMPTS} attempts for {link}: "
-                            "widen approach.elevation_deg")
+        raise ScenarioError(f"no direction above the floor and clear of the arm at the start drawn in "
+                            f"{DRAW_ATTEMPTS} attempts for {link}: widen approach.elevation_deg or azimuth_deg")
     move = arrive - travel / speed
     path = [(0.0, start), (move, start), (arrive, end)]
     path += [(arrive + hold, end)] if hold > 0 else []
@@ -442,6 +449,12 @@ def _draw_obstacle(rng, campaign: Campaign, name: str, trajectory: PoseTrajector
                   "azimuth_deg": azimuth, "elevation_deg": elevation, "speed_m_s": speed, "arrive_s": arrive,
                   "hold_s": hold, "gap_m": gap, "travel_m": travel, "target_m": target.tolist()}
     return obstacle, parameters
+
+
+def _bounding_radius(shape: str, radius: float, length: float, size) -> float:
+    """The radius of the smallest sphere about the object's centre that holds it."""
+    return {"sphere": radius, "capsule": radius + 0.5 * length,
+            "box": 0.5 * float(np.linalg.norm(size))}[shape]
 
 
 def _size_of(shape: str, radius: float, length: float, size) -> dict:

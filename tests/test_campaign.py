@@ -6,10 +6,12 @@ import math
 import numpy as np
 import pytest
 
-from drake_srs.campaign import APPROACH_LINKS, DEFAULT_CAMPAIGNS, FLOOR_MARGIN_M, campaign_names, draw_trial, load_campaign
+from drake_srs.campaign import (APPROACH_LINKS, DEFAULT_CAMPAIGNS, FLOOR_MARGIN_M, START_CLEARANCE_M, campaign_names,
+                                draw_trial, load_campaign)
 from drake_srs.control import PoseTrajectory
 from drake_srs.faults import FAULT_KINDS
-from drake_srs.kinematics import PA10, Config, solve_ik
+from drake_srs.kinematics import PA10, Config, capsules_in_world, solve_ik
+from drake_srs.perception.self_filter import point_capsule_clearance
 from drake_srs.scenario import ScenarioError
 
 SHIPPED = ("elbow_sides", "whole_arm")
@@ -79,6 +81,19 @@ def test_every_object_stays_above_the_floor(drawn, name):
             reach = {"sphere": obstacle.radius_m, "capsule": obstacle.radius_m + obstacle.length_m / 2,
                      "box": obstacle.size_m[2] / 2}[obstacle.shape]
             assert lowest - reach >= FLOOR_MARGIN_M - 1e-9, trial.index
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_no_object_starts_in_contact_with_the_arm(drawn, name):
+    for trial in drawn[name][1]:
+        task = trial.scenario.task
+        q = solve_ik(PA10, PoseTrajectory(task.waypoints).pose(0.0), task.psi_nominal_rad, Config(*task.config))
+        arm = capsules_in_world(PA10, q)
+        for obstacle in trial.scenario.obstacles:
+            reach = {"sphere": obstacle.radius_m, "capsule": obstacle.radius_m + obstacle.length_m / 2,
+                     "box": np.linalg.norm(obstacle.size_m) / 2}[obstacle.shape]
+            start = obstacle.waypoints[0].position_m
+            assert np.min(point_capsule_clearance(start, *arm)) - reach >= START_CLEARANCE_M - 1e-9, trial.index
 
 
 @pytest.mark.parametrize("name", SHIPPED)
