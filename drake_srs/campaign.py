@@ -30,7 +30,7 @@ from drake_srs.faults import FAULT_KINDS
 from drake_srs.kinematics import PA10, Config, capsules_in_world, link_poses, solve_ik
 from drake_srs.perception.self_filter import point_capsule_clearance
 from drake_srs.scenario import (OBSTACLE_SHAPES, SCENARIOS_DIR, Obstacle, PointWaypoint, Scenario, ScenarioError,
-                                StaticObject, load_scenario, schema_problems)
+                                StaticObject, load_scenario, non_finite_keys, schema_problems, yaml_data)
 
 DEFAULT_CAMPAIGNS = SCENARIOS_DIR / "campaigns.yaml"
 APPROACH_LINKS = ("upper_arm", "elbow", "forearm", "wrist", "hand")
@@ -174,11 +174,11 @@ class Campaign:
             **{f"approach.azimuth_deg[{i}]": r for i, r in enumerate(self.approach.azimuth_deg)},
             **{f"camera.azimuth_deg[{i}]": r for i, r in enumerate(self.camera.azimuth_deg)},
         }
-        checks = [(len(r) == 2 and all(math.isfinite(v) for v in r) and r[0] <= r[1], key,
-                   f"must be a range [low, high] of finite numbers, low <= high, got {r}") for key, r in ranges.items()]
+        checks = [(len(r) == 2 and r[0] <= r[1], key, f"must be a range [low, high], low <= high, got {r}")
+                  for key, r in ranges.items()]
         checks += [
             (self.trials >= 1, "trials", "must be >= 1"),
-            (self.duration_s > 0 and math.isfinite(self.duration_s), "duration_s", "must be a finite time > 0"),
+            (self.duration_s > 0, "duration_s", "must be > 0"),
             (bool(self.approach.links) and set(self.approach.links) <= set(APPROACH_LINKS), "approach.links",
              f"must be some of {list(APPROACH_LINKS)}, got {self.approach.links}"),
             (bool(self.approach.azimuth_deg), "approach.azimuth_deg", "needs at least one range"),
@@ -206,6 +206,9 @@ class Campaign:
             (bool(self.faults.kinds) and set(self.faults.kinds) <= set(FAULT_KINDS), "faults.kinds",
              f"must be some of {list(FAULT_KINDS)}, got {self.faults.kinds}"),
         ]
+        bad = non_finite_keys(self)
+        if bad:
+            raise ScenarioError(f"{where}: '{bad[0]}' must be a finite number")
         for ok, key, problem in checks:
             if not ok:
                 raise ScenarioError(f"{where}: '{key}' {problem}")
@@ -220,7 +223,7 @@ def read_campaign_file(path: str | Path) -> dict:
     """The raw mapping name -> campaign data of a campaigns file."""
     path = Path(path)
     try:
-        document = yaml.safe_load(path.read_text())
+        document = yaml_data(path.read_text())
     except (OSError, yaml.YAMLError) as error:
         raise ScenarioError(f"{path}: cannot read campaigns: {error}") from None
     if not isinstance(document, dict) or not all(isinstance(v, dict) for v in document.values()):
@@ -258,7 +261,7 @@ def load_campaign(name_or_file: str, overrides: list[str] = ()) -> Campaign:
             node = node.setdefault(part, {})
             if not isinstance(node, dict):
                 raise ScenarioError(f"--set {override!r} on {where}: '{part}' has no keys")
-        node[parts[-1]] = yaml.safe_load(value)
+        node[parts[-1]] = yaml_data(value)
         where = f"{path}, campaign '{name}' with --set"
     problems = schema_problems(data, Campaign)
     if problems:

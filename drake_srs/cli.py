@@ -39,6 +39,9 @@ def _simulate(args) -> int:
         return 2
     print(json.dumps({key: figures[key] for key in SUMMARY_KEYS}, indent=2))
     print(f"wrote {', '.join(figures['files'])}")
+    if args.check and figures["collision"]:
+        print(f"drake-srs simulate: contact (min clearance {figures['min_clearance_m']:.4f} m)", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -119,6 +122,8 @@ def parser() -> argparse.ArgumentParser:
     simulate.add_argument("--quiet", action="store_true", help="no progress bar")
     simulate.add_argument("--stop-at-contact", action="store_true",
                           help="end the run once the obstacle touches the arm (metrics.json: stopped_at_contact_s)")
+    simulate.add_argument("--check", action="store_true",
+                          help="exit 1 when the run had contact (for scripts and CI; the outputs are written either way)")
     simulate.add_argument("--camera-in-process", action="store_true",
                           help="compute the camera frames in this process, not in a worker (slower, same results)")
     simulate.set_defaults(run=_simulate)

@@ -231,6 +231,14 @@ class Scenario:
     def validate(self, where: str) -> "Scenario":
         """Checks values the types cannot: the parameter objects the scenario makes check
         their own (their ValueError names the field), and what only the scenario has here."""
+        bad = non_finite_keys(self)
+        if bad:
+            raise ScenarioError(f"{where}: '{bad[0]}' must be a finite number")
+        view = np.subtract(self.camera.look_at_m, self.camera.position_m)
+        if len(view) == 3 and not np.linalg.norm(np.cross(view, [0.0, 0.0, 1.0])) > 1e-6 * np.linalg.norm(view):
+            raise ScenarioError(f"{where}: 'camera.look_at_m' must differ from camera.position_m and not lie straight "
+                                f"above or below it (the image's up is W's z), got {self.camera.look_at_m} from "
+                                f"{self.camera.position_m}")
         for section, make in (("camera/perception", self.perception_params), ("controller", self.avoidance_params),
                               ("task.waypoints", lambda: PoseTrajectory(self.task.waypoints))):
             try:
@@ -260,10 +268,8 @@ class Scenario:
             key = f"static[{i}]"
             checks += [
                 (_good_name(box.name), f"{key}.name", _NAME_RULE),
-                (len(box.position_m) == 3 and np.all(np.isfinite(box.position_m)), f"{key}.position_m",
-                 "must be 3 finite numbers"),
-                (len(box.rpy_rad) == 3 and np.all(np.isfinite(box.rpy_rad)), f"{key}.rpy_rad",
-                 "must be 3 finite numbers"),
+                (len(box.position_m) == 3, f"{key}.position_m", "must be 3 numbers"),
+                (len(box.rpy_rad) == 3, f"{key}.rpy_rad", "must be 3 numbers"),
                 (_good_size(box.size_m), f"{key}.size_m", "must be 3 sizes > 0"),
             ]
         for ok, key, problem in checks:
@@ -308,10 +314,34 @@ def _obstacle_checks(obstacle: Obstacle, key: str) -> list:
         (obstacle.shape != "box" or _good_size(obstacle.size_m), f"{key}.size_m", "must be 3 sizes > 0 for a box"),
         (len(obstacle.waypoints) >= 1, f"{key}.waypoints", "needs at least one waypoint"),
         (all(a < b for a, b in zip(times, times[1:])), f"{key}.waypoints", "times must increase"),
-        (all(len(p) == 3 for p in points) and np.all(np.isfinite(times))
-         and np.all(np.isfinite(np.array(points, dtype=float))), f"{key}.waypoints",
-         "need finite times and positions of 3 entries"),
+        (all(len(p) == 3 for p in points), f"{key}.waypoints", "need positions of 3 entries"),
     ]
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader, reading 1e6 and 2E-3 as floats as YAML 1.2 does (YAML 1.1 needs
+    a dot: 1.0e+6), so a user's plain scientific notation is a number, not a string."""
+
+
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"),
+                              list("-+0123456789"))
+
+
+def yaml_data(text: str):
+    """The plain data of a YAML text (scenario and campaign files, --set values)."""
+    return yaml.load(text, Loader=_Loader)
+
+
+def non_finite_keys(section, path: str = "") -> list[str]:
+    """The dotted keys of a dataclass (nested sections and lists included) whose float values
+    are NaN or infinite: no scenario or campaign value means those."""
+    if dataclasses.is_dataclass(section):
+        return [key for f in dataclasses.fields(section)
+                for key in non_finite_keys(getattr(section, f.name), f"{path}{f.name}.")]
+    key = path.rstrip(".")
+    if isinstance(section, list):
+        return [k for i, item in enumerate(section) for k in non_finite_keys(item, f"{key}[{i}].")]
+    return [key] if isinstance(section, float) and not math.isfinite(section) else []
 
 
 _SCALARS = {float: (int, float), int: (int,), bool: (bool,), str: (str,)}
@@ -354,7 +384,7 @@ def read_scenario_file(path: str | Path) -> dict:
     """The raw mapping name -> scenario data of a scenarios file."""
     path = Path(path)
     try:
-        document = yaml.safe_load(path.read_text())
+        document = yaml_data(path.read_text())
     except (OSError, yaml.YAMLError) as error:
         raise ScenarioError(f"{path}: cannot read scenarios: {error}") from None
     if not isinstance(document, dict) or not all(isinstance(v, dict) for v in document.values()):
@@ -385,7 +415,7 @@ def load_scenario(name_or_file: str = DEFAULT_SCENARIO, overrides: list[str] = (
         if not sep or not key:
             raise ScenarioError(f"--set {override!r}: expected key=value")
         try:
-            nested = _override_data(scenario, key, yaml.safe_load(value))
+            nested = _override_data(scenario, key, yaml_data(value))
         except ScenarioError as error:
             raise ScenarioError(f"--set {override!r} on {where}: {error}") from None
         scenario = _load(nested, f"--set {override!r} on {where}", defaults=scenario)

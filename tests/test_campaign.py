@@ -187,6 +187,12 @@ def test_a_bad_campaign_names_the_key_and_the_file(override, message):
     assert str(DEFAULT_CAMPAIGNS) in str(error.value)
 
 
+def test_campaign_numbers_in_scientific_notation_are_floats():
+    assert load_campaign("elbow_sides", ["approach.speed_m_s=[1e-1, 5e-1]"]).approach.speed_m_s == [0.1, 0.5]
+    with pytest.raises(ScenarioError, match="'duration_s' must be a finite number"):
+        load_campaign("elbow_sides", ["duration_s=.inf"])
+
+
 def test_a_bad_campaign_file_names_the_file(tmp_path):
     path = tmp_path / "mine.yaml"
     path.write_text("mine:\n  approach: {speed_m_s: [0.2]}\n")

@@ -186,6 +186,19 @@ def test_simulate_options_reach_simulate(capsys, fake_simulate, monkeypatch, tmp
     assert options["camera"] == "in_process"
 
 
+@pytest.mark.parametrize("collision, code", [(True, 1), (False, 0)])
+def test_simulate_check_exits_1_on_contact(capsys, monkeypatch, tmp_path, collision, code):
+    def simulate(scenario, out_dir, **options):
+        return {**{key: None for key in SUMMARY_KEYS}, "collision": collision,
+                "min_clearance_m": -0.01 if collision else 0.01, "files": [str(Path(out_dir) / "metrics.json")]}
+
+    monkeypatch.setattr(drake_srs.simulation, "simulate", simulate)
+    monkeypatch.chdir(tmp_path)
+    got, out, err = run_cli(capsys, "simulate", "--check", "--quiet", "--no-replay")
+    assert got == code and ("contact" in err) == collision
+    assert run_cli(capsys, "simulate", "--quiet", "--no-replay")[0] == 0  # without --check: 0 either way
+
+
 def test_simulate_refuses_a_folder_holding_other_files(capsys, tmp_path):
     out_dir = tmp_path / "mine"
     out_dir.mkdir()

@@ -47,7 +47,9 @@ def test_a_scenario_file_by_path(tmp_path):
         ("task.config=[1, 0, 1]", "'task.config' must be three signs"),
         ("controller.K_i=0", "'controller': AvoidanceParams.K_i must be > 0"),
         ("perception.cube_size_m=-0.1", "'camera/perception': cube_size_m must be > 0"),
-        ("obstacles.0.waypoints=[{time_s: 0.0, position_m: [.nan, 0.0, 0.5]}]", "need finite times and positions"),
+        ("obstacles.0.waypoints=[{time_s: 0.0, position_m: [.nan, 0.0, 0.5]}]",
+         r"'obstacles\[0\].waypoints\[0\].position_m\[0\]' must be a finite number"),
+        ("obstacles.0.waypoints=[{time_s: 0.0, position_m: [0.0, 0.5]}]", "need positions of 3 entries"),
         ("obstacles.0.shape=capsule", r"'obstacles\[0\].length_m' must be > 0 for a capsule"),
         ("obstacles=[{shape: box, size_m: [0.1, 0.0, 0.1]}]", r"'obstacles\[0\].size_m' must be 3 sizes > 0 for a box"),
         ("obstacles.1.radius_m=0.1", r"'obstacles' has 1 entries, '1' is not an index"),
@@ -59,6 +61,11 @@ def test_a_scenario_file_by_path(tmp_path):
         ("obstacle.shape=sphere", "'obstacle' was replaced by 'obstacles' \\(a list"),
         ("rates.camera_period_s=0.0001", "'rates.camera_period_s' must be >= rates.robot_period_s"),
         ("avoidance", "expected key=value"),
+        ("duration_s=.inf", "'duration_s' must be a finite number"),
+        ("task.psi_nominal_rad=.nan", "'task.psi_nominal_rad' must be a finite number"),
+        ("obstacles.0.radius_m=.inf", r"'obstacles\[0\].radius_m' must be a finite number"),
+        ("camera.look_at_m=[1.6, -1.6, 1.3]", "'camera.look_at_m' must differ from camera.position_m"),
+        ("camera.look_at_m=[1.6, -1.6, 0.0]", "not lie straight above or below it"),
     ],
 )
 def test_bad_overrides_name_the_key_and_the_file(override, message):
@@ -146,3 +153,12 @@ def test_the_removed_obstacle_key_names_its_replacement_and_the_file(tmp_path):
     with pytest.raises(ScenarioError, match="'obstacle' was replaced by 'obstacles'") as error:
         load_scenario(str(path))
     assert str(path) in str(error.value)
+
+
+def test_numbers_in_scientific_notation_are_floats(tmp_path):
+    assert load_scenario("fig7_from_right", ["duration_s=1e6"]).duration_s == 1e6
+    path = tmp_path / "mine.scenarios.yaml"
+    path.write_text("mine:\n  duration_s: 2E0\n  obstacles: [{radius_m: 6e-2}]\n")
+    scenario = load_scenario(f"{path}:mine")
+    assert scenario.duration_s == 2.0 and scenario.obstacles[0].radius_m == 0.06
+    assert load_scenario("fig7_from_right", ["description=1e"]).description == "1e"  # not a number: a string
