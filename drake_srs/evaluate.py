@@ -156,8 +156,11 @@ def prepare_folder(out_dir: Path, campaign: Campaign, resume: bool) -> dict[int,
             if "error" not in record:
                 finished[record["index"]] = record
     else:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        campaign_path.write_text(json.dumps(campaign_data(campaign), indent=1) + "\n")
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            campaign_path.write_text(json.dumps(campaign_data(campaign), indent=1) + "\n")
+        except OSError as error:
+            raise CampaignFolderError(f"{out_dir}: cannot be made: {error}") from None
     return finished
 
 

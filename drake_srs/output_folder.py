@@ -25,10 +25,16 @@ class OutputFolderError(ValueError):
 
 
 def check_output_folder(out_dir: str | Path) -> None:
-    """Raises OutputFolderError unless out_dir is absent, empty or holds only a run's files
-    (RUN_FILES): the folders a run may replace."""
+    """Raises OutputFolderError unless out_dir is absent but can be made (its nearest existing
+    ancestor a writable folder), empty, or holds only a run's files (RUN_FILES): the folders a
+    run may replace."""
     out_dir = Path(out_dir)
     if not out_dir.exists():
+        ancestor = out_dir.resolve().parent
+        while not ancestor.exists():
+            ancestor = ancestor.parent
+        if not ancestor.is_dir() or not os.access(ancestor, os.W_OK | os.X_OK):
+            raise OutputFolderError(f"{out_dir} cannot be made: {ancestor} is not a folder this user can write in")
         return
     if not out_dir.is_dir():
         raise OutputFolderError(f"{out_dir} is not a folder")

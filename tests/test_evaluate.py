@@ -115,6 +115,8 @@ def test_bad_arguments_exit_2_and_write_nothing(tmp_path, capsys):
     a_file.write_text("x")
     assert main(["evaluate", "--campaign", f"{TINY}:tiny", "--out", str(a_file), "--quiet"]) == 2
     assert "is not a folder" in capsys.readouterr().err and a_file.read_text() == "x"
+    assert main(["evaluate", "--campaign", f"{TINY}:tiny", "--out", str(a_file / "under"), "--quiet"]) == 2
+    assert "cannot be made" in capsys.readouterr().err
 
 
 def test_the_link_speed_at_contact_is_that_of_its_fastest_point():

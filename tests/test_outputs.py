@@ -199,3 +199,11 @@ def test_a_long_folder_name_still_has_room_for_its_staging_folder(tmp_path):
         (staging / "metrics.json").write_text("new")
     assert contents(out) == {"metrics.json": b"new"}
     assert not [path for path in tmp_path.iterdir() if path.name.startswith(".")]
+
+
+def test_an_output_folder_under_a_file_is_refused_before_the_run(tmp_path):
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    with pytest.raises(OutputFolderError, match="cannot be made"):
+        check_output_folder(a_file / "run")
+    check_output_folder(tmp_path / "new" / "deeper")  # absent, under a writable folder: fine
