@@ -28,9 +28,9 @@ from drake_srs.control import PoseTrajectory
 from drake_srs.control.trajectory import Waypoint
 from drake_srs.faults import FAULT_KINDS
 from drake_srs.kinematics import PA10, Config, capsules_in_world, link_poses, solve_ik
-from drake_srs.perception.self_filter import point_capsule_clearance
 from drake_srs.scenario import (OBSTACLE_SHAPES, SCENARIOS_DIR, Obstacle, PointWaypoint, Scenario, ScenarioError,
                                 StaticObject, load_scenario, non_finite_keys, schema_problems, yaml_data)
+from drake_srs.scene_checks import start_clearance
 
 DEFAULT_CAMPAIGNS = SCENARIOS_DIR / "campaigns.yaml"
 APPROACH_LINKS = ("upper_arm", "elbow", "forearm", "wrist", "hand")
@@ -419,7 +419,6 @@ def _draw_obstacle(rng, campaign: Campaign, name: str, trajectory: PoseTrajector
     X = _blind_links(trajectory, arrive, psi, config)
     target = _aim_point(rng, link, X, trajectory.pose(arrive)[:3, 3])
     arm_at_start = capsules_in_world(PA10, solve_ik(PA10, trajectory.pose(0.0), psi, config))
-    bounding_radius = _bounding_radius(shape, radius, length, size)
     lowest = np.array([0.0, 0.0, -1.0])
 
     def bottom(centre) -> float:
@@ -434,7 +433,7 @@ def _draw_obstacle(rng, campaign: Campaign, name: str, trajectory: PoseTrajector
         direction = np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
         end = target + direction * (_support(shape, radius, length, size, -direction) + gap)
         start = end + direction * travel
-        starts_clear = np.min(point_capsule_clearance(start, *arm_at_start)) - bounding_radius >= START_CLEARANCE_M
+        starts_clear = start_clearance(start, shape, radius, length, size, arm_at_start) >= START_CLEARANCE_M
         if min(bottom(end), bottom(start)) >= FLOOR_MARGIN_M and starts_clear:
             break
     else:
@@ -452,12 +451,6 @@ def _draw_obstacle(rng, campaign: Campaign, name: str, trajectory: PoseTrajector
                   "azimuth_deg": azimuth, "elevation_deg": elevation, "speed_m_s": speed, "arrive_s": arrive,
                   "hold_s": hold, "gap_m": gap, "travel_m": travel, "target_m": target.tolist()}
     return obstacle, parameters
-
-
-def _bounding_radius(shape: str, radius: float, length: float, size) -> float:
-    """The radius of the smallest sphere about the object's centre that holds it."""
-    return {"sphere": radius, "capsule": radius + 0.5 * length,
-            "box": 0.5 * float(np.linalg.norm(size))}[shape]
 
 
 def _size_of(shape: str, radius: float, length: float, size) -> dict:

@@ -3,6 +3,7 @@ into a run folder (simulate; drake_srs.output_folder: it appears whole or not at
 
 from __future__ import annotations
 
+import logging
 import sys
 import time
 from pathlib import Path
@@ -17,6 +18,9 @@ from drake_srs.output_folder import check_output_folder, replacing_folder
 from drake_srs.process_memory import peak_memory_mb
 from drake_srs.report import metrics, write_outputs
 from drake_srs.scenario import Scenario
+from drake_srs.scene_checks import start_warnings
+
+_log = logging.getLogger(__name__)
 
 PROGRESS_STEPS = 40
 STEP_S = 0.05
@@ -60,6 +64,8 @@ def run(scenario: Scenario, *, replay: bool = False, progress=None, camera: str 
 
         meshcat = StartMeshcat()
     built = build_diagram(scenario, meshcat=meshcat, camera=camera)
+    for warning in start_warnings(scenario, built.q_initial):
+        _log.warning("%s: %s", scenario.name or "scenario", warning)
     stopped_at = None
     try:
         simulator = Simulator(built.diagram)

@@ -8,7 +8,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "drake_srs"
 PURE = ("drake_srs.kinematics", "drake_srs.perception", "drake_srs.control", "drake_srs.frame_buffer", "drake_srs.oracle",
-        "drake_srs.ground_truth", "drake_srs.frame_source", "drake_srs.models", "drake_srs.faults")
+        "drake_srs.ground_truth", "drake_srs.frame_source", "drake_srs.models", "drake_srs.faults", "drake_srs.scene_checks")
 """Modules (and packages) that must not import pydrake, directly or through the package."""
 
 
