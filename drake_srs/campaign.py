@@ -29,7 +29,8 @@ from drake_srs.control.trajectory import Waypoint
 from drake_srs.faults import FAULT_KINDS
 from drake_srs.kinematics import PA10, Config, capsules_in_world, link_poses, solve_ik
 from drake_srs.scenario import (OBSTACLE_SHAPES, SCENARIOS_DIR, Obstacle, PointWaypoint, Scenario, ScenarioError,
-                                StaticObject, load_scenario, non_finite_keys, schema_problems, yaml_data)
+                                StaticObject, descriptions, load_scenario, named_entry, non_finite_keys,
+                                schema_problems, yaml_data)
 from drake_srs.scene_checks import start_clearance
 
 DEFAULT_CAMPAIGNS = SCENARIOS_DIR / "campaigns.yaml"
@@ -219,34 +220,12 @@ class Campaign:
         return self
 
 
-def read_campaign_file(path: str | Path) -> dict:
-    """The raw mapping name -> campaign data of a campaigns file."""
-    path = Path(path)
-    try:
-        document = yaml_data(path.read_text())
-    except (OSError, yaml.YAMLError) as error:
-        raise ScenarioError(f"{path}: cannot read campaigns: {error}") from None
-    if not isinstance(document, dict) or not all(isinstance(v, dict) for v in document.values()):
-        raise ScenarioError(f"{path}: a campaigns file maps names to campaigns")
-    return document
-
-
 def load_campaign(name_or_file: str, overrides: list[str] = ()) -> Campaign:
     """A campaign by name (from diagrams/campaigns.yaml), or FILE (its first), or FILE:NAME;
     then `key=value` overrides of its keys (e.g. "trials=50", "approach.speed_m_s=[0.5, 1.5]"),
     where a key base.<scenario key> adds to base_set (e.g. "base.controller.d_st=0.2")."""
-    file, _, name = name_or_file.partition(":")
-    if file.endswith((".yaml", ".yml")):
-        path = Path(file)
-        if not path.is_file():
-            raise ScenarioError(f"{file}: no such campaigns file")
-    else:
-        path, name = DEFAULT_CAMPAIGNS, name_or_file
-    campaigns = read_campaign_file(path)
-    name = name or next(iter(campaigns))
-    if name not in campaigns:
-        raise ScenarioError(f"{path}: no campaign '{name}' (there are: {', '.join(campaigns)})")
-    data = dict(campaigns[name])
+    path, name, entry = named_entry(name_or_file, DEFAULT_CAMPAIGNS, "campaign")
+    data = dict(entry)
     where = f"{path}, campaign '{name}'"
     for override in overrides:
         key, sep, value = override.partition("=")
@@ -273,7 +252,7 @@ def load_campaign(name_or_file: str, overrides: list[str] = ()) -> Campaign:
 
 def campaign_names(path: str | Path = DEFAULT_CAMPAIGNS) -> dict[str, str]:
     """name -> description of every campaign in a file."""
-    return {name: data.get("description", "") for name, data in read_campaign_file(path).items()}
+    return descriptions(path, "campaign")
 
 
 @functools.lru_cache(maxsize=8)

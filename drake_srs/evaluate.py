@@ -236,7 +236,7 @@ def evaluate(campaign: Campaign, out_dir: str | Path, *, trials: int | None = No
                              "scheduler": scheduler,
                              "trials_per_minute": 60.0 * len(todo) / wall_s if todo and wall_s > 0 else None}
     _write_atomically(out_dir / SUMMARY, json.dumps(summary, indent=1) + "\n")
-    write_plots(out_dir / PLOTS, records, campaign.name)
+    write_plots(out_dir / PLOTS, records, summary)
     return summary
 
 
@@ -365,9 +365,10 @@ def summary_table(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def write_plots(path: Path, records: list[dict], title: str) -> None:
+def write_plots(path: Path, records: list[dict], summary: dict) -> None:
     """plots.png: minimum clearance with vs without avoidance (avoidable trials apart), and the
-    contact rate with and without avoidance against approach speed and against approach link."""
+    contact rate with and without avoidance against approach speed and against approach link
+    (the records' summary's breakdowns)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -388,20 +389,18 @@ def write_plots(path: Path, records: list[dict], title: str) -> None:
         axes[0].set_xlabel("minimum clearance, blind (cm)")
         axes[0].set_ylabel("minimum clearance, with avoidance (cm)")
         axes[0].legend(loc="lower right")
-        speed_groups = [[_band(max(o["speed_m_s"] for o in r["parameters"]["objects"]))] for r in done]
-        link_groups = [[o["link"] for o in r["parameters"]["objects"]] for r in done]
-        for axis, groups, xlabel in ((axes[1], speed_groups, "approach speed"), (axes[2], link_groups, "approach link")):
-            table = _breakdown(done, groups)
+        for axis, key, xlabel in ((axes[1], "by_speed", "approach speed"), (axes[2], "by_link", "approach link")):
+            table = summary[key]
             names = list(table)
             x = np.arange(len(names))
-            for offset, key, label in ((-0.2, "blind_contact_rate", "blind"), (0.2, "contact_rate", "with avoidance")):
-                axis.bar(x + offset, [100 * (table[n][key] or 0) for n in names], width=0.4, label=label)
+            for offset, rate, label in ((-0.2, "blind_contact_rate", "blind"), (0.2, "contact_rate", "with avoidance")):
+                axis.bar(x + offset, [100 * (table[n][rate] or 0) for n in names], width=0.4, label=label)
             axis.set_xticks(x, [f"{n}\n({table[n]['trials']})" for n in names])
             axis.set_xlabel(f"{xlabel} (trials)")
             axis.set_ylabel("trials with contact (%)")
             axis.set_ylim(0, 100)
             axis.legend(loc="upper left")
-    figure.suptitle(f"campaign {title}: {len(done)} trials")
+    figure.suptitle(f"campaign {summary['campaign']}: {len(done)} trials")
     figure.tight_layout()
     figure.savefig(path, dpi=100)
     plt.close(figure)

@@ -380,35 +380,52 @@ def _load(data: dict, where: str, defaults: Scenario | None = None) -> Scenario:
     return yaml_load_typed(schema=Scenario, data=yaml.safe_dump(data), defaults=defaults)
 
 
-def read_scenario_file(path: str | Path) -> dict:
-    """The raw mapping name -> scenario data of a scenarios file."""
+def read_named_file(path: str | Path, kind: str = "scenario") -> dict:
+    """The raw mapping name -> data of a file of named scenarios or campaigns (kind says which,
+    for the messages)."""
     path = Path(path)
     try:
         document = yaml_data(path.read_text())
     except (OSError, yaml.YAMLError) as error:
-        raise ScenarioError(f"{path}: cannot read scenarios: {error}") from None
+        raise ScenarioError(f"{path}: cannot read {kind}s: {error}") from None
     if not isinstance(document, dict) or not all(isinstance(v, dict) for v in document.values()):
-        raise ScenarioError(f"{path}: a scenarios file maps names to scenarios")
+        raise ScenarioError(f"{path}: a {kind}s file maps names to {kind}s")
     return document
+
+
+def named_entry(name_or_file: str, default_file: Path, kind: str = "scenario") -> tuple[Path, str, dict]:
+    """(file, name, data) of `NAME` (in default_file), `FILE` (its first entry) or `FILE:NAME`."""
+    file, _, name = name_or_file.partition(":")
+    if file.endswith((".yaml", ".yml")):
+        path = Path(file)
+        if not path.is_file():
+            raise ScenarioError(f"{file}: no such {kind}s file")
+    else:
+        path, name = default_file, name_or_file
+    entries = read_named_file(path, kind)
+    name = name or next(iter(entries))
+    if name not in entries:
+        raise ScenarioError(f"{path}: no {kind} '{name}' (there are: {', '.join(entries)})")
+    return path, name, entries[name]
+
+
+def descriptions(path: str | Path, kind: str = "scenario") -> dict[str, str]:
+    """name -> description of every entry of a file of named scenarios or campaigns."""
+    return {name: data.get("description", "") for name, data in read_named_file(path, kind).items()}
 
 
 def scenario_names(path: str | Path = DEFAULT_FILE) -> dict[str, str]:
     """name -> description of every scenario in a file."""
-    return {name: data.get("description", "") for name, data in read_scenario_file(path).items()}
+    return descriptions(path)
 
 
 def load_scenario(name_or_file: str = DEFAULT_SCENARIO, overrides: list[str] = ()) -> Scenario:
     """A scenario by name (from diagrams/paper.scenarios.yaml), or `FILE` (its only or first
     scenario), or `FILE:NAME`; then `key=value` overrides, e.g. "rates.camera_period_s=0.1" or
     "obstacles.0.radius_m=0.08" (see _override_data)."""
-    path, name = _locate(name_or_file)
-    scenarios = read_scenario_file(path)
-    if name is None:
-        name = next(iter(scenarios))
-    if name not in scenarios:
-        raise ScenarioError(f"{path}: no scenario '{name}' (there are: {', '.join(scenarios)})")
+    path, name, data = named_entry(name_or_file, DEFAULT_FILE)
     where = f"{path}, scenario '{name}'"
-    scenario = _load(scenarios[name], where)
+    scenario = _load(data, where)
     scenario.name = name
     for override in overrides:
         key, sep, value = override.partition("=")
@@ -453,12 +470,3 @@ def _as_data(section):
     if isinstance(section, list):
         return [_as_data(item) for item in section]
     return section
-
-
-def _locate(name_or_file: str) -> tuple[Path, str | None]:
-    file, _, name = name_or_file.partition(":")
-    if file.endswith((".yaml", ".yml")):
-        if not Path(file).is_file():
-            raise ScenarioError(f"{file}: no such scenarios file")
-        return Path(file), name or None
-    return DEFAULT_FILE, name_or_file
