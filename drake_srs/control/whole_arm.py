@@ -1,0 +1,522 @@
+"""The whole-arm arm-angle law (issue 11, deliverable 2): ψ chosen for the clearance of every
+link to every seen obstacle point, with a stand-off that grows with the approach speed, ψ's
+rate bounded by the joints' speed limits, and a flag where no arm angle is safe.
+
+While the flange holds its pose, the arm angle ψ is the arm's only freedom, and only the
+elbow moves with it: on the redundancy circle, p_E(ψ) = c + cos(ψ - ψ_c)·(p_E(ψ_c) - c) +
+sin(ψ - ψ_c)·t (t = ∂p_E/∂ψ at ψ_c). The shoulder centre, the wrist centre and the flange's
+axis are fixed by the pose, so every link's capsule (arm.capsules: the upper arm S3 from the
+shoulder towards the elbow, the elbow sphere E1, the forearm E2 from the elbow towards the
+wrist, the wrist sphere W1, the hand W2 along the flange's axis, and the base links, which ψ
+does not move) is placed in closed form from them at any ψ. The law is split by rate:
+
+Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
+
+1. Grid. Arm angles ψ_i = i·δψ (grid_step_rad; a fixed grid, so a held pose gives the same
+   cells frame after frame) within window_rad of the current ψ_c, kept where they lie inside
+   the feasible interval holding ψ_c (interval_margin_rad inside its ends; the arm never
+   crosses an infeasible gap) and solve_ik_batch solves them. The cells joined to ψ_c's
+   nearest cell without a gap are the reachable ones.
+2. Joint-speed bound. Between neighbouring cells every joint changes by Δq_j, so ψ may move
+   at most ψ̇_max = rate_fraction · min_j v_max_j·δψ/|Δq_j| there (and at most
+   max_rate_rad_s); a cell takes the smaller bound of its two edges. The time to reach cell i
+   from ψ_c is t_i = Σ δψ/ψ̇_max over the edges on the way, plus ψ̇_max/a for the
+   acceleration (a = max_acceleration_rad_s2; an upper bound of the trapezoid's overhead).
+3. Clearance and speed-and-separation. For every cell, capsule k and obstacle point m
+   (centre p_m, radius ρ_m, velocity v_m): the clearance c = |p_m - x| - r_k - ρ_m (x the
+   capsule's segment point nearest p_m) and the approach speed v_app = max(0, -v_m·n),
+   n = (p_m - x)/|p_m - x|, never below min_approach_speed_m_s. Like speed-and-separation
+   monitoring (ISO/TS 15066: S = v_h·(T_r + T_s) + ... + C), the clearance each cell must
+   keep is d_req = d_st + v_app·(latency + t_i + T_stop): the obstacle keeps coming while
+   the last frame ages (latency_s, given by the caller: the frame's age plus the time until
+   the next frame can take effect), while ψ travels to the cell (t_i), and while the arm comes
+   to rest should it have to stop (stopping_time_s). The cell's margin is
+   m_i = min over k, m of (c - d_req). On the way to a cell the arm must not touch: a cell
+   passed at t_j keeps p_j = min(c - d_min - v_app·(latency + t_j)) ≥ 0 (d_min =
+   contact_margin_m; where ψ_c itself is closer, no less than ψ_c's p: the arm may always get
+   away, never closer); cell i is reachable safely when every cell from ψ_c's neighbour up
+   to i does (P_i = that cumulative minimum, so ψ never sweeps a link through an obstacle to
+   reach the far side of it).
+4. Choice. Among the cells reachable safely, the target maximises min(m_i, h) (h =
+   comfort_margin_m) and, among those equal, is the nearest to the nominal ψ (then to ψ_c):
+   with everything clear that is the nominal (followed exactly, tick by tick); when some
+   link is threatened, the nearest-to-nominal ψ that keeps every link h beyond its required
+   clearance; when none does, the max-min-clearance ψ (the safest reachable). Hysteresis:
+   the last frame's target stays while its value is within hysteresis_m of the best and it is
+   at most hysteresis_rad farther from the nominal than the best (cell-to-cell noise in the
+   seen points does not make ψ dither). Where no cell is reachable safely the target is the
+   cell of the largest min(m_i, P_i).
+5. Protective stop. protective_stop is raised when no reachable cell keeps the required
+   clearance (m_i ≥ 0 with P_i ≥ 0): the wrist, the hand or the base threatened (no ψ moves
+   them), an obstacle on every side of the elbow, a threat too fast for ψ's rate, or no
+   feasible arm angle at all (then ψ is held: the safe hold). threatened_link names the
+   link of the least margin at the target (at ψ_c for the safe hold). The caller pauses the
+   task (time scaling) while it is raised; ψ keeps steering to the target meanwhile.
+
+Every robot tick (track_step: Python floats, a few µs): ψ follows the target with rate
+|ψ̇| ≤ the cell's joint-speed bound (hard: |Δq_j| ≤ v_max_j·T_r between commands, up to
+rate_fraction's margin for the change of ∂q/∂ψ within a cell and of the pose between
+frames), and |ψ̈| ≤ a except where the speed bound itself forces a faster slow-down; it
+brakes in time to stop on the target (the largest speed from which steps shrinking by a·T_r
+end there) and stays inside the plan's reachable range. With follow_nominal the tick's own
+nominal ψ is the target, clamped into that range.
+
+Approximations, stated: the obstacle's velocity is taken constant over the horizon and
+measured at each cell's nearest point as if the link were still there; the flange's own motion
+is not subtracted from the joints' speed budget (rate_fraction leaves room; the protective stop
+slows the task); cells are δψ apart, so a clearance between cells is interpolated by neither
+side (δψ = 1.5° moves an elbow on a 0.3 m circle 8 mm).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from drake_srs.kinematics import LINK_NAMES, Config, SrsArm, redundancy_circle, solve_ik_batch
+
+TWO_PI = 2.0 * math.pi
+
+LINK_ROLES = {"base": "base", "S1": "shoulder", "S2": "shoulder", "S3": "upper arm", "E1": "elbow",
+              "E2": "forearm", "W1": "wrist", "W2": "hand"}
+"""What each link (LINK_NAMES) is, as a user names it."""
+
+
+@dataclass(frozen=True)
+class WholeArmParams:
+    """Tuning of the whole-arm law (SI units, angles in rad); see the module docstring."""
+
+    d_st: float = 0.15
+    """m: the stand-off every link keeps from every obstacle point beyond the speed term."""
+    contact_margin_m: float = 0.0
+    """m: d_min, the least clearance ψ may pass through on its way to a target."""
+    stopping_time_s: float = 0.1
+    """s: T_stop, the time the protective stop takes to bring the arm to rest."""
+    min_approach_speed_m_s: float = 0.0
+    """m/s: the least approach speed assumed of any obstacle point (0: the estimate alone)."""
+    comfort_margin_m: float = 0.02
+    """m: h, the margin beyond d_req from which a cell counts as comfortably clear: among those
+    the nearest to the nominal ψ is chosen, below it the safest."""
+    hysteresis_m: float = 0.01
+    """m: the last target is kept while its value is within this of the best."""
+    hysteresis_rad: float = math.radians(3.0)
+    """rad: ...and while it is at most this much farther from the nominal ψ than the best."""
+    grid_step_rad: float = math.radians(1.5)
+    """rad: δψ, the spacing of the arm-angle grid."""
+    window_rad: float = math.pi / 2
+    """rad: the grid reaches this far either side of the current ψ."""
+    rate_fraction: float = 0.8
+    """The share of each joint's speed limit ψ's motion may use."""
+    max_rate_rad_s: float = 2.0
+    """rad/s: a cap on ψ's rate where the joints would allow more (the elbow near full stretch)."""
+    max_acceleration_rad_s2: float = 40.0
+    """rad/s²: a, the largest change of ψ's rate (full rate of 1 rad/s in 25 ms)."""
+    interval_margin_rad: float = 0.02
+    """rad: how far inside the ends of the feasible interval the cells are kept."""
+
+    def __post_init__(self):
+        for name in ("d_st", "grid_step_rad", "window_rad", "rate_fraction", "max_rate_rad_s",
+                     "max_acceleration_rad_s2"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"WholeArmParams.{name} must be > 0, got {getattr(self, name)}")
+        for name in ("contact_margin_m", "stopping_time_s", "min_approach_speed_m_s", "comfort_margin_m",
+                     "hysteresis_m", "hysteresis_rad", "interval_margin_rad"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"WholeArmParams.{name} must be >= 0, got {getattr(self, name)}")
+        if self.rate_fraction > 1.0:
+            raise ValueError(f"WholeArmParams.rate_fraction must be <= 1, got {self.rate_fraction}")
+        if self.contact_margin_m > self.d_st:
+            raise ValueError("WholeArmParams.contact_margin_m must not exceed d_st")
+
+
+class ObstaclePoints(NamedTuple):
+    """Obstacle points in W: centres p_W (M, 3), radii (M,) (m; 0 for a bare point) and
+    velocities v_W (M, 3) (m/s; 0 where unknown). M may be 0."""
+
+    p_W: np.ndarray
+    radius: np.ndarray
+    v_W: np.ndarray
+
+    @classmethod
+    def of(cls, p_W, radius=None, v_W=None) -> "ObstaclePoints":
+        """Points (M, 3) (or one (3,)), with radii (scalar or (M,)) and velocities ((3,) or
+        (M, 3)) broadcast to them; missing ones are 0. NaN rows (no point) are dropped."""
+        p = np.asarray(p_W, dtype=float).reshape(-1, 3)
+        r = np.broadcast_to(np.asarray(0.0 if radius is None else radius, dtype=float), p.shape[:1])
+        v = np.broadcast_to(np.asarray(0.0 if v_W is None else v_W, dtype=float), p.shape)
+        keep = np.isfinite(p).all(axis=1) & np.isfinite(r)
+        v = np.where(np.isfinite(v), v, 0.0)
+        return cls(p[keep], np.array(r[keep]), np.array(v[keep]))
+
+    @classmethod
+    def none(cls) -> "ObstaclePoints":
+        return cls(np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)))
+
+
+class WholeArmPlan(NamedTuple):
+    """One camera frame's plan, what track_step follows until the next.
+
+    psi_target_rad: the target, unwrapped near psi_frame_rad (the ψ the plan was made at).
+    follow_nominal: the target is the nominal ψ (everything clear there): the tick follows its
+    own nominal input. protective_stop: no reachable ψ keeps the required clearance.
+    threatened_link: the LINK_NAMES entry of the least margin at the target ("" where every
+    margin is ≥ 0). margin_current_m, margin_target_m: min over links and points of c - d_req
+    at ψ_frame and at the target (inf with no obstacle); clearance_current_m,
+    clearance_target_m: the least link clearance there. link_margin_m (K,): per capsule
+    (arm.capsules order), at the target. The rate table: cell i0 + j is at (i0 + j)·δψ and
+    allows |ψ̇| ≤ cell_rate_rad_s[j] (a list of floats for the tick); range_lo_rad,
+    range_hi_rad: the reachable range (unwrapped, as the target)."""
+
+    psi_frame_rad: float
+    psi_target_rad: float
+    follow_nominal: bool
+    protective_stop: bool
+    threatened_link: str
+    margin_current_m: float
+    margin_target_m: float
+    clearance_current_m: float
+    clearance_target_m: float
+    link_margin_m: np.ndarray
+    grid_step_rad: float
+    i0: int
+    cell_rate_rad_s: list
+    range_lo_rad: float
+    range_hi_rad: float
+
+    @property
+    def threatened_role(self) -> str:
+        """threatened_link as a user names it (upper arm, elbow, forearm, wrist, hand, ...)."""
+        return LINK_ROLES.get(self.threatened_link, "")
+
+
+class TrackState(NamedTuple):
+    """What the tick carries: the commanded ψ (rad) and its rate (rad/s)."""
+
+    psi_rad: float
+    rate_rad_s: float = 0.0
+
+
+class TrackResult(NamedTuple):
+    """The tick's next state, the commanded ψ (rad, in [-π, π]) and the plan's protective_stop."""
+
+    state: TrackState
+    psi_command_rad: float
+    protective_stop: bool
+
+
+def _wrap(angle: float) -> float:
+    return math.remainder(angle, TWO_PI)
+
+
+def _hold(arm: SrsArm, psi: float, link: str = "") -> WholeArmPlan:
+    """The safe hold: ψ stays, the protective stop is asked for."""
+    return WholeArmPlan(psi, psi, False, True, link, -math.inf, -math.inf, math.nan, math.nan,
+                        np.full(len(arm.capsules), -math.inf), 1.0, 0, [], psi, psi)
+
+
+class _Layout(NamedTuple):
+    """Per capsule (arm.capsules order): which centre it starts from (0 the base origin, 1 the
+    shoulder, 2 the elbow, 3 the wrist), which axis it lies along (0 W's z, 1 S→E, 2 E→W, 3
+    the flange's z), its ends' offsets along it, its radius, and whether ψ moves it."""
+
+    origin: np.ndarray
+    axis: np.ndarray
+    s_a: np.ndarray
+    s_b: np.ndarray
+    radius: np.ndarray
+    moving: np.ndarray
+
+
+def _capsule_layout(arm: SrsArm) -> _Layout:
+    """The joints alternate z, y, z, ...: S3 does not turn S2's z, E2 not E1's, W2 not W1's, so
+    each link's z is one of _Layout's axes. Raises ValueError for a capsule off its link's z."""
+    origin, axis, s_a, s_b, radius = [], [], [], [], []
+    for capsule in arm.capsules:
+        if capsule.link > 0 and any(abs(v) > 1e-12 for v in (*capsule.p_a[:2], *capsule.p_b[:2])):
+            raise ValueError(f"the whole-arm law places capsules along their link's z axis; link "
+                             f"{LINK_NAMES[capsule.link]} has one off it")
+        k = capsule.link
+        origin.append(0 if k == 0 else 1 if k <= 3 else 2 if k <= 5 else 3)
+        axis.append(0 if k <= 1 else 1 if k <= 3 else 2 if k <= 5 else 3)
+        s_a.append(capsule.p_a[2])
+        s_b.append(capsule.p_b[2])
+        radius.append(capsule.radius)
+    origin, axis, s_a, s_b = np.array(origin), np.array(axis), np.array(s_a), np.array(s_b)
+    moving = (origin == 2) | (((axis == 1) | (axis == 2)) & ((s_a != 0.0) | (s_b != 0.0)))
+    return _Layout(origin, axis, s_a, s_b, np.array(radius), moving)
+
+
+_LAYOUTS: dict = {}
+
+
+def _layout(arm: SrsArm) -> _Layout:
+    if arm not in _LAYOUTS:
+        _LAYOUTS[arm] = _capsule_layout(arm)
+    return _LAYOUTS[arm]
+
+
+def capsule_ends(arm: SrsArm, p_elbow, p_wrist, z_flange, which=None):
+    """The ends p_a, p_b (N, K, 3) of the arm's capsules (arm.capsules order, or the capsules
+    `which` selects) for elbow centres p_elbow (N, 3) and the pose's wrist centre and flange z
+    axis (3,), and their radii (K,)."""
+    layout = _layout(arm)
+    select = slice(None) if which is None else which
+    origin, axis, s_a, s_b = layout.origin[select], layout.axis[select], layout.s_a[select], layout.s_b[select]
+    p_elbow = np.asarray(p_elbow, dtype=float).reshape(-1, 3)
+    n = p_elbow.shape[0]
+    p_S = np.array([0.0, 0.0, arm.d_bs])
+    centres = np.empty((n, 4, 3))
+    centres[:, 0] = 0.0
+    centres[:, 1] = p_S
+    centres[:, 2] = p_elbow
+    centres[:, 3] = p_wrist
+    axes = np.empty((n, 4, 3))
+    axes[:, 0] = (0.0, 0.0, 1.0)
+    axes[:, 1] = (p_elbow - p_S) / arm.d_se
+    axes[:, 2] = (p_wrist - p_elbow) / arm.d_ew
+    axes[:, 3] = z_flange
+    o, a = centres[:, origin], axes[:, axis]
+    return o + s_a[:, None] * a, o + s_b[:, None] * a, layout.radius[select]
+
+
+def capsule_clearance(p_a, p_b, radii, obstacles: ObstaclePoints):
+    """Clearance (N, K, M) of capsules (ends (N, K, 3), radii (K,)) to obstacle points, and the
+    approach speed (N, K, M) of each point towards its nearest capsule point (≥ 0; None where
+    every velocity is 0). Written per coordinate: at these sizes numpy's (..., 3) reductions
+    cost more than the arithmetic."""
+    p, v = obstacles.p_W, obstacles.v_W
+    a = [p_a[:, :, i, None] for i in range(3)]  # (N, K, 1)
+    d = [p_b[:, :, i, None] - a[i] for i in range(3)]
+    w = [p[:, i] - a[i] for i in range(3)]  # (N, K, M)
+    dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+    t = (w[0] * d[0] + w[1] * d[1] + w[2] * d[2]) / np.maximum(dd, 1e-300)
+    np.clip(t, 0.0, 1.0, out=t)
+    e = [w[i] - t * d[i] for i in range(3)]
+    dist = np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    clearance = dist - radii[:, None] - obstacles.radius
+    if not np.any(v):
+        return clearance, None
+    closing = -(e[0] * v[:, 0] + e[1] * v[:, 1] + e[2] * v[:, 2]) / np.maximum(dist, 1e-12)
+    return clearance, np.maximum(closing, 0.0)
+
+
+def _interval_holding(intervals, psi: float):
+    best, best_distance = None, math.inf
+    for lo, hi in intervals:
+        offset = (psi - lo) % TWO_PI
+        distance = 0.0 if offset <= hi - lo else min(offset - (hi - lo), TWO_PI - offset)
+        if distance < best_distance:
+            best, best_distance = (lo, hi), distance
+    return best, best_distance
+
+
+def _cumulative_from(values: np.ndarray, c: int) -> np.ndarray:
+    """For each cell, the minimum of `values` over the cells from c's neighbour up to it (inf
+    at c): the bottleneck of the path from cell c."""
+    out = np.empty_like(values)
+    out[c] = math.inf
+    out[c + 1:] = np.minimum.accumulate(values[c + 1:])
+    out[:c] = np.minimum.accumulate(values[:c][::-1])[::-1]
+    return out
+
+
+def _pose_key(X_WE: np.ndarray) -> bytes:
+    return np.ascontiguousarray(X_WE, dtype=float).tobytes()
+
+
+def _edge_rates(q, ok, arm: SrsArm, step: float, rate_fraction: float, max_rate: float) -> np.ndarray:
+    """ψ's rate bound on each edge between neighbouring cells (q (n, 7), ok (n,), step apart):
+    rate_fraction·min_j v_max_j·step/|Δq_j| (a joint a whole turn apart counts as unmoved),
+    at most max_rate; 0 on an edge with a refused cell."""
+    v_max = np.asarray(arm.v_max, dtype=float)
+    dq = np.abs(np.remainder(np.diff(q, axis=0) + math.pi, TWO_PI) - math.pi)  # (n - 1, 7)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        edge = np.minimum(rate_fraction * step * np.min(v_max / dq, axis=1), max_rate)
+    return np.where(ok[1:] & ok[:-1], edge, 0.0)
+
+
+@functools.lru_cache(maxsize=16)
+def _grid_kinematics(arm: SrsArm, pose: bytes, config: Config, g_lo: int, g_hi: int, step: float,
+                     rate_fraction: float, max_rate: float):
+    """The cells g_lo..g_hi (ψ = i·step) of one pose: whether solve_ik_batch solves each, and
+    the rate bound of each edge between neighbours (_edge_rates). Remembered: a held pose
+    (the flange at rest while an obstacle comes) asks for the same cells frame after frame."""
+    X_WE = np.frombuffer(pose, dtype=float).reshape(4, 4)
+    q, ok = solve_ik_batch(arm, X_WE, np.arange(g_lo, g_hi + 1) * step, config)
+    edge = _edge_rates(q, ok, arm, step, rate_fraction, max_rate)
+    ok.flags.writeable = False
+    edge.flags.writeable = False
+    return ok, edge
+
+
+def plan_arm_angle(
+    arm: SrsArm, config, X_WE, psi_current: float, psi_nominal: float, intervals, obstacles: ObstaclePoints,
+    latency_s: float, params: WholeArmParams = WholeArmParams(), previous: WholeArmPlan | None = None,
+) -> WholeArmPlan:
+    """One camera frame's plan (see the module docstring): the target ψ, the protective-stop
+    flag, the threatened link and the rate table track_step follows.
+
+    X_WE (4, 4): the desired flange pose; psi_current: where the arm is (the last command);
+    intervals: feasible_arm_angles(arm, X_WE, config); obstacles: the seen points;
+    latency_s: how old the frame is plus how long until the next can take effect (s);
+    previous: the last frame's plan (its target is kept with hysteresis)."""
+    X_WE = np.asarray(X_WE, dtype=float)
+    psi_c = _wrap(float(psi_current))
+    interval, distance = _interval_holding(intervals, psi_c)
+    if interval is None or distance > 0.0:
+        return _hold(arm, psi_c)
+    circle = redundancy_circle(arm, X_WE, psi_c, config)
+    if circle is None:
+        return _hold(arm, psi_c)
+    step = params.grid_step_rad
+    lo = interval[0] + TWO_PI * math.floor((psi_c - interval[0]) / TWO_PI)  # psi_c in [lo, lo + 2π)
+    hi = lo + (interval[1] - interval[0])
+    if interval[1] - interval[0] >= TWO_PI - 1e-12:  # the whole circle: half a turn either way
+        i_c = round(psi_c / step)
+        half = math.ceil(math.pi / step)
+        g_lo, g_hi = i_c - half, i_c + half
+    else:
+        g_lo = math.ceil((lo + params.interval_margin_rad) / step - 1e-9)
+        g_hi = math.floor((hi - params.interval_margin_rad) / step + 1e-9)
+    if g_hi < g_lo:  # an interval narrower than a cell: hold where the arm is
+        return _hold(arm, psi_c)
+    ok, edge = _grid_kinematics(arm, _pose_key(X_WE), Config(*config), g_lo, g_hi, step, params.rate_fraction,
+                                params.max_rate_rad_s)
+    # The window about ψ_c, cut at the first cell either side that the IK refuses.
+    w_lo = max(g_lo, math.ceil((psi_c - params.window_rad) / step - 1e-9)) - g_lo
+    w_hi = min(g_hi, math.floor((psi_c + params.window_rad) / step + 1e-9)) - g_lo
+    c = min(max(round(psi_c / step) - g_lo, w_lo), w_hi)
+    if w_hi < w_lo or not ok[c]:
+        return _hold(arm, psi_c)
+    bad = np.flatnonzero(~ok[w_lo:w_hi + 1]) + w_lo
+    first = int(bad[bad < c].max()) + 1 if np.any(bad < c) else w_lo
+    last = int(bad[bad > c].min()) - 1 if np.any(bad > c) else w_hi
+    i_lo = g_lo + first
+    psi = np.arange(i_lo, g_lo + last + 1) * step
+    edge = edge[first:last]
+    c -= first
+    n = len(psi)
+
+    # The joint-speed bound per cell (the smaller of its edges'), the time to reach each cell.
+    cell_rate = np.full(n, params.max_rate_rad_s)
+    if n > 1:
+        cell_rate[:-1] = edge
+        cell_rate[1:] = np.minimum(cell_rate[1:], edge)
+    else:  # one cell: the bound at ψ_c from a step of δψ/4 each way
+        q2, ok2 = solve_ik_batch(arm, X_WE, psi_c + np.array([-0.25, 0.25]) * step, config)
+        cell_rate[:] = _edge_rates(q2, ok2, arm, 0.5 * step, params.rate_fraction, params.max_rate_rad_s)[0]
+    edge_time = step / np.maximum(edge, 1e-12)
+    t_reach = np.zeros(n)
+    t_reach[c + 1:] = np.cumsum(edge_time[c:])
+    t_reach[:c] = np.cumsum(edge_time[:c][::-1])[::-1]
+    t_reach += np.where(np.arange(n) == c, 0.0, cell_rate[c] / params.max_acceleration_rad_s2)
+
+    # The elbow on the redundancy circle at every cell, and at ψ_c itself (last row).
+    delta = np.append(psi - psi_c, 0.0)
+    radial = circle.p_elbow - circle.centre
+    p_elbow = circle.centre + np.cos(delta)[:, None] * radial + np.sin(delta)[:, None] * circle.tangent
+    z_flange = X_WE[:3, 2]
+    p_wrist = X_WE[:3, 3] - arm.d_wf * z_flange
+    K = len(arm.capsules)
+    t_all = np.append(t_reach, 0.0)
+    link_margin = np.full((n + 1, K), math.inf)
+    link_clearance = np.full((n + 1, K), math.inf)
+    passing = np.full(n + 1, math.inf)
+    if len(obstacles.p_W):
+        # The capsules ψ moves (upper arm, elbow, forearm) at every cell and at ψ_c; the others
+        # once (their rows broadcast: their clearance and approach speed do not change with ψ).
+        moving = _layout(arm).moving
+        for which, elbows in ((moving, p_elbow), (~moving, p_elbow[-1:])):
+            if not which.any():
+                continue
+            p_a, p_b, radii = capsule_ends(arm, elbows, p_wrist, z_flange, which)
+            clearance, closing = capsule_clearance(p_a, p_b, radii, obstacles)  # (rows, k, M)
+            if closing is None and params.min_approach_speed_m_s == 0.0:
+                least = clearance.min(axis=2)  # (rows, k)
+                link_margin[:, which] = least - params.d_st
+                passing = np.minimum(passing, least.min(axis=1) - params.contact_margin_m)
+            else:
+                speed = np.maximum(0.0 if closing is None else closing, params.min_approach_speed_m_s)
+                horizon = latency_s + (t_all if len(elbows) > 1 else t_all[-1:])[:, None, None]
+                link_margin[:, which] = np.min(clearance - params.d_st - speed * (horizon + params.stopping_time_s),
+                                               axis=2)
+                passing = np.minimum(passing, np.min(clearance - params.contact_margin_m - speed * horizon, axis=(1, 2)))
+                least = clearance.min(axis=2)
+            link_clearance[:, which] = least
+    margin = link_margin.min(axis=1)
+    cell_margin, cell_passing = margin[:n], passing[:n]
+    path = _cumulative_from(cell_passing, c)
+    passable = min(0.0, float(passing[n]))  # already closer than d_min: no worse than now
+    reachable = path >= passable
+
+    h = params.comfort_margin_m
+    value = np.minimum(cell_margin, h)
+    from_nominal = np.abs(np.remainder(psi - psi_nominal + math.pi, TWO_PI) - math.pi)
+    from_current = np.abs(psi - psi_c)
+    if reachable.any():
+        score = np.where(reachable, value, -math.inf)
+    else:
+        score = np.minimum(cell_margin, path - passable)
+    best_value = score.max()
+    candidates = np.flatnonzero(score >= best_value - 1e-12)
+    best = candidates[np.lexsort((from_current[candidates], from_nominal[candidates]))[0]]
+    if previous is not None and not previous.protective_stop and previous.grid_step_rad == step:
+        j = round(_wrap(previous.psi_target_rad - psi_c) / step + psi_c / step) - i_lo
+        if 0 <= j < n and score[j] >= score[best] - params.hysteresis_m and \
+                from_nominal[j] <= from_nominal[best] + params.hysteresis_rad and reachable[j] == reachable[best]:
+            best = j
+    protective_stop = not bool(np.any(reachable & (cell_margin >= 0.0)))
+    follow_nominal = bool(value[best] >= h and from_nominal[best] <= 0.5 * step + 1e-12
+                          and reachable[best] and not protective_stop)
+    target = psi_c + _wrap(psi_nominal - psi_c) if follow_nominal else float(psi[best])
+    lo_range, hi_range = float(min(psi[0], psi_c)), float(max(psi[-1], psi_c))
+    if follow_nominal:
+        target = min(max(target, lo_range), hi_range)
+    target_margin = link_margin[best]
+    threatened = ""
+    if target_margin.min() < 0.0:
+        threatened = LINK_NAMES[arm.capsules[int(np.argmin(target_margin))].link]
+    return WholeArmPlan(
+        psi_c, float(target), follow_nominal, protective_stop, threatened, float(margin[n]), float(cell_margin[best]),
+        float(link_clearance[n].min()), float(link_clearance[best].min()), target_margin, step, int(i_lo),
+        cell_rate.tolist(), lo_range, hi_range,
+    )
+
+
+def track_step(plan: WholeArmPlan, state: TrackState, dt: float, params: WholeArmParams = WholeArmParams(),
+               psi_nominal: float | None = None) -> TrackResult:
+    """One robot tick: ψ moved towards the plan's target within its rate table and the
+    acceleration bound, inside its reachable range (see the module docstring). state.psi_rad
+    is the last command; psi_nominal, the tick's nominal ψ, is the target when the plan
+    follows the nominal. Holds (rate 0) where the plan has no rate table (the safe hold)."""
+    rates = plan.cell_rate_rad_s
+    psi_frame = plan.psi_frame_rad
+    psi = psi_frame + _wrap(state.psi_rad - psi_frame)  # unwrapped, as the plan's target
+    if not rates:
+        return TrackResult(TrackState(_wrap(psi), 0.0), _wrap(psi), plan.protective_stop)
+    lo, hi = plan.range_lo_rad, plan.range_hi_rad
+    target = plan.psi_target_rad
+    if plan.follow_nominal and psi_nominal is not None:
+        target = min(max(psi_frame + _wrap(psi_nominal - psi_frame), lo), hi)
+    j = int(round(psi / plan.grid_step_rad)) - plan.i0
+    w = rates[0 if j < 0 else len(rates) - 1 if j >= len(rates) else j]
+    error = target - psi
+    dv = params.max_acceleration_rad_s2 * dt
+    # The largest speed from which steps shrinking by dv each tick stop within |error|.
+    brake = dv * (math.sqrt(0.25 + 2.0 * abs(error) / (dv * dt)) - 0.5) if dv > 0.0 else 0.0
+    desired = math.copysign(min(w, brake, abs(error) / dt), error)
+    rate = min(max(desired, state.rate_rad_s - dv), state.rate_rad_s + dv)
+    rate = min(max(rate, -w), w)  # the joints' speed limit is hard
+    new = psi + rate * dt
+    if (new - target) * error >= 0.0 and error != 0.0:  # the step reaches the target: land on it
+        new = target
+        rate = error / dt
+    if new < lo or new > hi:
+        new = min(max(new, lo), hi)
+        rate = (new - psi) / dt
+    command = _wrap(new)
+    return TrackResult(TrackState(command, rate), command, plan.protective_stop)

@@ -1,0 +1,299 @@
+"""The whole-arm arm-angle law alone (drake_srs.control.whole_arm, issue 11 deliverable 2), on
+synthetic obstacle points at the held Fig. 7 pose (flange [0.6, 0, 0.3], rpy [0, π, 0],
+ψ nominal 0, config (1, 1, 1)): points from every side of every link, the clearance the target
+gives against ψ0's, the joints' speed limits tick by tick, the return to the nominal, the
+protective stop where no ψ helps, the safe hold with no feasible arm angle, and the
+speed-and-separation stand-off. Clearances are checked against kinematics.capsules_in_world at
+solve_ik's joints, not the law's own closed-form placement."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from drake_srs.control.trajectory import rotation_from_rpy
+from drake_srs.control.whole_arm import (
+    ObstaclePoints,
+    TrackState,
+    WholeArmParams,
+    capsule_ends,
+    plan_arm_angle,
+    track_step,
+)
+from drake_srs.kinematics import (
+    LINK_NAMES,
+    PA10,
+    Config,
+    capsules_in_world,
+    feasible_arm_angles,
+    solve_ik,
+    solve_ik_batch,
+)
+
+CONFIG = Config(1, 1, 1)
+X_WE = np.eye(4)
+X_WE[:3, :3] = rotation_from_rpy([0.0, math.pi, 0.0])
+X_WE[:3, 3] = [0.6, 0.0, 0.3]
+INTERVALS = feasible_arm_angles(PA10, X_WE, CONFIG)
+PSI0 = 0.0
+Q0 = solve_ik(PA10, X_WE, PSI0, CONFIG)
+PARAMS = WholeArmParams()
+LATENCY = 0.04
+"""s: a 20 ms frame, seen 20 ms late."""
+DT = 1e-3
+CAMERA_EVERY = 20
+V_MAX = np.array(PA10.v_max)
+CAPSULE_LINK = [LINK_NAMES[c.link] for c in PA10.capsules]
+PROTECTED = ("S3", "E1", "E2", "W1", "W2")
+"""Upper arm, elbow, forearm, wrist, hand."""
+
+
+def true_link_clearance(psi, points, radius=0.0):
+    """Clearance (N, K) of every capsule to the nearest of `points` (M, 3) at arm angles psi
+    (N,), from solve_ik_batch and capsules_in_world; NaN rows where the IK refuses."""
+    psi = np.atleast_1d(np.asarray(psi, dtype=float))
+    q, ok = solve_ik_batch(PA10, X_WE, psi, CONFIG)
+    out = np.full((len(psi), len(PA10.capsules)), np.nan)
+    if not ok.any():
+        return out
+    p_a, p_b, radii = capsules_in_world(PA10, q[ok])
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    d = p_b - p_a
+    w = points[None, None] - p_a[:, :, None]
+    t = np.clip(np.sum(w * d[:, :, None], axis=-1) / np.maximum(np.sum(d * d, axis=-1)[..., None], 1e-300), 0, 1)
+    dist = np.linalg.norm(w - t[..., None] * d[:, :, None], axis=-1)
+    out[ok] = (dist - radii[None, :, None] - radius).min(axis=2)
+    return out
+
+
+def min_clearance(psi, points):
+    return np.nanmin(true_link_clearance(psi, points), axis=1)
+
+
+def capsule_frame(link: str, psi: float = PSI0):
+    """The capsule of `link` at psi: its ends (3,), radius and two unit vectors square to its axis."""
+    q = solve_ik(PA10, X_WE, psi, CONFIG)
+    p_a, p_b, radii = capsules_in_world(PA10, q)
+    k = CAPSULE_LINK.index(link)
+    axis = p_b[k] - p_a[k]
+    reference = axis if np.linalg.norm(axis) > 1e-9 else np.array([0.0, 0.0, 1.0])
+    e1 = np.cross(reference, [0.0, 0.0, 1.0] if abs(reference[2]) < 0.9 * np.linalg.norm(reference) else [1.0, 0, 0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(reference / np.linalg.norm(reference), e1)
+    return p_a[k], p_b[k], radii[k], e1, e2
+
+
+def point_beside(link, along, around, gap):
+    """A point `gap` (m) from the surface of `link`'s capsule at ψ0, square to its axis at
+    fraction `along` of its segment, at angle `around` about it (every side of the link)."""
+    p_a, p_b, r, e1, e2 = capsule_frame(link)
+    direction = math.cos(around) * e1 + math.sin(around) * e2
+    return p_a + along * (p_b - p_a) + (r + gap) * direction
+
+
+def run(obstacle_at, duration_s, psi_start=PSI0, params=PARAMS, velocity_at=None):
+    """The law in closed loop on the kinematics, the flange held: a plan every CAMERA_EVERY
+    ticks from the command, a track step every tick, the IK at each command. Returns the
+    commands ψ, the joints q (N, 7), the rates and the plans."""
+    state = TrackState(psi_start, 0.0)
+    plan = None
+    psis, qs, rates, plans = [], [], [], []
+    q_prev = solve_ik(PA10, X_WE, psi_start, CONFIG)
+    for k in range(round(duration_s / DT)):
+        t = k * DT
+        if k % CAMERA_EVERY == 0:
+            points = obstacle_at(t)
+            velocity = None if velocity_at is None else velocity_at(t)
+            obstacles = ObstaclePoints.none() if points is None else ObstaclePoints.of(points, v_W=velocity)
+            plan = plan_arm_angle(PA10, CONFIG, X_WE, state.psi_rad, PSI0, INTERVALS, obstacles, LATENCY, params,
+                                  previous=plan)
+            plans.append(plan)
+        result = track_step(plan, state, DT, params, psi_nominal=PSI0)
+        state = result.state
+        q = solve_ik(PA10, X_WE, result.psi_command_rad, CONFIG, q_near=q_prev)
+        assert q is not None, f"the IK refused ψ = {result.psi_command_rad} at t = {t}"
+        psis.append(result.psi_command_rad)
+        qs.append(q)
+        rates.append(state.rate_rad_s)
+        q_prev = q
+    return np.array(psis), np.array(qs), np.array(rates), plans
+
+
+def test_closed_form_capsules_match_forward_kinematics():
+    """The law's capsules, placed from the elbow on the redundancy circle, are the FK's."""
+    psi = np.linspace(-1.6, 1.6, 33)
+    q, ok = solve_ik_batch(PA10, X_WE, psi, CONFIG)
+    assert ok.all()
+    p_a, p_b, _ = capsules_in_world(PA10, q)
+    from drake_srs.kinematics import elbow_position
+    z = X_WE[:3, 2]
+    a, b, _ = capsule_ends(PA10, elbow_position(PA10, q), X_WE[:3, 3] - PA10.d_wf * z, z)
+    np.testing.assert_allclose(a, p_a, atol=1e-9)
+    np.testing.assert_allclose(b, p_b, atol=1e-9)
+
+
+def test_plan_clearance_matches_forward_kinematics():
+    """The plan's clearance at ψ_c and at its target are the FK's."""
+    point = point_beside("E1", 0.0, 1.0, 0.05)
+    plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point), LATENCY, PARAMS)
+    assert plan.clearance_current_m == pytest.approx(min_clearance(PSI0, point)[0], abs=1e-9)
+    assert plan.clearance_target_m == pytest.approx(min_clearance(plan.psi_target_rad, point)[0], abs=1e-9)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    link=st.sampled_from(PROTECTED),
+    along=st.floats(0.0, 1.0),
+    around=st.floats(-math.pi, math.pi),
+    gap=st.floats(0.01, 0.13),
+)
+def test_target_improves_clearance_whenever_some_psi_does(link, along, around, gap):
+    """A point inside the stand-off beside any link, on any side: where some arm angle in the
+    plan's window gives more clearance than ψ0, the target does; where none does, the target
+    keeps ψ0's. The flag is raised exactly when no window ψ keeps d_st (static point)."""
+    point = point_beside(link, along, around, gap)
+    plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point), LATENCY, PARAMS)
+    c0 = min_clearance(PSI0, point)[0]
+    lo, hi = INTERVALS[0]
+    grid = np.arange(max(lo + PARAMS.interval_margin_rad, -PARAMS.window_rad),
+                     min(hi - PARAMS.interval_margin_rad, PARAMS.window_rad), math.radians(0.5))
+    best = np.nanmax(min_clearance(grid, point))
+    target = min_clearance(plan.psi_target_rad, point)[0]
+    if best > c0 + 0.005:
+        assert target > c0, (plan, c0, best)
+    else:
+        assert target >= c0 - 0.005
+    if best < PARAMS.d_st - 0.01:
+        assert plan.protective_stop
+    if best > PARAMS.d_st + 0.01:
+        assert not plan.protective_stop
+    if plan.protective_stop:
+        assert plan.threatened_link in LINK_NAMES and plan.margin_target_m < 0.0
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    link=st.sampled_from(("W1", "W2")),
+    along=st.floats(0.0, 1.0),
+    around=st.floats(-math.pi, math.pi),
+    gap=st.floats(0.0, 0.12),
+)
+def test_obstacle_at_the_wrist_or_hand_raises_the_protective_stop(link, along, around, gap):
+    """No arm angle moves the wrist or the hand (the flange holds its pose): a point within the
+    stand-off of either raises the flag, and the threatened link is at the wrist end."""
+    point = point_beside(link, along, around, gap)
+    plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point), LATENCY, PARAMS)
+    assert plan.protective_stop
+    assert plan.threatened_link in ("E2", "W1", "W2")
+    assert plan.margin_target_m < 0.0
+    point_beyond_flange = X_WE[:3, 3] + X_WE[:3, 2] * (0.03 + gap)  # in front of the flange
+    plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point_beyond_flange),
+                          LATENCY, PARAMS)
+    assert plan.protective_stop and plan.threatened_role == "hand"
+
+
+def test_empty_feasible_set_holds_and_flags():
+    """No feasible arm angle (or a pose out of reach): the safe hold, ψ exactly where it was."""
+    point = point_beside("E1", 0.0, 0.3, 0.05)
+    far = X_WE.copy()
+    far[:3, 3] = [2.0, 0.0, 0.3]
+    assert feasible_arm_angles(PA10, far, CONFIG) == []
+    for pose, intervals in ((X_WE, []), (far, feasible_arm_angles(PA10, far, CONFIG))):
+        plan = plan_arm_angle(PA10, CONFIG, pose, 0.3, PSI0, intervals, ObstaclePoints.of(point), LATENCY, PARAMS)
+        assert plan.protective_stop and not plan.follow_nominal
+        assert plan.psi_target_rad == 0.3
+        state = TrackState(0.3, 0.5)
+        for _ in range(10):
+            result = track_step(plan, state, DT, PARAMS, psi_nominal=PSI0)
+            state = result.state
+            assert result.psi_command_rad == 0.3 and result.protective_stop and state.rate_rad_s == 0.0
+
+
+def test_nothing_near_returns_to_nominal():
+    """From ψ = 0.8 with nothing seen: every plan follows the nominal, ψ reaches it without
+    overshoot and stays."""
+    psis, _, rates, plans = run(lambda t: None, 2.5, psi_start=0.8)
+    assert all(p.follow_nominal and not p.protective_stop for p in plans)
+    assert abs(psis[-1] - PSI0) < 1e-9 and rates[-1] == 0.0
+    assert np.all(psis >= PSI0 - 1e-12) and np.all(np.diff(psis) <= 1e-12)
+
+
+def test_obstacle_nowhere_near_keeps_nominal():
+    """A point 0.5 m from every link: ψ stays at the nominal."""
+    point = point_beside("E1", 0.0, 0.5, 0.5)
+    assert min_clearance(PSI0, point)[0] > 0.4
+    psis, _, _, plans = run(lambda t: point, 0.3)
+    assert np.all(psis == PSI0) and all(p.follow_nominal for p in plans)
+
+
+@settings(max_examples=8, deadline=None)
+@given(
+    link=st.sampled_from(("S3", "E1", "E2")),
+    along=st.floats(0.0, 1.0),
+    around=st.floats(-math.pi, math.pi),
+    gap=st.floats(0.02, 0.1),
+)
+def test_tick_commands_within_joint_speed_limits(link, along, around, gap):
+    """A point appears beside a link (from nothing, at once), stays 1 s, then goes: ψ steers
+    away and back with every joint's change between consecutive commands within v_max·T_r,
+    ψ's rate within the plan's bound and its acceleration bounded; the clearance rises to what
+    the plans target."""
+    point = point_beside(link, along, around, gap)
+    psis, qs, rates, plans = run(lambda t: point if 0.05 <= t < 1.05 else None, 2.2)
+    steps = np.abs(np.diff(np.vstack([Q0, qs]), axis=0))
+    assert np.all(steps <= V_MAX * DT * (1 + 1e-9)), np.max(steps / (V_MAX * DT))
+    previous = np.concatenate([[0.0], rates[:-1]])
+    accel = np.abs(rates - previous) / DT
+    speeding_up = np.abs(rates) > np.abs(previous)  # a slow-down may be forced by the rate bound or a landing
+    assert np.all(accel[speeding_up] <= PARAMS.max_acceleration_rad_s2 * (1 + 1e-9))
+    held = plans[round(1.0 / DT) // CAMERA_EVERY]  # a plan made while the point is there, late on
+    c_end = min_clearance(psis[round(1.04 / DT)], point)[0]
+    assert c_end >= min(min_clearance(PSI0, point)[0], held.clearance_target_m) - 0.01
+    assert abs(psis[-1] - PSI0) < 1e-6  # back at the nominal once the point has gone
+
+
+def test_noisy_static_obstacle_does_not_dither():
+    """A point beside the elbow seen with 3 mm of noise each frame: after it settles the target
+    keeps one value (hysteresis), and ψ settles."""
+    rng = np.random.default_rng(1)
+    point = point_beside("E1", 0.0, 0.4, 0.06)
+    noise = rng.normal(0.0, 0.003, (200, 3))
+    psis, _, _, plans = run(lambda t: point + noise[round(t / DT) // CAMERA_EVERY], 3.0)
+    targets = [round(p.psi_target_rad, 9) for p in plans[len(plans) // 2:]]
+    assert len(set(targets)) == 1, sorted(set(targets))
+    assert np.ptp(psis[len(psis) // 2:]) < 1e-9
+
+
+def test_stand_off_grows_with_approach_speed_and_latency():
+    """Speed and separation: a point 0.3 m from the elbow is clear when it stands still and
+    threatens when it comes at 1.5 m/s; its margin falls by v·Δlatency."""
+    p_a, _, r, e1, _ = capsule_frame("E1")
+    point = p_a + (r + 0.30) * e1
+    towards = -1.5 * e1
+    still = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point), LATENCY, PARAMS)
+    assert still.follow_nominal and not still.protective_stop
+    margins = []
+    for latency in (0.02, 0.06):
+        plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point, v_W=towards),
+                              latency, PARAMS)
+        assert not plan.follow_nominal
+        margins.append(plan.margin_current_m)
+    assert margins[0] - margins[1] == pytest.approx(1.5 * 0.04, abs=1e-9)
+    assert margins[0] == pytest.approx(0.30 - PARAMS.d_st - 1.5 * (0.02 + PARAMS.stopping_time_s), abs=1e-9)
+    away = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point, v_W=-towards),
+                          LATENCY, PARAMS)
+    assert away.follow_nominal  # a point going away asks for no more than d_st
+
+
+def test_far_side_of_an_obstacle_is_not_reached_through_it():
+    """Points on both sides of the elbow's circle, the one on ψ's positive side touching-close:
+    the target never lies beyond a cell where a link would touch."""
+    plus = point_beside("E1", 0.0, 0.0, 0.0)
+    psi = np.linspace(-1.5, 1.5, 61)
+    clear_plus = min_clearance(psi, plus)
+    plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(plus), LATENCY, PARAMS)
+    between = np.linspace(PSI0, plan.psi_target_rad, 50)[1:]
+    assert np.all(min_clearance(between, plus) > -0.01)
+    assert np.nanmax(clear_plus) > 0.1 and plan.clearance_target_m > 0.1
