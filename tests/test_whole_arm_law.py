@@ -297,3 +297,14 @@ def test_far_side_of_an_obstacle_is_not_reached_through_it():
     between = np.linspace(PSI0, plan.psi_target_rad, 50)[1:]
     assert np.all(min_clearance(between, plus) > -0.01)
     assert np.nanmax(clear_plus) > 0.1 and plan.clearance_target_m > 0.1
+
+
+def test_threat_too_fast_to_escape_stops_yet_steers_away():
+    """A point 2 cm from the elbow coming at 1 m/s: no ψ keeps d_req in time (protective stop),
+    and the target still gives more clearance than ψ0 (the arm escapes while the task pauses)."""
+    p_a, _, r, e1, _ = capsule_frame("E1")
+    point = p_a + (r + 0.02) * e1
+    plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point, v_W=-1.0 * e1),
+                          LATENCY, PARAMS)
+    assert plan.protective_stop and plan.threatened_role == "elbow"
+    assert min_clearance(plan.psi_target_rad, point)[0] > min_clearance(PSI0, point)[0] + 0.02

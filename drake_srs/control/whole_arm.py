@@ -44,8 +44,10 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    clearance; when none does, the max-min-clearance ψ (the safest reachable). Hysteresis:
    the last frame's target stays while its value is within hysteresis_m of the best and it is
    at most hysteresis_rad farther from the nominal than the best (cell-to-cell noise in the
-   seen points does not make ψ dither). Where no cell is reachable safely the target is the
-   cell of the largest min(m_i, P_i).
+   seen points does not make ψ dither). Where no cell keeps d_req the target is the safest
+   cell, the largest margin were the arm there now (t_i = 0 in d_req: the travel time decides
+   whether a cell is safe, not which unsafe one is least so, else a fast threat would pin ψ
+   where it is), among those reached without passing closer than d_min (or than now).
 5. Protective stop. protective_stop is raised when no reachable cell keeps the required
    clearance (m_i ≥ 0 with P_i ≥ 0): the wrist, the hand or the base threatened (no ψ moves
    them), an obstacle on every side of the elbow, a threat too fast for ψ's rate, or no
@@ -259,49 +261,55 @@ def _layout(arm: SrsArm) -> _Layout:
     return _LAYOUTS[arm]
 
 
+def _affine_ends(arm: SrsArm, p_wrist, z_flange, which=None):
+    """Each capsule end is affine in the elbow centre E: α·E + β, α a scalar per end (fixed by
+    the arm), β (3,) fixed by the pose (the shoulder, the wrist centre W and the flange's z).
+    An end s along S→E is (1 - s/d_se)·S + (s/d_se)·E, one s along E→W (1 - s/d_ew)·E +
+    (s/d_ew)·W. Returns α_a, β_a, α_b, β_b ((K,), (K, 3)) and the radii (K,)."""
+    layout = _layout(arm)
+    select = slice(None) if which is None else which
+    origin, axis = layout.origin[select], layout.axis[select]
+    p_S = np.array([0.0, 0.0, arm.d_bs])
+    e_z = np.array([0.0, 0.0, 1.0])
+    p_wrist, z_flange = np.asarray(p_wrist, dtype=float), np.asarray(z_flange, dtype=float)
+    out = []
+    for s in (layout.s_a[select], layout.s_b[select]):
+        alpha = np.where(axis == 1, s / arm.d_se, np.where(axis == 2, 1.0 - s / arm.d_ew, 0.0))
+        beta = np.where((origin == 0)[:, None], s[:, None] * e_z,
+               np.where((axis == 0)[:, None], p_S + s[:, None] * e_z,
+               np.where((axis == 1)[:, None], (1.0 - s / arm.d_se)[:, None] * p_S,
+               np.where((axis == 2)[:, None], (s / arm.d_ew)[:, None] * p_wrist,
+                        p_wrist + s[:, None] * z_flange))))
+        out += [alpha, beta]
+    return (*out, layout.radius[select])
+
+
 def capsule_ends(arm: SrsArm, p_elbow, p_wrist, z_flange, which=None):
     """The ends p_a, p_b (N, K, 3) of the arm's capsules (arm.capsules order, or the capsules
     `which` selects) for elbow centres p_elbow (N, 3) and the pose's wrist centre and flange z
     axis (3,), and their radii (K,)."""
-    layout = _layout(arm)
-    select = slice(None) if which is None else which
-    origin, axis, s_a, s_b = layout.origin[select], layout.axis[select], layout.s_a[select], layout.s_b[select]
-    p_elbow = np.asarray(p_elbow, dtype=float).reshape(-1, 3)
-    n = p_elbow.shape[0]
-    p_S = np.array([0.0, 0.0, arm.d_bs])
-    centres = np.empty((n, 4, 3))
-    centres[:, 0] = 0.0
-    centres[:, 1] = p_S
-    centres[:, 2] = p_elbow
-    centres[:, 3] = p_wrist
-    axes = np.empty((n, 4, 3))
-    axes[:, 0] = (0.0, 0.0, 1.0)
-    axes[:, 1] = (p_elbow - p_S) / arm.d_se
-    axes[:, 2] = (p_wrist - p_elbow) / arm.d_ew
-    axes[:, 3] = z_flange
-    o, a = centres[:, origin], axes[:, axis]
-    return o + s_a[:, None] * a, o + s_b[:, None] * a, layout.radius[select]
+    alpha_a, beta_a, alpha_b, beta_b, radii = _affine_ends(arm, p_wrist, z_flange, which)
+    p_elbow = np.asarray(p_elbow, dtype=float).reshape(-1, 1, 3)
+    return alpha_a[:, None] * p_elbow + beta_a, alpha_b[:, None] * p_elbow + beta_b, radii
 
 
 def capsule_clearance(p_a, p_b, radii, obstacles: ObstaclePoints):
     """Clearance (N, K, M) of capsules (ends (N, K, 3), radii (K,)) to obstacle points, and the
     approach speed (N, K, M) of each point towards its nearest capsule point (≥ 0; None where
-    every velocity is 0). Written per coordinate: at these sizes numpy's (..., 3) reductions
-    cost more than the arithmetic."""
-    p, v = obstacles.p_W, obstacles.v_W
-    a = [p_a[:, :, i, None] for i in range(3)]  # (N, K, 1)
-    d = [p_b[:, :, i, None] - a[i] for i in range(3)]
-    w = [p[:, i] - a[i] for i in range(3)]  # (N, K, M)
-    dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
-    t = (w[0] * d[0] + w[1] * d[1] + w[2] * d[2]) / np.maximum(dd, 1e-300)
+    every velocity is 0). The coordinates lead (3, N, K, M): fewer, larger numpy calls."""
+    a = np.moveaxis(p_a, -1, 0)[..., None]  # (3, N, K, 1)
+    d = np.moveaxis(p_b, -1, 0)[..., None] - a
+    w = obstacles.p_W.T[:, None, None, :] - a  # (3, N, K, M)
+    t = np.einsum("inkm,inkm->nkm", w, np.broadcast_to(d, w.shape)) / np.maximum(np.einsum("inkm,inkm->nkm", d, d), 1e-300)
     np.clip(t, 0.0, 1.0, out=t)
-    e = [w[i] - t * d[i] for i in range(3)]
-    dist = np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    w -= t * d  # now the offset from the nearest capsule point
+    dist = np.sqrt(np.einsum("inkm,inkm->nkm", w, w))
     clearance = dist - radii[:, None] - obstacles.radius
+    v = obstacles.v_W
     if not np.any(v):
         return clearance, None
-    closing = -(e[0] * v[:, 0] + e[1] * v[:, 1] + e[2] * v[:, 2]) / np.maximum(dist, 1e-12)
-    return clearance, np.maximum(closing, 0.0)
+    closing = np.einsum("inkm,im->nkm", w, -v.T) / np.maximum(dist, 1e-12)
+    return clearance, np.maximum(closing, 0.0, out=closing)
 
 
 def _interval_holding(intervals, psi: float):
@@ -424,26 +432,34 @@ def plan_arm_angle(
     K = len(arm.capsules)
     t_all = np.append(t_reach, 0.0)
     link_margin = np.full((n + 1, K), math.inf)
+    margin_now = np.full(n + 1, math.inf)  # each cell's margin were the arm there now (t_i = 0)
     link_clearance = np.full((n + 1, K), math.inf)
     passing = np.full(n + 1, math.inf)
     if len(obstacles.p_W):
         # The capsules ψ moves (upper arm, elbow, forearm) at every cell and at ψ_c; the others
         # once (their rows broadcast: their clearance and approach speed do not change with ψ).
         moving = _layout(arm).moving
+        alpha_a, beta_a, alpha_b, beta_b, all_radii = _affine_ends(arm, p_wrist, z_flange)
         for which, elbows in ((moving, p_elbow), (~moving, p_elbow[-1:])):
             if not which.any():
                 continue
-            p_a, p_b, radii = capsule_ends(arm, elbows, p_wrist, z_flange, which)
+            elbows = elbows[:, None, :]
+            p_a = alpha_a[which, None] * elbows + beta_a[which]
+            p_b = alpha_b[which, None] * elbows + beta_b[which]
+            radii = all_radii[which]
             clearance, closing = capsule_clearance(p_a, p_b, radii, obstacles)  # (rows, k, M)
             if closing is None and params.min_approach_speed_m_s == 0.0:
                 least = clearance.min(axis=2)  # (rows, k)
                 link_margin[:, which] = least - params.d_st
+                margin_now = np.minimum(margin_now, least.min(axis=1) - params.d_st)
                 passing = np.minimum(passing, least.min(axis=1) - params.contact_margin_m)
             else:
                 speed = np.maximum(0.0 if closing is None else closing, params.min_approach_speed_m_s)
                 horizon = latency_s + (t_all if len(elbows) > 1 else t_all[-1:])[:, None, None]
                 link_margin[:, which] = np.min(clearance - params.d_st - speed * (horizon + params.stopping_time_s),
                                                axis=2)
+                still = clearance - params.d_st - speed * (latency_s + params.stopping_time_s)
+                margin_now = np.minimum(margin_now, still.min(axis=(1, 2)))
                 passing = np.minimum(passing, np.min(clearance - params.contact_margin_m - speed * horizon, axis=(1, 2)))
                 least = clearance.min(axis=2)
             link_clearance[:, which] = least
@@ -457,10 +473,11 @@ def plan_arm_angle(
     value = np.minimum(cell_margin, h)
     from_nominal = np.abs(np.remainder(psi - psi_nominal + math.pi, TWO_PI) - math.pi)
     from_current = np.abs(psi - psi_c)
-    if reachable.any():
+    protective_stop = not bool(np.any(reachable & (cell_margin >= 0.0)))
+    if not protective_stop:
         score = np.where(reachable, value, -math.inf)
     else:
-        score = np.minimum(cell_margin, path - passable)
+        score = np.minimum(margin_now[:n], path - passable)
     best_value = score.max()
     candidates = np.flatnonzero(score >= best_value - 1e-12)
     best = candidates[np.lexsort((from_current[candidates], from_nominal[candidates]))[0]]
@@ -469,7 +486,6 @@ def plan_arm_angle(
         if 0 <= j < n and score[j] >= score[best] - params.hysteresis_m and \
                 from_nominal[j] <= from_nominal[best] + params.hysteresis_rad and reachable[j] == reachable[best]:
             best = j
-    protective_stop = not bool(np.any(reachable & (cell_margin >= 0.0)))
     follow_nominal = bool(value[best] >= h and from_nominal[best] <= 0.5 * step + 1e-12
                           and reachable[best] and not protective_stop)
     target = psi_c + _wrap(psi_nominal - psi_c) if follow_nominal else float(psi[best])
