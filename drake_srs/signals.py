@@ -3,9 +3,9 @@ as a pydrake namedview (the `manipulation` course's idiom): the producer, every 
 monitor and the tests name the entries through these, never by index.
 
 - ObstacleReport: `obstacle_W`, what the camera module sends the robot module — the frame
-  time, how many obstacle points were found, then up to `max_points` points (x, y, z in W and
-  their distance from the protected point, nearest first). One layout carries one point or
-  several.
+  time, how many obstacle points were found, the tracked obstacle's centroid and velocity,
+  then up to `max_points` points (x, y, z in W, the radius around each that may be occupied,
+  their distance from the arm, nearest first, and whether each is the tracked obstacle's).
 - StateCommand: a joint-space desired state [q, v] (`state_command`, the servo's
   `desired_state`).
 - PendingFrame: the camera frame in process, [frame_time, q].
@@ -39,11 +39,20 @@ def fields_slice(view_class, first: str, count: int = 1) -> slice:
     return slice(start, start + count)
 
 
-ObstacleHeader = namedview("ObstacleHeader", ["frame_time", "count"])
+ObstacleHeader = namedview("ObstacleHeader", ["frame_time", "count", "cx", "cy", "cz", "vx", "vy", "vz"])
 """frame_time: when the frame was taken (s; NaN before the first frame); count: the number of
-obstacle points found in it (0: none seen)."""
-ObstaclePoint = namedview("ObstaclePoint", ["x", "y", "z", "distance"])
-"""An obstacle point in W (m) and its distance (m) from the protected point (the elbow)."""
+obstacle points found in it (0: none seen); cx, cy, cz: the centroid in W (m) of the tracked
+obstacle, the one nearest the arm (NaN: none); vx, vy, vz: its velocity in W (m/s), estimated
+across frames by the robot module's tracker (NaN: not yet known)."""
+ObstaclePoint = namedview("ObstaclePoint", ["x", "y", "z", "radius", "distance", "tracked"])
+"""An obstacle point in W (m), the radius of the ball around it that may be occupied (m; 0 for
+a bare point), its distance (m) from the arm (the paper's extractor: from the elbow centre;
+the conservative one: the clearance to the nearest link) and whether it belongs to the tracked
+obstacle (1.0), whose velocity the header carries."""
+
+MAX_OBSTACLE_POINTS = 16
+"""The most obstacle points one report carries (the layout's capacity; perception's
+max_points chooses how many are filled)."""
 
 
 class ObstacleReport:
@@ -54,31 +63,50 @@ class ObstacleReport:
         if not max_points >= 1:
             raise ValueError(f"an obstacle report carries at least one point, got {max_points}")
         self.max_points = int(max_points)
-        self.size = len(ObstacleHeader.get_fields()) + self.max_points * len(ObstaclePoint.get_fields())
+        self._header_size, self._point_size = len(ObstacleHeader.get_fields()), len(ObstaclePoint.get_fields())
+        self.size = self._header_size + self.max_points * self._point_size
         self.fields = (*ObstacleHeader.get_fields(), *(
             f"{field}_{i}" for i in range(self.max_points) for field in ObstaclePoint.get_fields()))
         self.count_index = self.fields.index("count")
+        self.centroid_slice = slice(self.fields.index("cx"), self.fields.index("cx") + 3)
+        self.velocity_slice = slice(self.fields.index("vx"), self.fields.index("vx") + 3)
         self._empty = self.of(np.nan, np.zeros((0, 3)), np.zeros(0))
 
     def empty(self) -> np.ndarray:
         """No frame yet: frame_time NaN, no points."""
         return self._empty.copy()
 
-    def of(self, frame_time: float, points_W, distances) -> np.ndarray:
+    def of(self, frame_time: float, points_W, distances, radii=None, tracked=None, centroid_W=None) -> np.ndarray:
         """The report of a frame taken at frame_time with obstacle points (k, 3) in W and their
-        distances (k,), nearest first; the nearest max_points are kept."""
+        distances (k,), nearest first, their radii (k,) (default 0) and tracked flags (k,)
+        (default 0), and the tracked obstacle's centroid (3,) (default NaN); the first
+        max_points are kept. The velocity is left NaN (the tracker fills it)."""
         points_W = np.asarray(points_W, dtype=float).reshape(-1, 3)[: self.max_points]
+        k = len(points_W)
         distances = np.asarray(distances, dtype=float).reshape(-1)[: self.max_points]
-        vector = np.empty(self.size)
+        vector = np.full(self.size, np.nan)
         header = self.header(vector)
-        header.frame_time, header.count = frame_time, len(points_W)
-        rows = vector[len(ObstacleHeader.get_fields()):].reshape(self.max_points, len(ObstaclePoint.get_fields()))
-        rows[:] = (np.nan, np.nan, np.nan, np.inf)
-        rows[: len(points_W), :3], rows[: len(points_W), 3] = points_W, distances
+        header.frame_time, header.count = frame_time, k
+        if centroid_W is not None:
+            vector[self.centroid_slice] = centroid_W
+        rows = self._rows(vector)
+        rows[:] = (np.nan, np.nan, np.nan, np.nan, np.inf, 0.0)
+        rows[:k, :3], rows[:k, 4] = points_W, distances
+        rows[:k, 3] = 0.0 if radii is None else np.asarray(radii, dtype=float).reshape(-1)[:k]
+        rows[:k, 5] = 0.0 if tracked is None else np.asarray(tracked, dtype=float).reshape(-1)[:k]
         return vector
 
+    def _rows(self, vector) -> np.ndarray:
+        return vector[self._header_size:].reshape(self.max_points, self._point_size)
+
     def header(self, vector) -> ObstacleHeader:
-        return ObstacleHeader(vector[: len(ObstacleHeader.get_fields())])
+        return ObstacleHeader(vector[: self._header_size])
+
+    def points(self, vector):
+        """The report's points as arrays: p_W (k, 3), radius (k,), distance (k,), tracked (k,)
+        bool (copies; k = count)."""
+        rows = self._rows(np.asarray(vector))[: int(vector[self.count_index])]
+        return rows[:, :3].copy(), rows[:, 3].copy(), rows[:, 4].copy(), rows[:, 5] > 0.5
 
     def position_slice(self, i: int) -> slice:
         """Where x, y, z of point i lie in the vector."""
@@ -89,12 +117,13 @@ class ObstacleReport:
         """Point i (a view: writes go to vector)."""
         if not 0 <= i < self.max_points:
             raise IndexError(f"obstacle point {i} of {self.max_points}")
-        start = len(ObstacleHeader.get_fields()) + i * len(ObstaclePoint.get_fields())
-        return ObstaclePoint(vector[start : start + len(ObstaclePoint.get_fields())])
+        start = self._header_size + i * self._point_size
+        return ObstaclePoint(vector[start : start + self._point_size])
 
 
-OBSTACLE_REPORT = ObstacleReport(1)
-"""The layout the camera module sends today: the obstacle nearest the elbow."""
+OBSTACLE_REPORT = ObstacleReport(MAX_OBSTACLE_POINTS)
+"""The layout the camera module sends: up to MAX_OBSTACLE_POINTS points (the paper's
+extractor fills one, the obstacle nearest the elbow)."""
 
 StateCommand = namedview("StateCommand", [*(f"q_{j}" for j in JOINTS), *(f"v_{j}" for j in JOINTS)])
 STATE_Q = fields_slice(StateCommand, f"q_{JOINTS[0]}", len(JOINTS))

@@ -32,7 +32,7 @@ def test_a_report_of_several_points_keeps_the_nearest_in_order():
     report = ObstacleReport(3)
     points = np.arange(12.0).reshape(4, 3)
     vector = report.of(0.5, points, [0.1, 0.2, 0.3, 0.4])
-    assert report.size == 2 + 3 * 4 and len(report.fields) == report.size
+    assert report.size == 8 + 3 * 6 and len(report.fields) == report.size
     assert report.header(vector).frame_time == 0.5 and report.header(vector).count == 3
     for i in range(3):
         assert vector[report.position_slice(i)].tolist() == points[i].tolist()
@@ -42,8 +42,20 @@ def test_a_report_of_several_points_keeps_the_nearest_in_order():
     few = report.of(0.5, points[:1], [0.1])
     assert report.header(few).count == 1 and math.isnan(report.point(few, 1).x)
     assert vector[report.count_index] == 3
+    p_W, radius, distance, tracked = report.points(vector)
+    assert p_W.tolist() == points[:3].tolist() and radius.tolist() == [0.0] * 3 and not tracked.any()
+    assert np.isnan(vector[report.velocity_slice]).all() and np.isnan(vector[report.centroid_slice]).all()
     with pytest.raises(ValueError):
         ObstacleReport(0)
+
+
+def test_a_report_carries_radii_tracked_flags_and_the_tracked_centroid():
+    report = ObstacleReport(2)
+    vector = report.of(0.1, [[1.0, 0, 0], [2.0, 0, 0]], [0.3, 0.5], radii=[0.04, 0.05], tracked=[1, 0],
+                       centroid_W=[1.5, 0, 0])
+    p_W, radius, distance, tracked = report.points(vector)
+    assert radius.tolist() == [0.04, 0.05] and tracked.tolist() == [True, False] and distance.tolist() == [0.3, 0.5]
+    assert vector[report.centroid_slice].tolist() == [1.5, 0.0, 0.0]
 
 
 def test_the_views_write_through_to_the_vector():
