@@ -44,8 +44,10 @@ COLUMN = {name: i for i, name in enumerate(COLUMNS)}
 
 
 FAULT_COLUMNS = tuple(f"fault_{kind}" for kind in (*FAULT_KINDS, "rejected"))
-RUN_COLUMNS = ("watchdog_tripped", "watchdog_trips", "watchdog_tripped_s", "task_time_s", *FAULT_COLUMNS)
-"""The last rows, after the per-object ones: the robot module's camera watchdog (1.0 while
+RUN_COLUMNS = ("protective_stop", "threatened_link", "watchdog_tripped", "watchdog_trips", "watchdog_tripped_s",
+               "task_time_s", *FAULT_COLUMNS)
+"""The last rows, after the per-object ones: the law's protective stop (1.0 while stopped) and
+threatened link (its index in LINK_NAMES, -1: none), the robot module's camera watchdog (1.0 while
 tripped; how many times, and for how long in all, it has tripped), the task's time (s; it
 falls behind time_s while the task is paused), and the camera module's fault counts since
 the start (fault_<kind> for each faults.FAULT_KINDS, then the frames rejected as bad)."""
@@ -65,7 +67,8 @@ class Measurements(NamedTuple):
     ψ (n,) rad, C_f (n,) m, the IK status (n,), the robot module's compute time per tick (n,) s,
     the camera module's per frame (n,) s, whether an obstacle was reported (n,) and the nearest
     reported point (n, 3) in W, the signed distance of the nearest object to every link
-    (n, len(LINK_NAMES)) m, the first moving object's true centre (n, 3) in W, the camera
+    (n, len(LINK_NAMES)) m, the first moving object's true centre (n, 3) in W, the law's
+    protective stop (n,) 1.0 / 0.0 and threatened link (n,) (index in LINK_NAMES, -1), the camera
     watchdog (each (n,): tripped 1.0 / 0.0, trips, time tripped s), the task's time (n,) s, the
     camera module's fault counts (n, len(FAULT_COLUMNS), in that order), and the signed
     distance of every object to the nearest link (n, len(object_names)) m with their names."""
@@ -81,6 +84,8 @@ class Measurements(NamedTuple):
     seen_W: np.ndarray
     link_clearances: np.ndarray
     obstacle_W: np.ndarray
+    protective_stop: np.ndarray
+    threatened_link: np.ndarray
     watchdog_tripped: np.ndarray
     watchdog_trips: np.ndarray
     watchdog_tripped_s: np.ndarray
@@ -88,16 +93,19 @@ class Measurements(NamedTuple):
     camera_faults: np.ndarray
     object_clearances: np.ndarray = np.zeros((0, 0))
     object_names: tuple[str, ...] = ()
+    obstacle_reports: np.ndarray = np.zeros((0, 0))
+    """The camera module's report as the robot module received it (n, signals.OBSTACLE_REPORT.size)."""
 
 
 def ground_truth(measured: Measurements, trajectory: PoseTrajectory, arm: SrsArm = PA10) -> np.ndarray:
     """The table columns(measured.object_names) × n of a run whose flange was asked to follow
-    `trajectory`."""
+    `trajectory` on the task's time (the flange error is against the pose of the task's time:
+    a paused task holds its pose)."""
     n = len(measured.times)
     objects = np.asarray(measured.object_clearances, dtype=float).reshape(n, len(measured.object_names))
     q = np.asarray(measured.q, dtype=float).reshape(n, 7)
     clearances = np.asarray(measured.link_clearances, dtype=float).reshape(n, len(LINK_NAMES))
-    flange = [_flange_error(arm, configuration, trajectory.pose(t)) for t, configuration in zip(measured.times, q)]
+    flange = [_flange_error(arm, configuration, trajectory.pose(t)) for t, configuration in zip(measured.task_time_s, q)]
     return np.vstack([
         clearances.T,
         clearances.min(axis=1),
@@ -115,6 +123,8 @@ def ground_truth(measured: Measurements, trajectory: PoseTrajectory, arm: SrsArm
         measured.seen,
         np.asarray(measured.seen_W, dtype=float).reshape(n, 3).T,
         objects.T,
+        measured.protective_stop,
+        measured.threatened_link,
         measured.watchdog_tripped,
         measured.watchdog_trips,
         measured.watchdog_tripped_s,

@@ -26,9 +26,11 @@ FLANGE_OFFSET_M = 0.01
 """The desired flange position is this far above the arm's (along z)."""
 SCALARS = {"psi_command": 0.25, "intrusion": 0.03, "ik_status": 2.0, "controller_compute_s": 4e-6,
            "ik_compute_s": 6e-6, "camera_cycle_s": 5e-3}
-RUN = {"watchdog_tripped": 1.0, "watchdog_trips": 2.0, "watchdog_tripped_s": 0.3, "task_time_s": 0.02,
+RUN = {"protective_stop": 1.0, "threatened_link": 4.0, "watchdog_tripped": 1.0, "watchdog_trips": 2.0,
+       "watchdog_tripped_s": 0.3, "task_time_s": 0.02,
        **{name: float(i + 1) for i, name in enumerate(FAULT_COLUMNS)}}
-"""The constant watchdog state, task time and fault counts the monitor records, by column."""
+"""The constant safety status, watchdog state, task time and fault counts the monitor records,
+by column."""
 OBSTACLE_PATH = ("obstacles.0.waypoints=[{time_s: 0.0, position_m: [0.25, -0.75, 0.69]}, "
                  "{time_s: 0.05, position_m: [0.25, -0.15, 0.69]}]")
 """The hand comes 60 cm closer during the run."""
@@ -54,7 +56,7 @@ def build(signal_overrides=None):
     reports = PiecewisePolynomial.ZeroOrderHold(
         [0.0, SEEN_FROM_S, 1.0], np.column_stack([OBSTACLE_REPORT.empty(), SEEN, SEEN]))
     signals["obstacle_W"] = builder.AddSystem(TrajectorySource(reports)).get_output_port()
-    for name in ("watchdog", "task_time_s", "camera_faults"):
+    for name in ("safety", "watchdog", "task_time_s", "camera_faults"):
         values = [RUN[field] for field in MONITOR_SIGNALS[name]]
         signals[name] = builder.AddSystem(ConstantVectorSource(values)).get_output_port()
     signals.update(signal_overrides(builder) if signal_overrides else {})
@@ -135,6 +137,15 @@ def test_module_outputs_are_passed_through(recorded):
         assert np.all(column[name] == RUN[name]), name
 
 
+def test_the_obstacle_report_is_kept_whole_at_every_sample(recorded):
+    measured, *_ = recorded
+    assert measured.obstacle_reports.shape == (len(measured.times), OBSTACLE_REPORT.size)
+    seen = measured.times >= SEEN_FROM_S
+    np.testing.assert_array_equal(measured.obstacle_reports[seen], np.tile(SEEN, (seen.sum(), 1)))
+    empty = np.tile(OBSTACLE_REPORT.empty(), ((~seen).sum(), 1))
+    np.testing.assert_array_equal(measured.obstacle_reports[~seen], empty)
+
+
 def test_signals_must_be_the_recorded_ones_in_order_and_size():
     with pytest.raises(ValueError, match="in that order"):
         build(lambda builder: {"extra": builder.AddSystem(ConstantVectorSource([0.0])).get_output_port()})
@@ -143,8 +154,8 @@ def test_signals_must_be_the_recorded_ones_in_order_and_size():
     with pytest.raises(ValueError, match=f"'obstacle_W' must have size {OBSTACLE_REPORT.size}"):
         build(lambda builder: {"obstacle_W": builder.AddSystem(ConstantVectorSource(np.zeros(5))).get_output_port()})
     assert list(MONITOR_SIGNALS) == ["q", "psi_command", "intrusion", "ik_status", "controller_compute_s",
-                                     "ik_compute_s", "camera_cycle_s", "obstacle_W", "watchdog", "task_time_s",
-                                     "camera_faults"]
+                                     "ik_compute_s", "camera_cycle_s", "obstacle_W", "safety", "watchdog",
+                                     "task_time_s", "camera_faults"]
 
 
 # --- the ground truth alone, on hand-made measurements -------------------------------------------
@@ -170,6 +181,7 @@ def hand_made():
         camera_cycle_s=np.array([np.nan, 4e-3, 5e-3]), seen=np.array([0.0, 1.0, 1.0]),
         seen_W=np.array([[np.nan] * 3, [0.1, 0.2, 0.3], [0.4, 0.5, 0.6]]), link_clearances=clearances,
         obstacle_W=np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]]),
+        protective_stop=np.array([0.0, 1.0, 1.0]), threatened_link=np.array([-1.0, 7.0, 6.0]),
         watchdog_tripped=np.array([0.0, 1.0, 0.0]), watchdog_trips=np.array([0.0, 1.0, 1.0]),
         watchdog_tripped_s=np.array([0.0, 0.2, 0.4]), task_time_s=np.array([0.0, 0.4, 0.6]),
         camera_faults=np.arange(N * len(FAULT_COLUMNS), dtype=float).reshape(N, len(FAULT_COLUMNS)))
@@ -193,7 +205,8 @@ def test_ground_truth_puts_each_measurement_in_its_column():
                               ("camera_cycle_s", "camera_cycle_s"), ("seen", "seen")]:
         np.testing.assert_array_equal(table[COLUMN[name]], getattr(measured, measurement))
     run = dict(zip(RUN_COLUMNS, table[len(COLUMNS):]))
-    for name in ("watchdog_tripped", "watchdog_trips", "watchdog_tripped_s", "task_time_s"):
+    for name in ("protective_stop", "threatened_link", "watchdog_tripped", "watchdog_trips", "watchdog_tripped_s",
+                 "task_time_s"):
         np.testing.assert_array_equal(run[name], getattr(measured, name))
     for i, name in enumerate(FAULT_COLUMNS):
         np.testing.assert_array_equal(run[name], measured.camera_faults[:, i])
@@ -213,9 +226,11 @@ def test_ground_truth_min_and_elbow_clearance():
     np.testing.assert_array_equal(table[COLUMN["elbow_clearance_m"]], [0.2, 0.2, 0.2])  # E1's
 
 
-def test_ground_truth_flange_error_is_against_the_trajectory_at_each_sample_time():
-    table = ground_truth(hand_made(), hand_made_trajectory())
-    expected_m = [np.linalg.norm(MOVE_M) * minimum_jerk(t) for t in TIMES]  # the arm stays, the task moves
+def test_ground_truth_flange_error_is_against_the_trajectory_at_each_sample_task_time():
+    measured = hand_made()
+    assert not np.array_equal(measured.task_time_s, TIMES)  # the task fell behind: paused
+    table = ground_truth(measured, hand_made_trajectory())
+    expected_m = [np.linalg.norm(MOVE_M) * minimum_jerk(t) for t in measured.task_time_s]  # the arm stays
     np.testing.assert_allclose(table[COLUMN["ee_position_error_m"]], expected_m, rtol=0, atol=1e-12)
     np.testing.assert_allclose(table[COLUMN["ee_orientation_error_rad"]], np.abs(W2_TURN_RAD), rtol=0, atol=1e-9)
     np.testing.assert_allclose(table[COLUMN["psi_rad"]], arm_angle(PA10, Q), rtol=0, atol=1e-12)

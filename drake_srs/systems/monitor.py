@@ -80,10 +80,12 @@ class Monitor:
             seen=(obstacle[:, OBSTACLE_REPORT.count_index] > 0).astype(float),
             seen_W=obstacle[:, OBSTACLE_REPORT.position_slice(0)],
             link_clearances=clearances.min(axis=1) if objects else np.full((n, links), np.inf), obstacle_W=centre,
+            protective_stop=sample.protective_stop, threatened_link=sample.threatened_link,
             watchdog_tripped=sample.watchdog_tripped, watchdog_trips=sample.watchdog_trips,
             watchdog_tripped_s=sample.watchdog_tripped_s, task_time_s=sample.task_time_s,
             camera_faults=samples[:, _FAULTS],
-            object_clearances=clearances.min(axis=2), object_names=self._world.object_names)
+            object_clearances=clearances.min(axis=2), object_names=self._world.object_names,
+            obstacle_reports=obstacle)
 
 
 def add_monitor(builder: DiagramBuilder, period_s: float, signals: dict[str, OutputPort], world: "World") -> Monitor:
