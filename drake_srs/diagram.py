@@ -3,6 +3,9 @@
     SceneGraph (PA-10, room, obstacle) ─► camera module (every T_c, on its own copy of the
         scene: in a worker process, or here) ─► obstacle_W (held)
     trajectory ─► arm-angle controller ─► analytic IK (every T_r) ─► q, q̇ desired (held)
+        (controller.law whole_arm: an arm-angle planner, once per frame, plans ψ for every link
+        and may pause the task, the protective stop; the controller tracks its plan each tick;
+        paper: the spring-damper of eqs 7-10 on the elbow)
     ─► joint servo (PD, implicit) ─► MultibodyPlant PA-10 (discrete at T_r, gravity off for the arm)
     camera watchdog (with avoidance on): a too old obstacle_W pauses the trajectory's task
         clock and holds the controller's arm angle
@@ -28,7 +31,16 @@ from drake_srs.scenario import Scenario, ScenarioError
 from drake_srs.scene import World, add_world
 from drake_srs.signals import OBSTACLE_REPORT, CameraFaults, WatchdogState
 from drake_srs.station import make_pa10_plant
-from drake_srs.systems import AnalyticIk, ArmAngleController, CameraModule, FrameWatchdog, TrajectoryGenerator
+from drake_srs.systems import (
+    AnalyticIk,
+    ArmAngleController,
+    ArmAnglePlanner,
+    CameraModule,
+    FrameWatchdog,
+    TaskRateArbiter,
+    TrajectoryGenerator,
+    WholeArmController,
+)
 from drake_srs.systems.monitor import Monitor, add_monitor
 from drake_srs.systems.servo import add_joint_servo, servo_gains
 
@@ -114,11 +126,24 @@ def build_diagram(scenario: Scenario, meshcat=None, camera: str = "worker") -> B
     trajectory = builder.AddSystem(TrajectoryGenerator(
         scenario.task.waypoints, scenario.task.psi_nominal_rad, ramp_s=scenario.watchdog.ramp_s,
         period_s=rates.robot_period_s if scenario.avoidance else None))
-    controller = builder.AddSystem(ArmAngleController(
-        PA10, config, scenario.avoidance_params(), rates.robot_period_s, psi_initial_rad=scenario.task.psi_nominal_rad))
+    whole_arm = scenario.avoidance and scenario.controller.law == "whole_arm"
+    psi0 = scenario.task.psi_nominal_rad
+    if whole_arm:
+        controller = builder.AddSystem(WholeArmController(
+            scenario.whole_arm_params(), rates.robot_period_s, psi_initial_rad=psi0))
+        planner = builder.AddSystem(ArmAnglePlanner(
+            PA10, config, scenario.whole_arm_params(), rates.robot_period_s, camera_period_s=rates.camera_period_s,
+            psi_initial_rad=psi0))
+        builder.Connect(trajectory.GetOutputPort("X_WE_desired"), planner.GetInputPort("X_WE_desired"))
+        builder.Connect(trajectory.GetOutputPort("psi_nominal"), planner.GetInputPort("psi_nominal"))
+        builder.Connect(controller.GetOutputPort("psi_applied"), planner.GetInputPort("psi_current"))
+        builder.Connect(planner.GetOutputPort("plan"), controller.GetInputPort("plan"))
+    else:
+        controller = builder.AddSystem(ArmAngleController(
+            PA10, config, scenario.avoidance_params(), rates.robot_period_s, psi_initial_rad=psi0))
+        builder.Connect(trajectory.GetOutputPort("X_WE_desired"), controller.GetInputPort("X_WE_desired"))
     ik = builder.AddSystem(AnalyticIk(PA10, config, rates.robot_period_s, q_initial=q_initial))
-    for system in (controller, ik):
-        builder.Connect(trajectory.GetOutputPort("X_WE_desired"), system.GetInputPort("X_WE_desired"))
+    builder.Connect(trajectory.GetOutputPort("X_WE_desired"), ik.GetInputPort("X_WE_desired"))
     builder.Connect(trajectory.GetOutputPort("psi_nominal"), controller.GetInputPort("psi_nominal"))
     if scenario.avoidance:
         obstacle_seen = camera_module.GetOutputPort("obstacle_W")
@@ -126,7 +151,6 @@ def build_diagram(scenario: Scenario, meshcat=None, camera: str = "worker") -> B
             scenario.watchdog.max_frame_age_s or auto_max_frame_age(rates.camera_period_s, rates.camera_latency_s),
             first_frame_s=rates.camera_offset_s, period_s=rates.robot_period_s))
         builder.Connect(obstacle_seen, watchdog.GetInputPort("obstacle_W"))
-        builder.Connect(watchdog.GetOutputPort("task_rate"), trajectory.GetInputPort("task_rate"))
         builder.Connect(watchdog.GetOutputPort("hold"), controller.GetInputPort("hold"))
         watchdog_state = watchdog.GetOutputPort("watchdog")
     else:
@@ -136,7 +160,20 @@ def build_diagram(scenario: Scenario, meshcat=None, camera: str = "worker") -> B
         no_watchdog = builder.AddSystem(ConstantVectorSource(np.zeros(len(WatchdogState.get_fields()))))
         no_watchdog.set_name("watchdog_off")
         watchdog_state = no_watchdog.get_output_port()
-    builder.Connect(obstacle_seen, controller.GetInputPort("obstacle_W"))
+    if whole_arm:
+        builder.Connect(obstacle_seen, planner.GetInputPort("obstacle_W"))
+        arbiter = builder.AddSystem(TaskRateArbiter(2))
+        builder.Connect(watchdog.GetOutputPort("task_rate"), arbiter.GetInputPort("task_rate_0"))
+        builder.Connect(planner.GetOutputPort("task_rate"), arbiter.GetInputPort("task_rate_1"))
+        builder.Connect(arbiter.GetOutputPort("task_rate"), trajectory.GetInputPort("task_rate"))
+        safety_status = planner.GetOutputPort("safety")
+    else:
+        builder.Connect(obstacle_seen, controller.GetInputPort("obstacle_W"))
+        if scenario.avoidance:
+            builder.Connect(watchdog.GetOutputPort("task_rate"), trajectory.GetInputPort("task_rate"))
+        no_safety = builder.AddSystem(ConstantVectorSource([0.0, -1.0]))
+        no_safety.set_name("paper_law_safety")
+        safety_status = no_safety.get_output_port()
     builder.Connect(controller.GetOutputPort("psi_command"), ik.GetInputPort("psi_command"))
     builder.Connect(ik.GetOutputPort("ik_status"), controller.GetInputPort("ik_status"))
     builder.Connect(ik.GetOutputPort("state_command"), servo.GetInputPort("desired_state"))
@@ -150,6 +187,7 @@ def build_diagram(scenario: Scenario, meshcat=None, camera: str = "worker") -> B
         "ik_compute_s": ik.GetOutputPort("compute_s"),
         "camera_cycle_s": camera_cycle,
         "obstacle_W": obstacle_seen,
+        "safety": safety_status,
         "watchdog": watchdog_state,
         "task_time_s": trajectory.GetOutputPort("task_time_s"),
         "camera_faults": fault_counts,

@@ -17,20 +17,22 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-from drake_srs.control import AvoidanceParams, PoseTrajectory
+from drake_srs.control import AvoidanceParams, PoseTrajectory, WholeArmParams
 from drake_srs.control.trajectory import Waypoint
 from drake_srs.faults import CORRUPTIONS
 from drake_srs.kinematics import LINK_NAMES
 from drake_srs.models import MODELS_DIR
-from drake_srs.perception import CameraIntrinsics, PerceptionParams
+from drake_srs.perception import CameraIntrinsics, ConservativeParams, PerceptionParams
 from drake_srs.perception.cubeworld import CubeWorldParams
 from drake_srs.perception.obstacle import ObstacleParams
 from drake_srs.perception.self_filter import SelfFilterParams
+from drake_srs.signals import MAX_OBSTACLE_POINTS
 
 SCENARIOS_DIR = MODELS_DIR.parent / "diagrams"
 DEFAULT_FILE = SCENARIOS_DIR / "paper.scenarios.yaml"
 DEFAULT_SCENARIO = "fig7_from_right"
 _AVOIDANCE, _CUBE_WORLD, _SELF_FILTER, _OBSTACLE = AvoidanceParams(), CubeWorldParams(), SelfFilterParams(), ObstacleParams()
+_WHOLE_ARM, _CONSERVATIVE = WholeArmParams(), ConservativeParams()
 """Where the Controller and Perception sections take their defaults from (one place for each)."""
 
 
@@ -123,10 +125,36 @@ class Camera:
 
 
 @dataclass
-class Controller:
-    """The arm-angle spring-damper's tuning: the fields of drake_srs.control.AvoidanceParams
-    that a scenario may set (same names, same meaning, the same defaults)."""
+class WholeArm:
+    """The whole-arm law's tuning: the fields of drake_srs.control.WholeArmParams but d_st
+    (same names, same meaning, the same defaults)."""
 
+    contact_margin_m: float = _WHOLE_ARM.contact_margin_m
+    stopping_time_s: float = _WHOLE_ARM.stopping_time_s
+    min_approach_speed_m_s: float = _WHOLE_ARM.min_approach_speed_m_s
+    comfort_margin_m: float = _WHOLE_ARM.comfort_margin_m
+    hysteresis_m: float = _WHOLE_ARM.hysteresis_m
+    hysteresis_rad: float = _WHOLE_ARM.hysteresis_rad
+    grid_step_rad: float = _WHOLE_ARM.grid_step_rad
+    window_rad: float = _WHOLE_ARM.window_rad
+    rate_fraction: float = _WHOLE_ARM.rate_fraction
+    max_rate_rad_s: float = _WHOLE_ARM.max_rate_rad_s
+    max_acceleration_rad_s2: float = _WHOLE_ARM.max_acceleration_rad_s2
+    interval_margin_rad: float = _WHOLE_ARM.interval_margin_rad
+
+
+CONTROL_LAWS = ("whole_arm", "paper")
+"""The arm-angle laws: the whole-arm law (control.whole_arm, every link against every seen
+ball, with the protective stop) and the paper's spring-damper on the elbow (eqs 7-10)."""
+
+
+@dataclass
+class Controller:
+    """Which arm-angle law runs (CONTROL_LAWS), the stand-off d_st both keep, the paper's
+    spring-damper's tuning (the other fields of drake_srs.control.AvoidanceParams, same names,
+    same meaning, the same defaults) and the whole-arm law's (`whole_arm`)."""
+
+    law: str = "whole_arm"
     d_st: float = _AVOIDANCE.d_st
     K_p: float = _AVOIDANCE.K_p
     K_i: float = _AVOIDANCE.K_i
@@ -135,6 +163,11 @@ class Controller:
     max_rate_rad_s: float = _AVOIDANCE.max_rate_rad_s
     max_acceleration_rad_s2: float = _AVOIDANCE.max_acceleration_rad_s2
     return_time_constant_s: float = _AVOIDANCE.return_time_constant_s
+    whole_arm: WholeArm = field(default_factory=WholeArm)
+
+
+_PAPER_LAW_KNOBS = tuple(f.name for f in dataclasses.fields(Controller) if f.name not in ("law", "whole_arm"))
+"""The Controller fields that are AvoidanceParams'."""
 
 
 @dataclass
@@ -151,6 +184,13 @@ class Perception:
     self_filter_margin_m: float = _SELF_FILTER.margin_m
     search_distance_m: float = _OBSTACLE.search_distance_m
     sr4000_errors: bool = True
+    max_obstacle_points: int = _CONSERVATIVE.max_points
+    """The whole-arm law's perception (perception.conservative): how many balls a report
+    carries (at most signals.MAX_OBSTACLE_POINTS), ..."""
+    occlusion_depth_m: float = _CONSERVATIVE.occlusion_depth_m
+    """... how far behind a seen surface space counts as occupied, ..."""
+    track_radius_m: float = _CONSERVATIVE.track_radius_m
+    """... and the extent of the tracked obstacle (its velocity is estimated across frames)."""
 
 
 @dataclass
@@ -222,11 +262,19 @@ class Scenario:
                                        range_of_view_m=knobs.range_of_view_m, pixel_stride=knobs.pixel_stride),
             self_filter=SelfFilterParams(margin_m=knobs.self_filter_margin_m),
             obstacle=ObstacleParams(search_distance_m=knobs.search_distance_m),
+            conservative=None if self.controller.law == "paper" else ConservativeParams(
+                max_points=knobs.max_obstacle_points, occlusion_depth_m=knobs.occlusion_depth_m,
+                search_distance_m=knobs.search_distance_m, track_radius_m=knobs.track_radius_m),
         )
 
     def avoidance_params(self) -> AvoidanceParams:
         """The spring-damper's parameters: AvoidanceParams with this scenario's knobs."""
-        return dataclasses.replace(AvoidanceParams(), **dataclasses.asdict(self.controller))
+        knobs = {name: getattr(self.controller, name) for name in _PAPER_LAW_KNOBS}
+        return dataclasses.replace(AvoidanceParams(), **knobs)
+
+    def whole_arm_params(self) -> WholeArmParams:
+        """The whole-arm law's parameters: WholeArmParams with this scenario's knobs."""
+        return WholeArmParams(d_st=self.controller.d_st, **dataclasses.asdict(self.controller.whole_arm))
 
     def validate(self, where: str) -> "Scenario":
         """Checks values the types cannot: the parameter objects the scenario makes check
@@ -239,7 +287,14 @@ class Scenario:
             raise ScenarioError(f"{where}: 'camera.look_at_m' must differ from camera.position_m and not lie straight "
                                 f"above or below it (the image's up is W's z), got {self.camera.look_at_m} from "
                                 f"{self.camera.position_m}")
+        if self.controller.law not in CONTROL_LAWS:
+            raise ScenarioError(f"{where}: 'controller.law' must be one of {', '.join(CONTROL_LAWS)}, "
+                                f"got {self.controller.law!r}")
+        if not self.perception.max_obstacle_points <= MAX_OBSTACLE_POINTS:
+            raise ScenarioError(f"{where}: 'perception.max_obstacle_points' must be at most {MAX_OBSTACLE_POINTS} "
+                                f"(the report's capacity), got {self.perception.max_obstacle_points}")
         for section, make in (("camera/perception", self.perception_params), ("controller", self.avoidance_params),
+                              ("controller.whole_arm", self.whole_arm_params),
                               ("task.waypoints", lambda: PoseTrajectory(self.task.waypoints))):
             try:
                 make()

@@ -14,6 +14,8 @@ monitor and the tests name the entries through these, never by index.
   (16 entries, row-major) and the interval's ends.
 - CameraFaults: the camera module's counts of the faults it met (faults.FAULT_KINDS, then the
   frames the camera chain rejected as bad).
+- WholeArmControllerState: the whole-arm law's tick state.
+- SafetyStatus: the arm-angle law's protective stop and threatened link.
 - WatchdogState: the robot module's camera watchdog — whether it is tripped, how many times it
   tripped and for how long in all.
 - TaskClockState: the trajectory's task clock (control.TaskClock).
@@ -141,6 +143,13 @@ WatchdogState = namedview("WatchdogState", ["tripped", "trips", "tripped_s"])
 """tripped: 1.0 while the shown frame is too old; trips: how many times it tripped; tripped_s:
 the time (s) it has been tripped in all."""
 TaskClockState = namedview("TaskClockState", list(TaskClock._fields))
+WholeArmControllerState = namedview("WholeArmControllerState", ["psi_command", "rate", "psi_applied"])
+"""The whole-arm law's tick state: the commanded ψ (rad) and its rate (rad/s)
+(control.TrackState), and the last ψ the IK carried out (rad)."""
+SafetyStatus = namedview("SafetyStatus", ["protective_stop", "threatened_link"])
+"""The arm-angle law's safety status: protective_stop 1.0 while no arm angle keeps the
+required clearance (the task pauses); threatened_link the index in kinematics.LINK_NAMES of
+the link of least margin (-1: none threatened; the paper's law reports none)."""
 
 MONITOR_SIGNALS = {
     "q": tuple(f"q_{j}" for j in JOINTS),
@@ -151,13 +160,15 @@ MONITOR_SIGNALS = {
     "ik_compute_s": ("ik_compute_s",),
     "camera_cycle_s": ("camera_cycle_s",),
     "obstacle_W": tuple(f"obstacle_{f}" for f in OBSTACLE_REPORT.fields),
+    "safety": tuple(SafetyStatus.get_fields()),
     "watchdog": tuple(f"watchdog_{f}" for f in WatchdogState.get_fields()),
     "task_time_s": ("task_time_s",),
     "camera_faults": tuple(f"fault_{f}" for f in CameraFaults.get_fields()),
 }
 """The signals the monitor records, in order, and their entries: q (rad), the commanded ψ
 (rad), C_f (m), the IK status, the wall seconds of the controller's and the IK's last tick and
-of the camera module's last frame, the camera module's report (ObstacleReport), the robot
-module's camera watchdog (WatchdogState), the task's time (s) and the camera module's fault
-counts (CameraFaults). The last three are named as ground_truth.RUN_COLUMNS."""
+of the camera module's last frame, the camera module's report (ObstacleReport), the law's
+safety status (SafetyStatus), the robot module's camera watchdog (WatchdogState), the task's
+time (s) and the camera module's fault counts (CameraFaults). The last four are named as
+ground_truth.RUN_COLUMNS."""
 MonitorSample = namedview("MonitorSample", [field for fields in MONITOR_SIGNALS.values() for field in fields])

@@ -1,6 +1,6 @@
 """The robot module's math in pure numpy (no pydrake): the arm-angle spring-damper of section
 4.1 (eqs 7-10), the IK tick that holds its last safe command, one robot cycle as a function,
-the desired flange trajectory, and the camera watchdog with the task clock it pauses."""
+the whole-arm arm-angle law with its protective stop, the desired flange trajectory, and the camera watchdog with the task clock it pauses."""
 
 from drake_srs.control.arm_angle import (
     ArmAngleInputs,
@@ -31,6 +31,15 @@ from drake_srs.control.robot_cycle import (
     interval_holding,
     robot_module_step,
 )
+from drake_srs.control.whole_arm import (
+    ObstaclePoints,
+    TrackResult,
+    TrackState,
+    WholeArmParams,
+    WholeArmPlan,
+    plan_arm_angle,
+    track_step,
+)
 from drake_srs.control.watchdog import TaskClock, auto_max_frame_age, frame_age, task_clock_step, tripped
 from drake_srs.control.trajectory import PoseTrajectory, Waypoint, minimum_jerk, rotation_from_rpy, rpy_from_rotation
 
@@ -42,4 +51,5 @@ __all__ = [
     "avoidance_direction", "clamp_into_interval", "controller_tick", "current_interval", "held_tick", "ik_step",
     "interval_holding", "intrusion", "minimum_jerk", "nonlinear_gain", "redundancy_circle", "robot_module_step",
     "rotation_from_rpy", "rpy_from_rotation", "wrap_angle",
+    "ObstaclePoints", "TrackResult", "TrackState", "WholeArmParams", "WholeArmPlan", "plan_arm_angle", "track_step",
 ]

@@ -1,8 +1,9 @@
 """The camera module's math in pure numpy (no pydrake): the SR4000 error model, the jump-edge
-filter, the self filter, the cube-world and the nearest-obstacle search, and the pipeline that
+filter, the self filter, the cube-world, the nearest-obstacle search and the conservative obstacle points, and the pipeline that
 chains them on one frame. reference.py holds a slow, paper-faithful cube-world for tests."""
 
 from drake_srs.perception.camera import CameraIntrinsics, depth_to_points, pixel_rays
+from drake_srs.perception.conservative import ConservativeObstacles, ConservativeParams, conservative_obstacles
 from drake_srs.perception.cubeworld import CubeWorld, CubeWorldParams, build_cube_world, grid_points
 from drake_srs.perception.frames import as_pose, inverse_pose, transform_points
 from drake_srs.perception.jump_edge import JumpEdgeParams, jump_edge_filter
@@ -18,6 +19,7 @@ from drake_srs.perception.sr4000 import Sr4000Params, apply_sr4000_errors, fixed
 
 __all__ = [
     "CameraIntrinsics", "depth_to_points", "pixel_rays",
+    "ConservativeObstacles", "ConservativeParams", "conservative_obstacles",
     "CubeWorld", "CubeWorldParams", "build_cube_world", "grid_points",
     "as_pose", "inverse_pose", "transform_points",
     "JumpEdgeParams", "jump_edge_filter",

@@ -11,6 +11,7 @@ import numpy as np
 from drake_srs.kinematics.arm import PA10, SrsArm
 from drake_srs.kinematics.fk import elbow_position
 from drake_srs.perception.camera import CameraIntrinsics, depth_to_points
+from drake_srs.perception.conservative import ConservativeObstacles, ConservativeParams, conservative_obstacles
 from drake_srs.perception.cubeworld import CubeWorld, CubeWorldParams, build_cube_world
 from drake_srs.perception.frames import as_configuration, as_pose, inverse_pose, transform_points
 from drake_srs.perception.jump_edge import JumpEdgeParams, jump_edge_filter
@@ -27,6 +28,9 @@ class PerceptionParams:
     cube_world: CubeWorldParams = field(default_factory=CubeWorldParams)
     self_filter: SelfFilterParams = field(default_factory=SelfFilterParams)
     obstacle: ObstacleParams = field(default_factory=ObstacleParams)
+    conservative: ConservativeParams | None = None
+    """None: the paper's obstacle (the cube nearest the elbow); else the conservative balls for
+    every link (perception.conservative_obstacles) too."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,7 +40,8 @@ class FrameResult:
     `points_C` (H, W, 3), `jump_edge_keep` (H, W) from the jump-edge filter, `arm` (H, W) the
     arm's pixels, `keep` = jump_edge_keep and not arm, `free_cubes` (the cube-world of the kept
     points) and `cubes` (the cube-world with the arm, as the paper's Fig 5a; built on first use,
-    outside the module's cycle)."""
+    outside the module's cycle); `conservative`, the conservative balls when
+    params.conservative is set."""
 
     found: bool
     p_WO: np.ndarray
@@ -47,6 +52,7 @@ class FrameResult:
     keep: np.ndarray
     free_cubes: CubeWorld
     cube_world_params: CubeWorldParams
+    conservative: ConservativeObstacles | None = None
 
     @cached_property
     def cubes(self) -> CubeWorld:
@@ -73,8 +79,10 @@ def process_points(
     keep = jump_edge_keep & ~on_arm
     free = build_cube_world(points, keep, params.cube_world)
     obstacle = nearest_to(free, p_CElbow, X_WC, params.obstacle)
+    conservative = None if params.conservative is None else conservative_obstacles(
+        points, keep, free, X_WC, q, arm=arm, cube_world=params.cube_world, params=params.conservative)
     return FrameResult(obstacle.found, obstacle.p_WO, obstacle.distance_m, points, jump_edge_keep, on_arm, keep, free,
-                       params.cube_world)
+                       params.cube_world, conservative)
 
 
 def process_frame(

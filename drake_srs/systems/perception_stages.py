@@ -14,6 +14,7 @@ from pydrake.systems.sensors import ImageDepth32F
 from drake_srs.kinematics import PA10, SrsArm
 from drake_srs.perception import (
     CameraIntrinsics,
+    ConservativeParams,
     CubeWorld,
     CubeWorldParams,
     JumpEdgeParams,
@@ -21,6 +22,7 @@ from drake_srs.perception import (
     SelfFilterParams,
     arm_mask,
     build_cube_world,
+    conservative_obstacles,
     jump_edge_filter,
     nearest_obstacle,
 )
@@ -102,29 +104,40 @@ class CubeWorldBuilder(LeafSystem):
 
 
 class ObstacleExtractor(LeafSystem):
-    """The obstacle of the frame: the free cube nearest the elbow (perception.nearest_obstacle)
-    in W; no state.
+    """The obstacle points of the frame in W; no state. Two methods:
+    the paper's (conservative None): the free cube nearest the elbow
+    (perception.nearest_obstacle), one point; the conservative one (conservative a
+    perception.ConservativeParams): balls of the seen space and the space behind it, the
+    nearest to every link (perception.conservative_obstacles), with the tracked obstacle's
+    centroid.
 
-    X_WC: the camera pose in W (RigidTransform or 4x4). arm: the S-R-S arm (its elbow).
-    params: ObstacleParams (the search distance). report: the layout of obstacle_W.
+    X_WC: the camera pose in W (RigidTransform or 4x4). arm: the S-R-S arm. params:
+    ObstacleParams (the paper's search). cube_world: the CubeWorldParams the free cubes were
+    built with. report: the layout of obstacle_W.
     Inputs: free_cubes (CubeWorld in C, already without the arm), q (7,) rad, frame_valid (1,)
-    (optional, the camera's: 0.0 for a frame rejected as bad; unconnected: every frame is good).
+    (optional, the camera's: 0.0 for a frame rejected as bad; unconnected: every frame is
+    good), points_C ((H, W, 3) in C) and keep_mask ((H, W) bool, the self filter's): read by
+    the conservative method only.
     Output: obstacle_W (report.size): the frame taken now (frame_time = the context's time)
-    with the nearest obstacle as its one point (count 0 when none within the search distance);
-    for a rejected frame the report of no frame (frame_time NaN, report.empty()), which the
-    camera module's boundary treats as a missing frame.
+    with its points (count 0 when none within the search distance); for a rejected frame the
+    report of no frame (frame_time NaN, report.empty()), which the camera module's boundary
+    treats as a missing frame.
     """
 
     def __init__(
         self, X_WC, *, arm: SrsArm = PA10, params: ObstacleParams = ObstacleParams(),
+        conservative: ConservativeParams | None = None, cube_world: CubeWorldParams = CubeWorldParams(),
         report: ObstacleReport = OBSTACLE_REPORT,
     ):
         super().__init__()
         self.set_name("obstacle_extractor")
         self._X_WC, self._arm, self._params, self._report = pose_matrix(X_WC), arm, params, report
+        self._conservative, self._cube_world = conservative, cube_world
         self._cubes_port = self.DeclareAbstractInputPort("free_cubes", object_value(CubeWorld.empty(0.1)))
         self._q_port = self.DeclareVectorInputPort("q", 7)
         self._valid_port = self.DeclareVectorInputPort("frame_valid", 1)
+        self._points_port = self.DeclareAbstractInputPort("points_C", object_value(np.empty((0, 0, 3))))
+        self._keep_port = self.DeclareAbstractInputPort("keep_mask", object_value(np.empty((0, 0), bool)))
         self.DeclareVectorOutputPort(
             "obstacle_W", report.size, self._calc_obstacle, {self.time_ticket(), self.all_input_ports_ticket()})
 
@@ -132,7 +145,14 @@ class ObstacleExtractor(LeafSystem):
         if self._valid_port.HasValue(context) and self._valid_port.Eval(context)[0] < 0.5:
             output.SetFromVector(self._report.empty())
             return
-        cubes = self._cubes_port.Eval(context)
-        obstacle = nearest_obstacle(cubes, self._X_WC, self._q_port.Eval(context), arm=self._arm, params=self._params)
+        cubes, q = self._cubes_port.Eval(context), self._q_port.Eval(context)
+        if self._conservative is not None:
+            seen = conservative_obstacles(
+                self._points_port.Eval(context), self._keep_port.Eval(context), cubes, self._X_WC, q, arm=self._arm,
+                cube_world=self._cube_world, params=self._conservative)
+            output.SetFromVector(self._report.of(
+                context.get_time(), seen.p_W, seen.clearance, seen.radius, seen.tracked, seen.centroid_W))
+            return
+        obstacle = nearest_obstacle(cubes, self._X_WC, q, arm=self._arm, params=self._params)
         points, distances = ([obstacle.p_WO], [obstacle.distance_m]) if obstacle.found else (np.zeros((0, 3)), [])
         output.SetFromVector(self._report.of(context.get_time(), points, distances))

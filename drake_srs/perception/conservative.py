@@ -1,0 +1,178 @@
+"""Conservative obstacle points for the whole arm (issue 11): what the camera sees, and what it
+cannot see behind it, as balls that every link must keep clear of.
+
+The paper reports the centroid of the cube nearest the elbow. That point lies on the side of
+the obstacle the camera sees, often the side away from the arm, and it says nothing about the
+other links. Here, from the same kept points (the arm's own pixels already out):
+
+1. Occupied space, finely. The cube-world of edge SC (NP points a cube) says where objects
+   are; each of its cubes is split into 2×2×2 sub-cubes, and each sub-cube holding a point is
+   a ball at its centre of radius ρ = (SC/2)·√3/2, which holds every point of it.
+2. What lies behind (Flacco et al. 2012, depth-space distances): the space behind an obstacle
+   pixel, up to occlusion_depth_m along the ray from the camera, counts as occupied — the
+   camera sees the near face of a hand, and its far face may be next to the arm. Each ball is
+   swept along its ray: balls every ρ/2 of radius 1.25·ρ cover the swept sub-cube. The arm's
+   own pixels are out before this, so the arm and what it hides never become obstacles.
+3. What matters to every link. Each candidate ball's clearance to every capsule of the arm at
+   the frame's q, and to the circle the elbow can move on (ψ moves it there). The nearest
+   ball to each capsule and to the circle is kept, then the nearest others, up to max_points.
+4. The tracked obstacle: the cubes within track_radius_m of the cube nearest the arm; their
+   centroid (by point count) goes in the report for the robot module's velocity tracker, and
+   the kept balls near it are flagged as its own (the tracked velocity applies to them).
+
+Floor cubes (below min_height_m in W, as for the paper's search) are no obstacles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_srs.kinematics.arm import LINK_NAMES, PA10, SrsArm
+from drake_srs.kinematics.fk import capsules_in_world, elbow_position, shoulder_position, wrist_position
+from drake_srs.perception.cubeworld import CubeWorld, CubeWorldParams, build_cube_world
+from drake_srs.perception.frames import as_configuration, as_pose, transform_points
+from drake_srs.perception.self_filter import point_capsule_clearance
+
+
+@dataclass(frozen=True)
+class ConservativeParams:
+    """The conservative extraction's knobs (SI units)."""
+
+    max_points: int = 16
+    """How many balls the report carries (at most signals.MAX_OBSTACLE_POINTS)."""
+    occlusion_depth_m: float = 0.2
+    """How far behind a seen surface, along the camera's ray, space counts as occupied: the
+    thickest object expected (a hand 0.1 m, a forearm 0.16 m, a box 0.2 m)."""
+    search_distance_m: float = 1.0
+    """Balls farther than this from every link and from the elbow's circle are not reported."""
+    min_height_m: float = 0.05
+    """Cubes whose centroid is lower than this in W are the floor, not obstacles."""
+    track_radius_m: float = 0.25
+    """The tracked obstacle: the cubes within this of the cube nearest the arm."""
+
+    def __post_init__(self):
+        if not (int(self.max_points) == self.max_points >= 1):
+            raise ValueError(f"ConservativeParams.max_points must be an integer >= 1, got {self.max_points}")
+        for name in ("search_distance_m", "track_radius_m"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"ConservativeParams.{name} must be > 0, got {getattr(self, name)}")
+        if not self.occlusion_depth_m >= 0:
+            raise ValueError(f"ConservativeParams.occlusion_depth_m must be >= 0, got {self.occlusion_depth_m}")
+
+
+@dataclass(frozen=True, eq=False)
+class ConservativeObstacles:
+    """The balls to report, nearest the arm first: centres p_W (k, 3), radii (k,), clearance
+    (k,) to the nearest link (or the elbow's circle) at the frame's q, tracked (k,) bool; and
+    the tracked obstacle's centroid (3,) in W (NaN with none)."""
+
+    p_W: np.ndarray
+    radius: np.ndarray
+    clearance: np.ndarray
+    tracked: np.ndarray
+    centroid_W: np.ndarray
+
+    @classmethod
+    def none(cls) -> "ConservativeObstacles":
+        return cls(np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0, bool), np.full(3, np.nan))
+
+
+def _occupied_subcubes(points_C, keep, cubes: CubeWorld, params: CubeWorldParams):
+    """Centres (S, 3) in C of the sub-cubes (edge SC/2) holding a kept point inside an occupied
+    cube of `cubes`, and each one's cube (index into cubes)."""
+    half = cubes.cube_size / 2.0
+    fine = build_cube_world(points_C, keep, CubeWorldParams(
+        cube_size_m=half, min_points=1, range_of_view_m=params.range_of_view_m, pixel_stride=params.pixel_stride,
+        stride_flat=params.stride_flat))
+    if len(fine) == 0:
+        return np.zeros((0, 3)), np.zeros(0, np.int64)
+    parent = np.floor_divide(fine.indices, 2)
+    # Both index lists are sorted rows; match them on one linear key.
+    low = np.minimum(parent.min(axis=0), cubes.indices.min(axis=0))
+    span = np.maximum(parent.max(axis=0), cubes.indices.max(axis=0)) - low + 1
+
+    def key(indices):
+        shifted = indices - low
+        return (shifted[:, 0] * span[1] + shifted[:, 1]) * span[2] + shifted[:, 2]
+
+    cube_keys = key(cubes.indices)
+    order = np.argsort(cube_keys)
+    position = np.searchsorted(cube_keys[order], key(parent))
+    position = np.minimum(position, len(cube_keys) - 1)
+    owner = order[position]
+    inside = cube_keys[owner] == key(parent)
+    return fine.centres[inside], owner[inside]
+
+
+def _circle_distance(p_W: np.ndarray, arm: SrsArm, q: np.ndarray) -> np.ndarray:
+    """(N,): the distance from each point to the circle the elbow moves on when the flange
+    holds its pose at q (about the shoulder-wrist axis, through the elbow)."""
+    p_S, p_E, p_Wr = shoulder_position(arm), elbow_position(arm, q), wrist_position(arm, q)
+    u = p_Wr - p_S
+    u /= np.linalg.norm(u)
+    centre = p_S + np.dot(p_E - p_S, u) * u
+    radius = np.linalg.norm(p_E - centre)
+    offset = p_W - centre
+    along = offset @ u
+    across = np.linalg.norm(offset - along[:, None] * u, axis=1)
+    return np.hypot(across - radius, along)
+
+
+def conservative_obstacles(
+    points_C, keep, cubes: CubeWorld, X_WC, q, *, arm: SrsArm = PA10,
+    cube_world: CubeWorldParams = CubeWorldParams(), params: ConservativeParams = ConservativeParams(),
+) -> ConservativeObstacles:
+    """The balls of the obstacles seen in one frame (see the module docstring): organised
+    points (H, W, 3) in C, keep (H, W) the pixels off the arm that passed the filters, cubes
+    the cube-world of those pixels (built with cube_world), camera at X_WC, the arm at q."""
+    X_WC, q = as_pose(X_WC), as_configuration(q)
+    if len(cubes) == 0:
+        return ConservativeObstacles.none()
+    height_W = cubes.centroids @ X_WC[2, :3] + X_WC[2, 3]
+    cubes = cubes.select(height_W >= params.min_height_m)
+    if len(cubes) == 0:
+        return ConservativeObstacles.none()
+    centres_C, owner = _occupied_subcubes(points_C, keep, cubes, cube_world)
+    if len(centres_C) == 0:
+        return ConservativeObstacles.none()
+    rho = 0.5 * cubes.cube_size * np.sqrt(3.0) / 2.0
+    steps = 0 if params.occlusion_depth_m == 0 else int(np.ceil(params.occlusion_depth_m / (0.5 * rho)))
+    rays = centres_C / np.linalg.norm(centres_C, axis=1, keepdims=True)
+    depth = np.linspace(0.0, params.occlusion_depth_m, steps + 1)
+    swept_C = (centres_C[:, None, :] + depth[None, :, None] * rays[:, None, :]).reshape(-1, 3)
+    owner = np.repeat(owner, steps + 1)
+    radius = rho if steps == 0 else 1.25 * rho
+    p_W = transform_points(X_WC, swept_C)
+
+    p_a, p_b, radii = capsules_in_world(arm, q)
+    to_links = point_capsule_clearance(p_W[:, None, :], p_a[None], p_b[None], radii[None]) - radius  # (N, K)
+    to_circle = _circle_distance(p_W, arm, q) - arm.capsules[_elbow_capsule(arm)].radius - radius
+    distance = np.column_stack([to_links, to_circle])
+    nearest = distance.min(axis=1)
+    near = nearest <= params.search_distance_m
+    if not near.any():
+        return ConservativeObstacles.none()
+    candidates = np.flatnonzero(near)
+    chosen = list(dict.fromkeys(candidates[np.argmin(distance[candidates], axis=0)].tolist()))  # each link's nearest
+    by_distance = candidates[np.argsort(nearest[candidates], kind="stable")]
+    for i in by_distance.tolist():
+        if len(chosen) >= params.max_points:
+            break
+        if i not in chosen:
+            chosen.append(i)
+    chosen = np.array(chosen[: params.max_points])
+    chosen = chosen[np.argsort(nearest[chosen], kind="stable")]
+
+    cube_W = transform_points(X_WC, cubes.centroids)
+    first = cube_W[owner[chosen[0]]]
+    group = np.linalg.norm(cube_W - first, axis=1) <= params.track_radius_m
+    centroid = (cube_W[group] * cubes.counts[group, None]).sum(axis=0) / cubes.counts[group].sum()
+    tracked = group[owner[chosen]]
+    return ConservativeObstacles(p_W[chosen], np.full(len(chosen), radius), nearest[chosen], tracked, centroid)
+
+
+def _elbow_capsule(arm: SrsArm) -> int:
+    """The index in arm.capsules of the elbow's (link E1's) capsule."""
+    return next(k for k, capsule in enumerate(arm.capsules) if capsule.link == LINK_NAMES.index("E1"))

@@ -1,0 +1,214 @@
+"""The whole-arm arm-angle law as Drake LeafSystems (control.whole_arm): ArmAnglePlanner, once
+per camera frame, and WholeArmController, every robot tick; and TaskRateArbiter, which lets
+the slowest safety function set the task's pace. Thin adapters: the math is in
+drake_srs.control.whole_arm.
+
+The planner's work (the clearance of every link over a grid of arm angles, about a
+millisecond) is a discrete update of its own that runs on the robot tick at which a new frame
+shows, not inside the controller's tick: the controller's tick stays a few microseconds.
+The pair closes a loop through held state only: the planner reads the controller's state
+(the ψ the arm is at) and the controller reads the planner's state (the plan), each as it was
+before the tick, so there is no algebraic loop and a plan takes effect one tick after its
+frame shows.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import EventStatus, LeafSystem, ValueProducer
+
+from drake_srs.control import (
+    IkStatus,
+    ObstaclePoints,
+    TrackState,
+    WholeArmParams,
+    plan_arm_angle,
+    track_step,
+)
+from drake_srs.kinematics import LINK_NAMES, PA10, Config, SrsArm, feasible_arm_angles
+from drake_srs.signals import OBSTACLE_REPORT, ObstacleReport, SafetyStatus, WholeArmControllerState
+
+
+def obstacle_points(report: ObstacleReport, obstacle_W) -> ObstaclePoints:
+    """The report's balls as the law's ObstaclePoints: the tracked obstacle's velocity applies
+    to its own balls (0 to the others, and to all while it is unknown)."""
+    p_W, radius, _, tracked = report.points(obstacle_W)
+    velocity = np.asarray(obstacle_W[report.velocity_slice], dtype=float)
+    if not np.all(np.isfinite(velocity)):
+        velocity = np.zeros(3)
+    return ObstaclePoints.of(p_W, radius, np.where(tracked[:, None], velocity, 0.0))
+
+
+class ArmAnglePlanner(LeafSystem):
+    """The whole-arm law's per-frame plan (control.plan_arm_angle), made at the robot tick at
+    which a new camera frame shows (and once before the first).
+
+    arm, config: the S-R-S arm and its global configuration. params: WholeArmParams.
+    period_s, offset_s: the robot tick T_r (s) and its phase. camera_period_s: T_c (s): the
+    plan holds until the next frame, so the latency it allows for is the frame's age plus T_c.
+    psi_initial_rad: the arm angle at the start. report: the layout of obstacle_W.
+    Inputs: X_WE_desired (RigidTransform), psi_nominal (1,), obstacle_W (report.size, with
+    the tracked velocity), psi_current (1,) (WholeArmController's psi_applied: held state).
+    Outputs (from the state): plan (control.WholeArmPlan), safety (signals.SafetyStatus),
+    task_rate (1,) 0.0 during a protective stop, else 1.0, compute_s (1,) the wall seconds the
+    last plan took.
+    Abstract state: the plan, the frame time and the time it was made at, the feasible arm
+    angles of the pose it was made for, and its compute time. Without a new frame the plan is
+    made again once it is T_c old (the pose moves; no frames come in a blind run).
+    """
+
+    def __init__(self, arm: SrsArm = PA10, config=Config(), params: WholeArmParams = WholeArmParams(),
+                 period_s: float = 1e-3, *, camera_period_s: float, psi_initial_rad: float, offset_s: float = 0.0,
+                 report: ObstacleReport = OBSTACLE_REPORT):
+        super().__init__()
+        self.set_name("arm_angle_planner")
+        self._arm, self._config, self._params, self._report = arm, Config(*config), params, report
+        self._camera_period = float(camera_period_s)
+        self._frame_time = report.fields.index("frame_time")
+        self._pose_port = self.DeclareAbstractInputPort("X_WE_desired", AbstractValue.Make(RigidTransform()))
+        self._psi_nominal_port = self.DeclareVectorInputPort("psi_nominal", 1)
+        self._obstacle_port = self.DeclareVectorInputPort("obstacle_W", report.size)
+        self._psi_port = self.DeclareVectorInputPort("psi_current", 1)
+        initial = self._hold_plan(float(psi_initial_rad))
+        self._state = self.DeclareAbstractState(AbstractValue.Make((initial, None, -math.inf, (b"", []), 0.0)))
+        self.DeclareAbstractOutputPort("plan", lambda: AbstractValue.Make(initial), self._calc_plan,
+                                       {self.abstract_state_ticket(self._state)})
+        self.DeclareVectorOutputPort("safety", len(SafetyStatus.get_fields()), self._calc_safety,
+                                     {self.abstract_state_ticket(self._state)})
+        self.DeclareVectorOutputPort("task_rate", 1, self._calc_rate, {self.abstract_state_ticket(self._state)})
+        self.DeclareVectorOutputPort("compute_s", 1, self._calc_compute, {self.abstract_state_ticket(self._state)})
+        self.DeclarePeriodicUnrestrictedUpdateEvent(float(period_s), offset_s, self._update)
+
+    def _hold_plan(self, psi: float):
+        """The plan before the first: follow nothing, hold psi (no obstacle is known yet)."""
+        return plan_arm_angle(self._arm, self._config, np.eye(4), psi, psi, [], ObstaclePoints.none(), 0.0,
+                              self._params)._replace(protective_stop=False)
+
+    def _update(self, context, state):
+        plan, planned_for, planned_at, (pose, intervals), _ = context.get_abstract_state(self._state).get_value()
+        obstacle = self._obstacle_port.Eval(context)
+        frame_time, now = float(obstacle[self._frame_time]), context.get_time()
+        same_frame = frame_time == planned_for or (math.isnan(frame_time) and planned_for is not None
+                                                   and math.isnan(planned_for))
+        if same_frame and now - planned_at < self._camera_period - 1e-9:
+            return EventStatus.DidNothing()
+        start = time.perf_counter()
+        X_WE = self._pose_port.Eval(context).GetAsMatrix4()
+        if X_WE.tobytes() != pose:
+            pose, intervals = X_WE.tobytes(), feasible_arm_angles(self._arm, X_WE, self._config)
+        age = 0.0 if math.isnan(frame_time) else max(0.0, now - frame_time)
+        plan = plan_arm_angle(
+            self._arm, self._config, X_WE, float(self._psi_port.Eval(context)[0]),
+            float(self._psi_nominal_port.Eval(context)[0]), intervals, obstacle_points(self._report, obstacle),
+            age + self._camera_period, self._params, previous=plan)
+        state.get_mutable_abstract_state(self._state).set_value(
+            (plan, frame_time, now, (pose, intervals), time.perf_counter() - start))
+        return EventStatus.Succeeded()
+
+    def _plan(self, context):
+        return context.get_abstract_state(self._state).get_value()[0]
+
+    def _calc_plan(self, context, value):
+        value.set_value(self._plan(context))
+
+    def _calc_safety(self, context, output):
+        plan = self._plan(context)
+        link = LINK_NAMES.index(plan.threatened_link) if plan.threatened_link else -1
+        output.SetFromVector([float(plan.protective_stop), float(link)])
+
+    def _calc_rate(self, context, output):
+        output.SetAtIndex(0, 0.0 if self._plan(context).protective_stop else 1.0)
+
+    def _calc_compute(self, context, output):
+        output.SetAtIndex(0, context.get_abstract_state(self._state).get_value()[4])
+
+
+class WholeArmController(LeafSystem):
+    """The whole-arm law's tick (control.track_step): ψ moved toward the plan's target within
+    the joints' speed limits, one tick every period_s.
+
+    params: WholeArmParams. period_s, offset_s: the robot tick T_r (s) and its phase, the same
+    as AnalyticIk's. psi_initial_rad: the arm angle at the start.
+    Inputs: plan (ArmAnglePlanner's), psi_nominal (1,), ik_status (1,) (AnalyticIk's: whether
+    it carried out the last command; held state), hold (1,) (optional: 1.0 holds ψ, the camera
+    watchdog's).
+    Outputs (this tick's result, as ArmAngleController's): psi_command (1,) rad, intrusion (1,)
+    how far (m) the arm is inside the clearance the plan requires (0 outside, NaN with no
+    obstacle or no feasible arm angle), clamped (1,) always 0.0 (the plan's range already bounds ψ), compute_s (1,) the
+    wall seconds of the tick, psi_applied (1,) the last ψ the IK carried out (from the state).
+    Discrete state: signals.WholeArmControllerState.
+    """
+
+    def __init__(self, params: WholeArmParams = WholeArmParams(), period_s: float = 1e-3, *,
+                 psi_initial_rad: float, offset_s: float = 0.0):
+        super().__init__()
+        self.set_name("arm_angle_controller")
+        self._params, self._period = params, float(period_s)
+        self._plan_port = self.DeclareAbstractInputPort("plan", AbstractValue.Make(object()))
+        self._psi_nominal_port = self.DeclareVectorInputPort("psi_nominal", 1)
+        self._ik_status_port = self.DeclareVectorInputPort("ik_status", 1)
+        self._hold_port = self.DeclareVectorInputPort("hold", 1)
+        psi = float(psi_initial_rad)
+        self._state = self.DeclareDiscreteState(np.array([psi, 0.0, psi]))
+        self._tick = self.DeclareCacheEntry(
+            "tick", ValueProducer(allocate=lambda: AbstractValue.Make(object()), calc=self._calc_tick),
+            {self.all_input_ports_ticket(), self.xd_ticket()})
+        after_tick = {self._tick.ticket()}
+        self.DeclareVectorOutputPort("psi_command", 1, self._calc_psi, after_tick)
+        self.DeclareVectorOutputPort("intrusion", 1, self._calc_intrusion, after_tick)
+        self.DeclareVectorOutputPort("clamped", 1, lambda context, output: output.SetAtIndex(0, 0.0),
+                                     {self.nothing_ticket()})
+        self.DeclareVectorOutputPort("compute_s", 1, self._calc_compute, after_tick)
+        self.DeclareVectorOutputPort("psi_applied", 1, self._calc_applied, {self.xd_ticket()})
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, offset_s, self._update)
+
+    def _calc_tick(self, context, value):
+        start = time.perf_counter()
+        psi, rate, applied = context.get_discrete_state(self._state).value().tolist()
+        if float(self._ik_status_port.Eval(context)[0]) != IkStatus.OK:  # the IK held: the arm is where it was
+            psi, rate = applied, 0.0
+        plan = self._plan_port.Eval(context)
+        if self._hold_port.HasValue(context) and float(self._hold_port.Eval(context)[0]) > 0.5:
+            next_state = (psi, 0.0, psi)
+        else:
+            result = track_step(plan, TrackState(psi, rate), self._period, self._params,
+                                float(self._psi_nominal_port.Eval(context)[0]))
+            next_state = (result.psi_command_rad, result.state.rate_rad_s, psi)
+        margin = plan.margin_current_m
+        intrusion = max(0.0, -margin) if math.isfinite(margin) else math.nan  # (±inf: no obstacle, or no plan)
+        value.set_value((next_state, intrusion, time.perf_counter() - start))
+
+    def _calc_psi(self, context, output):
+        output.SetAtIndex(0, self._tick.Eval(context)[0][0])
+
+    def _calc_intrusion(self, context, output):
+        output.SetAtIndex(0, self._tick.Eval(context)[1])
+
+    def _calc_compute(self, context, output):
+        output.SetAtIndex(0, self._tick.Eval(context)[2])
+
+    def _calc_applied(self, context, output):
+        output.SetAtIndex(0, WholeArmControllerState(context.get_discrete_state(self._state).value()).psi_applied)
+
+    def _update(self, context, discrete_state):
+        discrete_state.get_mutable_value(self._state)[:] = self._tick.Eval(context)[0]
+        return EventStatus.Succeeded()
+
+
+class TaskRateArbiter(LeafSystem):
+    """The task's rate is the least any safety function allows: task_rate (1,) = the minimum
+    of inputs task_rate_0 .. task_rate_{n-1} (each (1,) in [0, 1]); no state."""
+
+    def __init__(self, n: int):
+        super().__init__()
+        self.set_name("task_rate_arbiter")
+        self._inputs = [self.DeclareVectorInputPort(f"task_rate_{i}", 1) for i in range(n)]
+        self.DeclareVectorOutputPort("task_rate", 1, self._calc, {self.all_input_ports_ticket()})
+
+    def _calc(self, context, output):
+        output.SetAtIndex(0, min(float(port.Eval(context)[0]) for port in self._inputs))
