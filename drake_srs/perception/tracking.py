@@ -1,0 +1,142 @@
+"""The tracked obstacle's velocity in W, estimated across the camera's reports, in pure numpy.
+
+The camera module reports, per frame, the centroid in W of the obstacle nearest the arm
+(signals.ObstacleHeader cx, cy, cz); the robot module keeps the last window_frames
+(frame_time, centroid) samples and estimates the velocity as the least-squares slope of the
+centroid over time in that window (the best linear unbiased estimate for white centroid
+noise on a constant-velocity segment, which the scenes' piecewise-linear obstacles move
+along). The window restarts when the estimate would mix two motions: no obstacle in a frame,
+a jump no obstacle could make (a different object became the nearest), a gap between frames.
+
+The track is a flat float array, so it can live in a Drake discrete state vector as it is:
+
+    [frame_time, vx, vy, vz, t_1 … t_n, x_1, y_1, z_1 … x_n, y_n, z_n]     (4 + 4·n floats)
+
+frame_time: the newest frame taken in (NaN: none yet), whether or not it saw an obstacle;
+vx, vy, vz: the estimate after that frame (m/s in W, NaN: unknown), kept so reading it costs
+nothing; then the window's n = window_frames sample times and centroids, oldest first,
+newest last, the empty slots (NaN) first.
+
+Accuracy: with centroid noise σ per axis and frames dt apart, the slope's noise is
+σ / (dt·sqrt(n(n²-1)/12)) per axis; for σ = 1 cm at 50 Hz that is 0.16 m/s at n = 5 and
+0.027 m/s at n = 16 (the default), whose window spans 0.30 s: a change of velocity shows in
+full after that span, half of it after about half. A slower camera needs fewer frames for the
+same accuracy (n = 5 at 10 Hz: 0.032 m/s).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+TRACK_FRAME_TIME = 0
+"""Where the track holds the newest frame's time."""
+TRACK_VELOCITY = slice(1, 4)
+"""Where the track holds the current velocity estimate."""
+_WINDOW_START = 4
+
+
+@dataclass(frozen=True)
+class TrackerParams:
+    """Parameters of the obstacle tracker."""
+
+    window_frames: int = 16
+    """How many (frame_time, centroid) samples the slope is fitted to (≥ 2); see the module
+    docstring for its noise and its lag."""
+    max_speed_m_s: float = 3.0
+    """The fastest an obstacle moves (m/s): a faster estimate is clipped to it, and a centroid
+    that moved farther than this allows (plus jump_margin_m) is another object."""
+    max_gap_s: float = 0.25
+    """Frames farther apart than this (s) are not fitted together: the window restarts."""
+    jump_margin_m: float = 0.05
+    """The centroid noise allowed (m) on top of max_speed_m_s × dt before a move counts as a
+    jump: two centroids with 1 cm noise per axis differ by more than 4 cm in 5 % of frames (2
+    m/s at 50 Hz), by more than 6 cm in 0.04 %, so without it a fast obstacle's noise would
+    restart the window."""
+
+    def __post_init__(self):
+        if isinstance(self.window_frames, bool) or not isinstance(self.window_frames, (int, np.integer)) \
+                or not self.window_frames >= 2:
+            raise ValueError(f"TrackerParams.window_frames must be an integer >= 2, got {self.window_frames!r}")
+        for name in ("max_speed_m_s", "max_gap_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"TrackerParams.{name} must be finite and > 0, got {value!r}")
+        if not (math.isfinite(self.jump_margin_m) and self.jump_margin_m >= 0):
+            raise ValueError(f"TrackerParams.jump_margin_m must be finite and >= 0, got {self.jump_margin_m!r}")
+
+
+def track_size(params: TrackerParams) -> int:
+    """The number of floats in a track (4 + 4 × window_frames)."""
+    return _WINDOW_START + 4 * params.window_frames
+
+
+def initial_track(params: TrackerParams) -> np.ndarray:
+    """The track before any frame: all NaN."""
+    return np.full(track_size(params), np.nan)
+
+
+def _check(track: np.ndarray, params: TrackerParams) -> np.ndarray:
+    track = np.asarray(track, dtype=float)
+    if track.shape != (track_size(params),):
+        raise ValueError(f"a track of window_frames = {params.window_frames} has {track_size(params)} floats, "
+                         f"got shape {track.shape}")
+    return track
+
+
+def track_samples(track: np.ndarray, params: TrackerParams) -> tuple[np.ndarray, np.ndarray]:
+    """The window's samples, oldest first: times (k,) and centroids (k, 3) (copies)."""
+    track = _check(track, params)
+    n = params.window_frames
+    times = track[_WINDOW_START:_WINDOW_START + n]
+    k = n - int(np.count_nonzero(np.isnan(times)))
+    return times[n - k:].copy(), track[_WINDOW_START + n:].reshape(n, 3)[n - k:].copy()
+
+
+def track_velocity(track: np.ndarray, params: TrackerParams) -> np.ndarray:
+    """The velocity estimate (3,) in W (m/s; NaN: unknown, fewer than 2 samples)."""
+    return _check(track, params)[TRACK_VELOCITY].copy()
+
+
+def _slope(times: np.ndarray, centroids: np.ndarray, max_speed: float) -> np.ndarray:
+    """The least-squares slope (3,) of centroids (k, 3) over times (k,), its norm clipped to
+    max_speed (NaN with fewer than 2 samples)."""
+    if len(times) < 2:
+        return np.full(3, np.nan)
+    dt = times - times.sum() / len(times)
+    velocity = dt @ centroids / (dt @ dt)  # Σ dt = 0: the centroids need no centring
+    speed = math.sqrt(float(velocity @ velocity))
+    return velocity * (max_speed / speed) if speed > max_speed else velocity
+
+
+def track_update(track: np.ndarray, frame_time: float, centroid_W, params: TrackerParams) -> np.ndarray:
+    """The track after the frame taken at frame_time whose tracked obstacle's centroid in W is
+    centroid_W (3,) (NaN: none seen). A new array; the same one when there is nothing new (a
+    NaN frame_time is no frame, a repeated one is the frame already taken in).
+
+    The window restarts (velocity NaN) with no obstacle; it restarts from this sample alone
+    when the frame is more than max_gap_s after the newest sample or not after it, or when
+    the centroid moved farther than max_speed_m_s × dt + jump_margin_m from it."""
+    track = _check(track, params)
+    frame_time = float(frame_time)
+    if math.isnan(frame_time) or frame_time == track[TRACK_FRAME_TIME]:
+        return track
+    n = params.window_frames
+    new = np.full_like(track, np.nan)
+    new[TRACK_FRAME_TIME] = frame_time
+    centroid = np.asarray(centroid_W, dtype=float).reshape(3)
+    if not np.isfinite(centroid).all():
+        return new
+    times, centroids = track[_WINDOW_START:_WINDOW_START + n], track[_WINDOW_START + n:].reshape(n, 3)
+    new_times, new_centroids = new[_WINDOW_START:_WINDOW_START + n], new[_WINDOW_START + n:].reshape(n, 3)
+    dt = frame_time - float(times[-1])  # NaN with an empty window
+    step = centroid - centroids[-1]
+    jump = math.sqrt(float(step @ step)) > params.max_speed_m_s * dt + params.jump_margin_m
+    if 0.0 < dt <= params.max_gap_s and not jump:
+        new_times[:-1], new_centroids[:-1] = times[1:], centroids[1:]  # the oldest sample leaves
+    new_times[-1], new_centroids[-1] = frame_time, centroid
+    k = n - int(np.count_nonzero(np.isnan(new_times)))
+    new[TRACK_VELOCITY] = _slope(new_times[n - k:], new_centroids[n - k:], params.max_speed_m_s)
+    return new
