@@ -83,7 +83,8 @@ def _number(value) -> float | None:
 
 def outcome(done) -> dict:
     """What a run (simulation.Run) contributes to a record: its contact (when, which link, how
-    fast that link moved), its clearances, its flange error and what the camera path did."""
+    fast that link moved), its clearances, its flange error, what the camera path did, its
+    protective stops and how conservative its perception was (report.metrics' "perception")."""
     figures, data, times = done.figures, done.data, done.times
     clearance = data[COLUMN["min_clearance_m"]]
     touching = np.flatnonzero(clearance <= 0.0)
@@ -103,7 +104,8 @@ def outcome(done) -> dict:
         "joint_limit_violation": bool(figures["joint_limit_violation"]),
         "obstacle_seen_fraction": _number(figures["obstacle_seen_fraction"]),
         "stopped_at_contact_s": figures["stopped_at_contact_s"],
-        **{key: figures[key] for key in ("watchdog_trips", "watchdog_tripped_s", "task_delay_s", "faults")},
+        **{key: figures[key] for key in ("watchdog_trips", "watchdog_tripped_s", "task_delay_s", "faults",
+                                         "protective_stops", "protective_stop_s", "perception")},
     }
 
 
@@ -302,11 +304,44 @@ def _breakdown(records: list[dict], groups: list[list[str]]) -> dict:
     return table
 
 
+def _share(part: int, whole: int) -> float | None:
+    return part / whole if whole else None
+
+
+def _perception(runs: list[dict]) -> dict:
+    """The perception's figures pooled over the runs that have them (records made before they
+    were measured have none): the share of counted frames given at most 2 cm too much
+    clearance (a missed frame is not), of counted frames missed, and of frames without an
+    arm point; a percentile cannot be pooled from per-run ones, so the overestimate's 99th
+    percentile of the worst run and of the median run."""
+    checks = [r["perception"] for r in runs if r.get("perception")]
+    total = {key: sum(c[key] for c in checks) for key in ("frames", "frames_counted", "frames_over_2cm",
+                                                          "frames_missed", "frames_with_arm_point")}
+    p99 = [c["overestimate_p99_m"] for c in checks if c["overestimate_p99_m"] is not None]
+    return {
+        "trials": len(checks), "frames": total["frames"], "frames_counted": total["frames_counted"],
+        "frames_within_2cm_share": _share(total["frames_counted"] - total["frames_over_2cm"] - total["frames_missed"],
+                                          total["frames_counted"]),
+        "frames_missed_share": _share(total["frames_missed"], total["frames_counted"]),
+        "frames_without_arm_point_share": _share(total["frames"] - total["frames_with_arm_point"], total["frames"]),
+        "overestimate_p99_worst_m": max(p99, default=None),
+        "overestimate_p99_median_m": _percentile(p99, 50),
+    }
+
+
+def _protective_stops(runs: list[dict]) -> dict:
+    """The runs with a protective stop, the time stopped over all runs and its median over the
+    runs that stopped (s)."""
+    stopped = [r.get("protective_stop_s", 0.0) for r in runs if r.get("protective_stops", 0)]
+    return {"trials": len(stopped), "total_s": float(sum(stopped)), "median_s": _percentile(stopped, 50)}
+
+
 def summarize(records: list[dict], campaign: Campaign) -> dict:
     """summary.json: the contact rates with and without avoidance, among all trials and among
     the avoidable ones, contacts while the arm moves and at rest, the minimum clearance's
     median and 5th percentile, the worst flange error; by approach link and speed band; the
-    trials with each injected fault; the failed trials (their errors)."""
+    trials with each injected fault; the failed trials (their errors); with avoidance, how
+    conservative the perception was (_perception) and the protective stops (_protective_stops)."""
     done = [r for r in records if "error" not in r]
     failed = [r for r in records if "error" in r]
     summary = {"campaign": campaign.name, "trials": len(records), "finished": len(done), "failed": len(failed),
@@ -328,6 +363,8 @@ def summarize(records: list[dict], campaign: Campaign) -> dict:
         "by_speed": _breakdown(done, [[_band(max(o["speed_m_s"] for o in r["parameters"]["objects"]))] for r in done]),
         "trials_with_fault": faults,
         "trials_with_watchdog_trip": sum(1 for r in done if r["avoidance"].get("watchdog_trips", 0)),
+        "perception": _perception([r["avoidance"] for r in done]),
+        "protective_stop": _protective_stops([r["avoidance"] for r in done]),
     })
     return summary
 
@@ -338,6 +375,26 @@ def _percent(value) -> str:
 
 def _mm(value) -> str:
     return "-" if value is None else f"{1e3 * value:.1f} mm"
+
+
+def _percent2(value) -> str:
+    return "-" if value is None else f"{100 * value:.2f} %"
+
+
+def _seconds(value) -> str:
+    return "-" if value is None else f"{value:.2f} s"
+
+
+def _safety_lines(summary: dict) -> list[str]:
+    """The perception's and the protective stops' lines of the printed table (with avoidance)."""
+    p, stop = summary["perception"], summary["protective_stop"]
+    return [f"perception: {_percent2(p['frames_within_2cm_share'])} of {p['frames_counted']} counted frames within "
+            f"2 cm ({_percent2(p['frames_missed_share'])} missed), {_percent2(p['frames_without_arm_point_share'])} "
+            f"of {p['frames']} frames without an arm point",
+            f"{'':12}overestimate p99: {_mm(p['overestimate_p99_worst_m'])} (worst trial), "
+            f"{_mm(p['overestimate_p99_median_m'])} (median trial)",
+            f"protective stops: {stop['trials']} trials, {_seconds(stop['total_s'])} in all, "
+            f"median {_seconds(stop['median_s'])}"]
 
 
 def summary_table(summary: dict) -> str:
@@ -359,6 +416,7 @@ def summary_table(summary: dict) -> str:
         for name, row in summary[key].items():
             lines.append(f"{name:16}{row['trials']:>8}{row['avoidable']:>11}{_percent(row['contact_rate']):>10}"
                          f"{_percent(row['contact_rate_avoidable']):>11}{_percent(row['blind_contact_rate']):>10}")
+    lines += ["", *_safety_lines(summary)]
     if summary["trials_with_fault"]:
         lines += ["", "trials with a fault: " + ", ".join(f"{k} {v}" for k, v in summary["trials_with_fault"].items())
                   + f"; with a watchdog trip: {summary['trials_with_watchdog_trip']}"]

@@ -11,8 +11,9 @@ from pathlib import Path
 import numpy as np
 
 from drake_srs.faults import FAULT_KINDS
-from drake_srs.ground_truth import COLUMN, COLUMNS, RUN_COLUMNS, columns
+from drake_srs.ground_truth import COLUMN, COLUMNS, RUN_COLUMNS, Measurements, columns
 from drake_srs.kinematics import PA10
+from drake_srs.perception_check import perception_check
 
 
 def _stats(values: np.ndarray, scale: float) -> dict:
@@ -33,13 +34,15 @@ def distinct_runs(values: np.ndarray) -> np.ndarray:
 
 
 def metrics(scenario, times: np.ndarray, data: np.ndarray, wall_s: float, peak_memory_mb: float,
-            stopped_at_contact_s: float | None = None) -> dict:
+            stopped_at_contact_s: float | None = None, measured: Measurements | None = None) -> dict:
     """The run's figures (DESIGN.md's keys): ground-truth clearances (min_clearance_m over every
     object, moving and static, and min_clearance_per_object_m: each object's, by name), flange
     error, joint limits, cycle times, realtime factor (of the time simulated: up to
     stopped_at_contact_s when the run stopped there), the camera watchdog and the faults
-    (_run_figures). data: the table of ground_truth, whose
-    per-object rows are scenario.object_names()'s."""
+    (_run_figures), the protective stops (_protective_stops) and, from the measurements the
+    table was made of, how conservative the perception was per frame ("perception":
+    perception_check.perception_check; None without measured). data: the table of
+    ground_truth, whose per-object rows are scenario.object_names()'s."""
     simulated_s = scenario.duration_s if stopped_at_contact_s is None else stopped_at_contact_s
     column = dict(zip(columns(scenario.object_names()), data))
     margins = data[[COLUMN[f"limit_margin_{j}_rad"] for j in PA10.joint_names]]
@@ -72,7 +75,18 @@ def metrics(scenario, times: np.ndarray, data: np.ndarray, wall_s: float, peak_m
         "peak_memory_mb": float(peak_memory_mb),
         "samples": int(len(times)),
         **_run_figures(times, column),
+        **_protective_stops(column["protective_stop"], scenario.rates.monitor_period_s),
+        "perception": None if measured is None else perception_check(measured),
     }
+
+
+def _protective_stops(stopped: np.ndarray, period_s: float) -> dict:
+    """How many times the law's protective stop was raised (its rising edges; raised at the
+    first sample counts as one) and for how long in all (s: the samples raised, each standing
+    for one monitor period)."""
+    raised = np.asarray(stopped) > 0.5
+    return {"protective_stops": int(np.count_nonzero(np.diff(raised.astype(int), prepend=0) > 0)),
+            "protective_stop_s": float(np.count_nonzero(raised) * period_s)}
 
 
 def _run_figures(times: np.ndarray, column: dict) -> dict:

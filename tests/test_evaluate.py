@@ -53,6 +53,7 @@ def test_a_campaign_folder_holds_its_records_summary_and_plots(local):
         assert record["oracle"]["avoidable"] == (record["oracle"]["best_min_clearance_m"] >= AVOIDABLE_M)
         for run in ("avoidance", "blind"):
             outcome = record[run]
+            assert {"protective_stops", "protective_stop_s", "perception"} <= set(outcome)
             assert outcome["collision"] == (outcome["contact"] is not None) == (outcome["min_clearance_m"] <= 0)
             if outcome["collision"]:  # the run stopped at its contact
                 assert outcome["stopped_at_contact_s"] is not None
@@ -79,8 +80,11 @@ def test_the_summary_adds_up_the_records(local):
             np.median([r[run]["min_clearance_m"] for r in records]))
     assert summary["avoidable"] == sum(r["oracle"]["avoidable"] for r in records)
     assert sum(row["trials"] for row in summary["by_speed"].values()) == TRIALS
+    assert summary["protective_stop"]["trials"] == sum(bool(r["avoidance"]["protective_stops"]) for r in records)
+    assert summary["perception"]["trials"] == sum(r["avoidance"]["perception"] is not None for r in records)
     text = summary_table(summary)
     assert "with avoidance" in text and "blind" in text and "approach link" in text
+    assert "perception:" in text and "protective stops:" in text
 
 
 def test_dask_with_one_or_two_workers_gives_the_local_records(local, tmp_path):
@@ -165,3 +169,28 @@ def test_the_summary_counts_the_trials_with_each_fault(local):
     assert summary["trials_with_fault"] == {"stale": 2}
     assert summary["trials_with_watchdog_trip"] == 1
     assert "trials with a fault: stale 2" in summary_table(summary)
+
+
+def perception(frames, counted, over, missed, arm, p99):
+    return {"frames": frames, "frames_counted": counted, "overestimate_p50_m": 0.0, "overestimate_p99_m": p99,
+            "overestimate_max_m": p99, "frames_over_2cm": over, "frames_with_arm_point": arm, "frames_missed": missed}
+
+
+def test_the_summary_pools_the_perception_and_the_protective_stops(local):
+    from drake_srs.evaluate import summarize
+
+    records = list(local["records"].values())
+    figures = [(perception(200, 100, 1, 1, 0, 0.01), 1, 0.5), (perception(300, 100, 0, 0, 1, 0.03), 0, 0.0),
+               (None, 2, 1.5)]  # the last run's record has no perception figures (an older record)
+    records = [dict(r, avoidance=dict(r["avoidance"], perception=p, protective_stops=stops, protective_stop_s=s))
+               for r, (p, stops, s) in zip(records, figures)]
+    summary = summarize(records, tiny())
+    assert summary["perception"] == {
+        "trials": 2, "frames": 500, "frames_counted": 200, "frames_within_2cm_share": pytest.approx(198 / 200),
+        "frames_missed_share": pytest.approx(1 / 200), "frames_without_arm_point_share": pytest.approx(499 / 500),
+        "overestimate_p99_worst_m": 0.03, "overestimate_p99_median_m": pytest.approx(0.02)}
+    assert summary["protective_stop"] == {"trials": 2, "total_s": 2.0, "median_s": 1.0}
+    text = summary_table(summary)
+    assert "perception: 99.00 % of 200 counted frames within 2 cm (0.50 % missed), 99.80 % of 500 frames" in text
+    assert "overestimate p99: 30.0 mm (worst trial), 20.0 mm (median trial)" in text
+    assert "protective stops: 2 trials, 2.00 s in all, median 1.00 s" in text

@@ -2,7 +2,9 @@
 exists but fails costs the run only its picture (system.dot and a warning instead), and a run's
 folder appears whole or not at all — a failed or interrupted run leaves the old folder as it
 was, no half-written folder and no staging folder beside it; a re-run replaces the old folder
-whole; a folder holding anything a run does not write is refused.
+whole; a folder holding anything a run does not write is refused. And metrics.json's figures
+of issue 11: the protective stops (counted on a hand-made table) and the perception check of
+the measurements the table was made of.
 
 The fake `dot` is a script that exits 1, first on PATH. Two short runs go through simulate()
 (0.05 s, camera frames in this process); the folder mechanics are tested on their own.
@@ -15,12 +17,19 @@ import shutil
 import warnings
 from pathlib import Path
 
+import json
+
+import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 import drake_srs.report
-from drake_srs.report import write_system_graph
+from drake_srs.ground_truth import FAULT_COLUMNS, Measurements, columns
+from drake_srs.kinematics import LINK_NAMES
+from drake_srs.perception_check import perception_check
+from drake_srs.report import metrics, write_system_graph
+from drake_srs.signals import OBSTACLE_REPORT
 from drake_srs.scenario import load_scenario
 from drake_srs.output_folder import OutputFolderError, check_output_folder, replacing_folder
 from drake_srs.simulation import simulate
@@ -207,3 +216,43 @@ def test_an_output_folder_under_a_file_is_refused_before_the_run(tmp_path):
     with pytest.raises(OutputFolderError, match="cannot be made"):
         check_output_folder(a_file / "run")
     check_output_folder(tmp_path / "new" / "deeper")  # absent, under a writable folder: fine
+
+
+# --- metrics.json's protective stops and perception ------------------------------------------
+
+
+def test_metrics_json_has_the_protective_stops_and_the_perception(run_with_failing_dot):
+    written = json.loads((run_with_failing_dot[0] / "metrics.json").read_text())
+    assert written["protective_stops"] == 0 and written["protective_stop_s"] == 0.0  # nothing near in 0.05 s
+    assert "perception" in written
+
+
+STOPPED = np.array([1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0])
+"""A protective stop from the first sample on, then another: two stops, five samples stopped."""
+
+
+def hand_made(n: int) -> Measurements:
+    """n samples 5 ms apart: the arm at zero, one frame (taken at 0) seeing a point 30 cm above
+    the base's while a hand is 20 cm from every link; the rest zero."""
+    zeros, times = np.zeros(n), 0.005 * np.arange(n)
+    reports = np.tile(OBSTACLE_REPORT.of(0.0, [[0.0, 0.0, 0.5]], [0.3], radii=[0.05]), (n, 1))
+    return Measurements(
+        times=times, q=np.zeros((n, 7)), psi_command=zeros, intrusion=zeros, ik_status=zeros,
+        robot_cycle_s=zeros, camera_cycle_s=zeros, seen=zeros + 1, seen_W=np.zeros((n, 3)),
+        link_clearances=np.full((n, len(LINK_NAMES)), 0.2), obstacle_W=np.zeros((n, 3)), protective_stop=STOPPED,
+        threatened_link=zeros - 1, watchdog_tripped=zeros, watchdog_trips=zeros, watchdog_tripped_s=zeros,
+        task_time_s=times, camera_faults=np.zeros((n, len(FAULT_COLUMNS))), obstacle_reports=reports)
+
+
+def test_metrics_count_the_protective_stops_and_check_the_perception():
+    scenario = load_scenario("fig7_from_right")
+    names = columns(scenario.object_names())
+    measured = hand_made(len(STOPPED))
+    data = np.zeros((len(names), len(STOPPED)))
+    data[names.index("protective_stop")] = STOPPED
+    data[names.index("task_time_s")] = measured.times
+    figures = metrics(scenario, measured.times, data, 1.0, 1.0, measured=measured)
+    assert figures["protective_stops"] == 2
+    assert figures["protective_stop_s"] == pytest.approx(5 * scenario.rates.monitor_period_s)
+    assert figures["perception"] == perception_check(measured) and figures["perception"]["frames"] == 1
+    assert metrics(scenario, measured.times, data, 1.0, 1.0)["perception"] is None  # no measurements given

@@ -1,0 +1,118 @@
+"""How conservative the perception was, per camera frame (issue 11's targets): the clearance the
+robot module was given for each link against the true clearance, and the reported points that
+lie on the arm itself. A pure function of the monitor's Measurements (numpy and the
+kinematics' capsules, no Drake).
+
+For each distinct frame the robot module received (a distinct, finite frame_time in
+Measurements.obstacle_reports, read from the first sample that carried it), the arm is taken
+at the monitor sample nearest the frame's time (the monitor samples every 5 ms, the camera
+every 20 ms or more: the arm moves at most a few mm in between), where the true clearance of
+every link is Measurements.link_clearances (SceneGraph's signed distances to the nearest
+object, moving or static).
+
+- Given clearance of link k: min over the frame's points m and link k's capsules of
+  |p_m - x| - r_capsule - ρ_m (x the capsule segment's point nearest p_m, ρ_m the point's
+  radius), as the whole-arm law computes it; inf without a point.
+- Overestimate of a frame: max over the relevant links (true clearance < RELEVANCE_M) of
+  given - true. A frame counts when some link is relevant; a counted frame with no point is
+  missed (its overestimate would be infinite: it is counted apart, not in the statistics).
+  The target: overestimate ≤ CONSERVATIVE_M in ≥ 99 % of the counted frames, i.e.
+  (frames_counted - frames_over_2cm - frames_missed) / frames_counted ≥ 0.99.
+- Arm point: a reported point whose ball reaches link k (given clearance ≤ ARM_TOLERANCE_M)
+  while link k's true clearance exceeds 2ρ_m + ARM_MARGIN_M. The measurements do not say which
+  object a point came from; this proxy does without: a real object's surface within the
+  point's ball (on it, for the space hidden behind a pixel) is within 2ρ_m + ARM_TOLERANCE_M of
+  link k, so with nothing that near, what the ball holds is the arm itself (or a phantom,
+  which is as false an obstacle); ARM_MARGIN_M, more than ARM_TOLERANCE_M, leaves room for
+  what moves between the frame and its sample. The target: no arm point in ≥ 99.9 % of all
+  frames.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drake_srs.ground_truth import Measurements
+from drake_srs.kinematics import LINK_NAMES, PA10, SrsArm, capsules_in_world
+from drake_srs.perception.self_filter import point_capsule_clearance
+from drake_srs.signals import OBSTACLE_REPORT
+
+RELEVANCE_M = 0.5
+"""Only links nearer than this to some object count for the overestimate: farther, what the
+perception gives them does not change what the law does at human speeds (whole_arm's
+d_req = d_st + v_app·(latency + t_i + T_stop): its 15 cm stand-off plus what an obstacle at
+1 m/s covers in the ~0.35 s of latency, ψ's travel and the stopping time)."""
+CONSERVATIVE_M = 0.02
+"""The overestimate the target tolerates (frames_over_2cm counts the frames beyond it)."""
+ARM_TOLERANCE_M = 0.01
+"""A point's ball reaches a link when its given clearance to the link is at most this."""
+ARM_MARGIN_M = 0.05
+"""A ball reaching link k holds no object when link k's true clearance exceeds twice the
+ball's radius plus this."""
+_FRAME_TIME = OBSTACLE_REPORT.fields.index("frame_time")
+
+
+def link_clearances_given(p_W: np.ndarray, radii: np.ndarray, q: np.ndarray, arm: SrsArm = PA10) -> np.ndarray:
+    """(P, len(LINK_NAMES)): the clearance of each link to each point's ball (P points (P, 3)
+    in W with radii (P,), the arm at q): the least over the link's capsules (inf for a link
+    without one)."""
+    p_a, p_b, capsule_radii = capsules_in_world(arm, q)
+    per_capsule = point_capsule_clearance(p_W[:, None, :], p_a[None], p_b[None], capsule_radii) - radii[:, None]
+    links = np.array([capsule.link for capsule in arm.capsules])
+    return np.stack([per_capsule[:, links == k].min(axis=1, initial=np.inf) for k in range(len(LINK_NAMES))], axis=1)
+
+
+def frame_samples(measured: Measurements) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct frames received: for each, the first sample that carried it and the sample
+    nearest its frame time (indices into measured.times), in frame order."""
+    times = np.asarray(measured.times, dtype=float)
+    frame_times = np.asarray(measured.obstacle_reports, dtype=float).reshape(len(times), -1)[:, _FRAME_TIME]
+    finite = np.flatnonzero(np.isfinite(frame_times))
+    taken, first = np.unique(frame_times[finite], return_index=True)
+    after = np.searchsorted(times, taken).clip(0, len(times) - 1)
+    before = (after - 1).clip(0)
+    return finite[first], np.where(np.abs(times[before] - taken) <= np.abs(times[after] - taken), before, after)
+
+
+def check_frame(report: np.ndarray, q: np.ndarray, true_clearances: np.ndarray,
+                arm: SrsArm = PA10) -> tuple[bool, float, bool, bool]:
+    """One frame (its report, the arm's q and the links' true clearances there): whether it
+    counts, its overestimate (m; NaN when not counted or missed), whether it was missed and
+    whether it holds an arm point."""
+    p_W, radii, _, _ = OBSTACLE_REPORT.points(report)
+    given = link_clearances_given(p_W, radii, q, arm)
+    relevant = true_clearances < RELEVANCE_M
+    counted, missed = bool(relevant.any()), bool(relevant.any() and len(p_W) == 0)
+    overestimate = (float(np.max(given.min(axis=0)[relevant] - true_clearances[relevant]))
+                    if counted and not missed else np.nan)
+    arm_point = bool(np.any((given <= ARM_TOLERANCE_M) & (true_clearances > 2 * radii[:, None] + ARM_MARGIN_M)))
+    return counted, overestimate, missed, arm_point
+
+
+def perception_check(measured: Measurements, arm: SrsArm = PA10) -> dict:
+    """The run's figures: frames received, frames counted (some link within RELEVANCE_M of an
+    object), the overestimate's median, 99th percentile and maximum (m, over the counted
+    frames with a point; None without one), the counted frames with a point over
+    CONSERVATIVE_M, the frames with an arm point, and the counted frames missed (no point)."""
+    reports = np.asarray(measured.obstacle_reports, dtype=float).reshape(len(measured.times), -1)
+    q = np.asarray(measured.q, dtype=float).reshape(-1, 7)
+    truth = np.asarray(measured.link_clearances, dtype=float).reshape(-1, len(LINK_NAMES))
+    first, nearest = frame_samples(measured)
+    checks = np.array([check_frame(reports[f], q[k], truth[k], arm) for f, k in zip(first, nearest)],
+                      dtype=float).reshape(-1, 4)
+    counted, overestimate, missed, arm_point = checks.T
+    seen = overestimate[np.isfinite(overestimate)]
+    return {
+        "frames": len(checks),
+        "frames_counted": int(counted.sum()),
+        "overestimate_p50_m": _percentile(seen, 50),
+        "overestimate_p99_m": _percentile(seen, 99),
+        "overestimate_max_m": _percentile(seen, 100),
+        "frames_over_2cm": int(np.count_nonzero(seen > CONSERVATIVE_M)),
+        "frames_with_arm_point": int(arm_point.sum()),
+        "frames_missed": int(missed.sum()),
+    }
+
+
+def _percentile(values: np.ndarray, q: float) -> float | None:
+    return float(np.percentile(values, q)) if values.size else None
