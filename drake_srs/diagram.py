@@ -27,6 +27,7 @@ from drake_srs.camera_worker import WorkerFrames
 from drake_srs.control import PoseTrajectory, auto_max_frame_age
 from drake_srs.frame_source import FrameSource
 from drake_srs.kinematics import PA10, Config, solve_ik
+from drake_srs.perception.tracking import TrackerParams
 from drake_srs.scenario import Scenario, ScenarioError
 from drake_srs.scene import World, add_world
 from drake_srs.signals import OBSTACLE_REPORT, CameraFaults, WatchdogState
@@ -37,6 +38,7 @@ from drake_srs.systems import (
     ArmAnglePlanner,
     CameraModule,
     FrameWatchdog,
+    ObstacleTracker,
     TaskRateArbiter,
     TrajectoryGenerator,
     WholeArmController,
@@ -80,6 +82,10 @@ def add_servoed_world(builder: DiagramBuilder, scenario: Scenario, q_initial) ->
     world.plant.SetDefaultPositions(world.arm, q_initial)
     return world, add_joint_servo(builder, world.plant, world.arm, gains)
 
+
+TRACKER_WINDOW_FRAMES = 8
+"""The obstacle tracker's window: 8 frames (0.16 s at 50 Hz) trade the velocity's noise (about
+0.06 m/s per axis at 1 cm of centroid noise) against its lag."""
 
 CAMERAS = ("worker", "in_process", "off")
 """Where build_diagram's camera frames are computed: in a worker process (on the other core,
@@ -161,6 +167,10 @@ def build_diagram(scenario: Scenario, meshcat=None, camera: str = "worker") -> B
         no_watchdog.set_name("watchdog_off")
         watchdog_state = no_watchdog.get_output_port()
     if whole_arm:
+        tracker = builder.AddSystem(ObstacleTracker(TrackerParams(window_frames=TRACKER_WINDOW_FRAMES),
+                                                    rates.robot_period_s))
+        builder.Connect(obstacle_seen, tracker.GetInputPort("obstacle_W"))
+        obstacle_seen = tracker.GetOutputPort("obstacle_W")
         builder.Connect(obstacle_seen, planner.GetInputPort("obstacle_W"))
         arbiter = builder.AddSystem(TaskRateArbiter(2))
         builder.Connect(watchdog.GetOutputPort("task_rate"), arbiter.GetInputPort("task_rate_0"))

@@ -131,6 +131,7 @@ class WholeArm:
 
     contact_margin_m: float = _WHOLE_ARM.contact_margin_m
     stopping_time_s: float = _WHOLE_ARM.stopping_time_s
+    stop_distance_m: float = _WHOLE_ARM.stop_distance_m
     min_approach_speed_m_s: float = _WHOLE_ARM.min_approach_speed_m_s
     comfort_margin_m: float = _WHOLE_ARM.comfort_margin_m
     hysteresis_m: float = _WHOLE_ARM.hysteresis_m

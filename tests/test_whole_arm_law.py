@@ -152,7 +152,8 @@ def test_plan_clearance_matches_forward_kinematics():
 def test_target_improves_clearance_whenever_some_psi_does(link, along, around, gap):
     """A point inside the stand-off beside any link, on any side: where some arm angle in the
     plan's window gives more clearance than ψ0, the target does; where none does, the target
-    keeps ψ0's. The flag is raised exactly when no window ψ keeps d_st (static point)."""
+    keeps ψ0's. The flag is raised exactly when no window ψ keeps the stop distance (static
+    point)."""
     point = point_beside(link, along, around, gap)
     plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point), LATENCY, PARAMS)
     c0 = min_clearance(PSI0, point)[0]
@@ -165,12 +166,12 @@ def test_target_improves_clearance_whenever_some_psi_does(link, along, around, g
         assert target > c0, (plan, c0, best)
     else:
         assert target >= c0 - 0.005
-    if best < PARAMS.d_st - 0.01:
+    if best < PARAMS.stop_distance_m - 0.01:
         assert plan.protective_stop
-    if best > PARAMS.d_st + 0.01:
+    if best > PARAMS.stop_distance_m + 0.01:
         assert not plan.protective_stop
     if plan.protective_stop:
-        assert plan.threatened_link in LINK_NAMES and plan.margin_target_m < 0.0
+        assert plan.threatened_link in LINK_NAMES and plan.margin_target_m < PARAMS.stop_distance_m - PARAMS.d_st
 
 
 @settings(max_examples=40, deadline=None)
@@ -178,16 +179,19 @@ def test_target_improves_clearance_whenever_some_psi_does(link, along, around, g
     link=st.sampled_from(("W1", "W2")),
     along=st.floats(0.0, 1.0),
     around=st.floats(-math.pi, math.pi),
-    gap=st.floats(0.0, 0.12),
+    gap=st.floats(0.0, 0.04),
 )
 def test_obstacle_at_the_wrist_or_hand_raises_the_protective_stop(link, along, around, gap):
     """No arm angle moves the wrist or the hand (the flange holds its pose): a point within the
-    stand-off of either raises the flag, and the threatened link is at the wrist end."""
+    stop distance of either raises the flag, and the threatened link is at the wrist end."""
     point = point_beside(link, along, around, gap)
     plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point), LATENCY, PARAMS)
     assert plan.protective_stop
     assert plan.threatened_link in ("E2", "W1", "W2")
     assert plan.margin_target_m < 0.0
+    beside = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS,
+                            ObstaclePoints.of(point_beside(link, along, around, 0.1)), LATENCY, PARAMS)
+    assert not beside.protective_stop and beside.threatened_link in ("E2", "W1", "W2")  # within d_st, beyond d_stop
     point_beyond_flange = X_WE[:3, 3] + X_WE[:3, 2] * (0.03 + gap)  # in front of the flange
     plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point_beyond_flange),
                           LATENCY, PARAMS)

@@ -48,8 +48,9 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    cell, the largest margin were the arm there now (t_i = 0 in d_req: the travel time decides
    whether a cell is safe, not which unsafe one is least so, else a fast threat would pin ψ
    where it is), among those reached without passing closer than d_min (or than now).
-5. Protective stop. protective_stop is raised when no reachable cell keeps the required
-   clearance (m_i ≥ 0 with P_i ≥ 0): the wrist, the hand or the base threatened (no ψ moves
+5. Protective stop. protective_stop is raised when no reachable cell keeps the stopping
+   clearance (m_i + d_st - d_stop ≥ 0 with P_i ≥ 0: d_req with the stop distance d_stop in
+   place of the stand-off): the wrist, the hand or the base threatened (no ψ moves
    them), an obstacle on every side of the elbow, a threat too fast for ψ's rate, or no
    feasible arm angle at all (then ψ is held: the safe hold). threatened_link names the
    link of the least margin at the target (at ψ_c for the safe hold). The caller pauses the
@@ -98,6 +99,10 @@ class WholeArmParams:
     """m: d_min, the least clearance ψ may pass through on its way to a target."""
     stopping_time_s: float = 0.1
     """s: T_stop, the time the protective stop takes to bring the arm to rest."""
+    stop_distance_m: float = 0.05
+    """m: d_stop, the clearance (beyond the speed term) below which, at every reachable ψ, the
+    task stops: between it and d_st ψ steers but the task goes on (a table 10 cm under the
+    hand is no reason to stop)."""
     min_approach_speed_m_s: float = 0.0
     """m/s: the least approach speed assumed of any obstacle point (0: the estimate alone)."""
     comfort_margin_m: float = 0.02
@@ -125,14 +130,15 @@ class WholeArmParams:
                      "max_acceleration_rad_s2"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"WholeArmParams.{name} must be > 0, got {getattr(self, name)}")
-        for name in ("contact_margin_m", "stopping_time_s", "min_approach_speed_m_s", "comfort_margin_m",
+        for name in ("contact_margin_m", "stopping_time_s", "stop_distance_m", "min_approach_speed_m_s", "comfort_margin_m",
                      "hysteresis_m", "hysteresis_rad", "interval_margin_rad"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"WholeArmParams.{name} must be >= 0, got {getattr(self, name)}")
         if self.rate_fraction > 1.0:
             raise ValueError(f"WholeArmParams.rate_fraction must be <= 1, got {self.rate_fraction}")
-        if self.contact_margin_m > self.d_st:
-            raise ValueError("WholeArmParams.contact_margin_m must not exceed d_st")
+        if not self.contact_margin_m <= self.stop_distance_m <= self.d_st:
+            raise ValueError("WholeArmParams needs contact_margin_m <= stop_distance_m <= d_st, got "
+                             f"{self.contact_margin_m}, {self.stop_distance_m}, {self.d_st}")
 
 
 class ObstaclePoints(NamedTuple):
@@ -473,7 +479,7 @@ def plan_arm_angle(
     value = np.minimum(cell_margin, h)
     from_nominal = np.abs(np.remainder(psi - psi_nominal + math.pi, TWO_PI) - math.pi)
     from_current = np.abs(psi - psi_c)
-    protective_stop = not bool(np.any(reachable & (cell_margin >= 0.0)))
+    protective_stop = not bool(np.any(reachable & (cell_margin + (params.d_st - params.stop_distance_m) >= 0.0)))
     if not protective_stop:
         score = np.where(reachable, value, -math.inf)
     else:

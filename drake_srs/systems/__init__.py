@@ -9,5 +9,6 @@ from drake_srs.systems.camera_boundary import CameraModule, ObstacleHold
 from drake_srs.systems.perception_stages import CubeWorldBuilder, JumpEdgeFilter, ObstacleExtractor, SelfFilter
 from drake_srs.systems.robot import AnalyticIk, ArmAngleController, FrameWatchdog, TrajectoryGenerator
 from drake_srs.systems.tof_camera import DEFAULT_RENDERER, Sr4000Emulator, TofCamera, add_renderer
+from drake_srs.systems.tracker import ObstacleTracker
 from drake_srs.systems.whole_arm import ArmAnglePlanner, TaskRateArbiter, WholeArmController
 from drake_srs.systems.world import ObstacleMotion
