@@ -95,7 +95,7 @@ def run(scenario: Scenario, *, replay: bool = False, progress=None, camera: str 
     peak_mb = peak_memory_mb() + worker_mb
     measured = built.monitor.measurements(built.diagram, context)
     times, data = measured.times, ground_truth(measured, built.trajectory)
-    figures = metrics(scenario, times, data, wall_s, peak_mb, stopped_at)
+    figures = metrics(scenario, times, data, wall_s, peak_mb, stopped_at, measured=measured)
     figures["camera_worker_peak_memory_mb"] = worker_mb
     return Run(figures, times, data, built.diagram, meshcat)
 

@@ -476,7 +476,7 @@ def plan_arm_angle(
     reachable = path >= passable
 
     h = params.comfort_margin_m
-    value = np.minimum(cell_margin, h)
+    value = np.minimum(margin_now[:n], h)  # ranked as if there now: the travel time decides safety (the path), not rank
     from_nominal = np.abs(np.remainder(psi - psi_nominal + math.pi, TWO_PI) - math.pi)
     from_current = np.abs(psi - psi_c)
     protective_stop = not bool(np.any(reachable & (cell_margin + (params.d_st - params.stop_distance_m) >= 0.0)))
