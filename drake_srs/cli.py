@@ -53,7 +53,7 @@ def _evaluate(args) -> int:
     out = Path(args.out or f"out/campaign_{campaign.name}")
     try:
         summary = evaluate(campaign, out, trials=args.trials, workers=args.workers, scheduler=args.scheduler,
-                           resume=args.resume, progress=not args.quiet)
+                           resume=args.resume, progress=not args.quiet, reuse=args.reuse)
     except CampaignFolderError as error:
         print(f"drake-srs evaluate: {error}", file=sys.stderr)
         return 2
@@ -144,6 +144,9 @@ def parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                           help="override a campaign key, e.g. --set approach.speed_m_s=[0.5,1.5]; "
                           "base.KEY=VALUE overrides the base scenario's (repeatable)")
+    evaluate.add_argument("--reuse", metavar="DIR",
+                          help="take the blind runs and the oracle's verdicts of the same trials from an earlier "
+                          "campaign's folder (e.g. bench/baseline/<campaign>): only the avoidance runs are run")
     evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
     evaluate.set_defaults(run=_evaluate)
 

@@ -11,6 +11,7 @@ minimum clearance of a run with contact is its clearance at that sample (<= 0).
 import concurrent.futures
 from concurrent.futures.process import BrokenProcessPool
 import dataclasses
+import gzip
 import json
 import math
 import multiprocessing
@@ -45,10 +46,12 @@ class CampaignRunError(RuntimeError):
     """The workers failed (a process died, or none finished a trial for SILENCE_S)."""
 
 
-def run_trial(campaign: Campaign, index: int) -> dict:
+def run_trial(campaign: Campaign, index: int, reused: dict | None = None) -> dict:
     """The record of trial `index`: what was drawn, the outcome with avoidance and blind (the
     same trial without it, no camera), and the oracle's verdict; an exception in the trial is
-    recorded as its error, so one bad trial does not end the campaign."""
+    recorded as its error, so one bad trial does not end the campaign. reused: an earlier
+    campaign's record of this trial (--reuse): when it drew the same trial, its blind run and
+    its oracle's verdict are taken as they are (neither depends on the avoidance law)."""
     from drake_srs.simulation import run
     from drake_srs.trial_oracle import oracle_of
 
@@ -56,11 +59,20 @@ def run_trial(campaign: Campaign, index: int) -> dict:
     try:
         trial = draw_trial(campaign, index)
         record = {"index": index, "parameters": trial.parameters}
-        for label, scenario, camera in (("avoidance", trial.scenario, "in_process"),
-                                        ("blind", dataclasses.replace(trial.scenario, avoidance=False), "off")):
+        same = reused is not None and reused.get("parameters") == json.loads(json.dumps(trial.parameters))
+        runs = [("avoidance", trial.scenario, "in_process")]
+        if same:
+            record["blind"], record["oracle"], record["reused"] = reused["blind"], reused["oracle"], True
+        else:
+            runs.append(("blind", dataclasses.replace(trial.scenario, avoidance=False), "off"))
+        for label, scenario, camera in runs:
             started = time.perf_counter()
             record[label] = outcome(run(scenario, camera=camera, stop_at_contact=True))
             wall[label] = time.perf_counter() - started
+        if same:
+            wall["trial"] = time.perf_counter() - start
+            record["wall_s"] = wall
+            return record
         started = time.perf_counter()
         verdict = oracle_of(trial.scenario)
         wall["oracle"] = time.perf_counter() - started
@@ -166,14 +178,15 @@ def prepare_folder(out_dir: Path, campaign: Campaign, resume: bool) -> dict[int,
     return finished
 
 
-def _local_results(campaign: Campaign, indices: list[int], workers: int, trial=run_trial):
-    """Records as trials finish, trial(campaign, index) on `workers` local processes. A worker that dies, or no
+def _local_results(campaign: Campaign, indices: list[int], workers: int, trial=run_trial, reused=None):
+    """Records as trials finish, trial(campaign, index, reused[index]) on `workers` local
+    processes (reused: earlier records by index, see run_trial). A worker that dies, or no
     trial finishing for SILENCE_S, ends the campaign with CampaignRunError (the records so far
     are kept: --resume goes on), the workers killed, never left behind."""
     context = multiprocessing.get_context("spawn")  # a clean process: no copy of this one's Drake state
     pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context)
     try:
-        pending = {pool.submit(trial, campaign, index) for index in indices}
+        pending = {pool.submit(trial, campaign, index, (reused or {}).get(index)) for index in indices}
         while pending:
             done, pending = concurrent.futures.wait(pending, timeout=SILENCE_S,
                                                     return_when=concurrent.futures.FIRST_COMPLETED)
@@ -191,12 +204,13 @@ def _local_results(campaign: Campaign, indices: list[int], workers: int, trial=r
             process.terminate()
 
 
-def _dask_results(campaign: Campaign, indices: list[int], scheduler: str):
+def _dask_results(campaign: Campaign, indices: list[int], scheduler: str, reused=None):
     """Records as trials finish, on the Dask cluster whose scheduler is at `scheduler`."""
     from distributed import Client, as_completed
 
     with Client(scheduler) as client:
-        futures = [client.submit(run_trial, campaign, index, pure=False, key=f"trial-{campaign.name}-{index}")
+        futures = [client.submit(run_trial, campaign, index, (reused or {}).get(index), pure=False,
+                                 key=f"trial-{campaign.name}-{index}")
                    for index in indices]
         try:
             for future in as_completed(futures):
@@ -206,11 +220,14 @@ def _dask_results(campaign: Campaign, indices: list[int], scheduler: str):
 
 
 def evaluate(campaign: Campaign, out_dir: str | Path, *, trials: int | None = None, workers: int = 1,
-             scheduler: str | None = None, resume: bool = False, progress: bool = True) -> dict:
+             scheduler: str | None = None, resume: bool = False, progress: bool = True,
+             reuse: str | Path | None = None) -> dict:
     """Runs trials 0..trials-1 (default: the campaign's count) not yet in out_dir (--resume),
     appending each record to trials.jsonl as it finishes, then writes summary.json and
     plots.png; returns the summary. workers: local processes; scheduler: a Dask scheduler's
-    address instead (workers then unused)."""
+    address instead (workers then unused). reuse: a folder of an earlier campaign's records
+    (trials.jsonl or trials.jsonl.gz) whose blind runs and oracle verdicts of the same trials
+    are taken as they are: comparing another law on the same trials runs only its own."""
     out_dir = Path(out_dir)
     count = campaign.trials if trials is None else trials
     if count < 1 or workers < 1:
@@ -220,9 +237,11 @@ def evaluate(campaign: Campaign, out_dir: str | Path, *, trials: int | None = No
             import distributed  # noqa: F401 (only checked here: the trials import it where they run)
         except ImportError:
             raise CampaignFolderError("--scheduler needs dask.distributed: pip install -e '.[cluster]'") from None
+    reused = None if reuse is None else earlier_records(Path(reuse))
     finished = prepare_folder(out_dir, campaign, resume)
     todo = [index for index in range(count) if index not in finished]
-    results = _dask_results(campaign, todo, scheduler) if scheduler else _local_results(campaign, todo, workers)
+    results = (_dask_results(campaign, todo, scheduler, reused) if scheduler
+               else _local_results(campaign, todo, workers, reused=reused))
     start = time.perf_counter()
     if todo:
         with open(out_dir / RECORDS, "a") as stream, _bar(len(todo), progress) as bar:
@@ -240,6 +259,18 @@ def evaluate(campaign: Campaign, out_dir: str | Path, *, trials: int | None = No
     _write_atomically(out_dir / SUMMARY, json.dumps(summary, indent=1) + "\n")
     write_plots(out_dir / PLOTS, records, summary)
     return summary
+
+
+def earlier_records(folder: Path) -> dict[int, dict]:
+    """The finished records (no error) of the campaign in `folder` by trial index, from its
+    trials.jsonl or trials.jsonl.gz. Raises CampaignFolderError when it has neither."""
+    for path in (folder / RECORDS, folder / f"{RECORDS}.gz"):
+        if path.is_file():
+            opener = gzip.open if path.suffix == ".gz" else open
+            with opener(path, "rt") as stream:
+                records = [json.loads(line) for line in stream if line.strip()]
+            return {r["index"]: r for r in records if "error" not in r and "blind" in r and "oracle" in r}
+    raise CampaignFolderError(f"--reuse {folder}: no {RECORDS} or {RECORDS}.gz there")
 
 
 def _bar(total: int, show: bool):

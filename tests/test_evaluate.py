@@ -135,14 +135,33 @@ def test_the_link_speed_at_contact_is_that_of_its_fastest_point():
     assert _link_speed(data, times, 0, 4) == 0.0
 
 
-def dies_on_trial_1(campaign, index):
+def test_reuse_takes_the_blind_runs_and_verdicts_of_the_same_trials(local, tmp_path):
+    """--reuse runs only the avoidance runs; the blind runs and verdicts come from the earlier
+    records of the same draws (a trial drawn differently runs its own), and the records are
+    those of a full run."""
+    records = local["records"]
+    altered = {i: dict(r) for i, r in records.items()}
+    altered[1]["parameters"] = {**altered[1]["parameters"], "seed": -1}  # no longer the same draw
+    earlier = tmp_path / "earlier"
+    earlier.mkdir()
+    (earlier / RECORDS).write_text("".join(json.dumps(r) + "\n" for r in altered.values()))
+    out = tmp_path / "reusing"
+    evaluate(tiny(), out, trials=2, workers=1, progress=False, reuse=earlier)
+    again = records_of(out)
+    assert again[0].pop("reused") is True and "reused" not in again[1]
+    assert again[0] == records[0] and again[1] == records[1]
+    with pytest.raises(CampaignFolderError, match="no trials.jsonl"):
+        evaluate(tiny(), tmp_path / "other", trials=1, progress=False, reuse=tmp_path / "nothing")
+
+
+def dies_on_trial_1(campaign, index, reused=None):
     """A trial function whose worker process dies on trial 1 (run in a spawned worker)."""
     if index == 1:
         os._exit(3)
     return {"index": index}
 
 
-def hangs(campaign, index):
+def hangs(campaign, index, reused=None):
     time.sleep(60)
 
 
