@@ -15,7 +15,8 @@ other links. Here, from the same kept points (the arm's own pixels already out):
    own pixels are out before this, so the arm and what it hides never become obstacles.
 3. What matters to every link. Each candidate ball's clearance to every capsule of the arm at
    the frame's q, and to the circle the elbow can move on (ψ moves it there). The nearest
-   ball to each capsule and to the circle is kept, then the nearest others, up to max_points.
+   ball to each capsule and to the circle is kept, then the nearest others, up to max_points
+   (with fewer points than capsules + 1, the nearest of the links' own).
 4. The tracked obstacle: the cubes within track_radius_m of the cube nearest the arm; their
    centroid (by point count) goes in the report for the robot module's velocity tracker, and
    the kept balls near it are flagged as its own (the tracked velocity applies to them).
@@ -155,14 +156,10 @@ def conservative_obstacles(
     if not near.any():
         return ConservativeObstacles.none()
     candidates = np.flatnonzero(near)
-    chosen = list(dict.fromkeys(candidates[np.argmin(distance[candidates], axis=0)].tolist()))  # each link's nearest
-    by_distance = candidates[np.argsort(nearest[candidates], kind="stable")]
-    for i in by_distance.tolist():
-        if len(chosen) >= params.max_points:
-            break
-        if i not in chosen:
-            chosen.append(i)
-    chosen = np.array(chosen[: params.max_points])
+    each_links = np.unique(candidates[np.argmin(distance[candidates], axis=0)])
+    others = np.setdiff1d(candidates, each_links)
+    by_distance = [group[np.argsort(nearest[group], kind="stable")] for group in (each_links, others)]
+    chosen = np.concatenate(by_distance)[: params.max_points]  # each link's nearest first, then the nearest others
     chosen = chosen[np.argsort(nearest[chosen], kind="stable")]
 
     cube_W = transform_points(X_WC, cubes.centroids)

@@ -1,0 +1,111 @@
+"""The conservative obstacle balls (perception.conservative) on emulated SR4000 frames: a hand
+on the side the camera cannot see is reported no farther than it is, where the paper's
+centroid is several centimetres too far; the arm and the floor never become obstacles; every
+link gets its nearest ball; the tracked obstacle's centroid and balls are its own."""
+
+import numpy as np
+import pytest
+
+from drake_srs.kinematics import PA10, capsules_in_world, elbow_position
+from drake_srs.perception import (
+    CameraIntrinsics,
+    ConservativeParams,
+    PerceptionParams,
+    Sr4000Params,
+    apply_sr4000_errors,
+    process_frame,
+)
+from drake_srs.perception.conservative import conservative_obstacles
+from drake_srs.perception.cubeworld import CubeWorld
+from drake_srs.perception.scenes import look_at, render_depth
+from drake_srs.perception.self_filter import point_capsule_clearance
+
+CAMERA = CameraIntrinsics()
+Q = np.array([0.3, 0.6, 0.0, 1.2, 0.0, 0.5, 0.0])
+P_WC = np.array([2.2, 0.5, 1.2])
+X_WC = look_at(P_WC, [0.0, 0.0, 0.6])
+WALL = ([-4.0, 0, 0], [1, 0, 0])
+ELBOW = elbow_position(PA10, Q)
+ELBOW_RADIUS = PA10.capsules[4].radius
+CONSERVATIVE = PerceptionParams(conservative=ConservativeParams())
+
+
+def frame(spheres=(), planes=(WALL,), seed=0, params=CONSERVATIVE):
+    depth = render_depth(CAMERA, X_WC, planes=list(planes), spheres=list(spheres), capsules=capsules_in_world(PA10, Q))
+    depth, amplitude = apply_sr4000_errors(depth, CAMERA, Sr4000Params(), np.random.default_rng(seed))
+    return process_frame(depth, X_WC, Q, amplitude=amplitude, params=params)
+
+
+def link_clearances(balls) -> np.ndarray:
+    """(K,): each capsule's least clearance to the balls."""
+    p_a, p_b, radii = capsules_in_world(PA10, Q)
+    to_centres = point_capsule_clearance(balls.p_W[:, None, :], p_a[None], p_b[None], radii[None])
+    return (to_centres - balls.radius[:, None]).min(axis=0)
+
+
+def hidden_hand(gap: float, radius: float = 0.07):
+    """A ball between the camera and the elbow, `gap` from the elbow's surface: the camera sees
+    its near side, and its far side faces the elbow."""
+    towards_camera = (P_WC - ELBOW) / np.linalg.norm(P_WC - ELBOW)
+    return ELBOW + towards_camera * (ELBOW_RADIUS + gap + radius), radius
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("gap", [0.03, 0.1])
+def test_a_hand_on_the_hidden_side_is_reported_no_farther_than_it_is(seed, gap):
+    centre, radius = hidden_hand(gap)
+    result = frame([(centre, radius)], seed=seed)
+    balls = result.conservative
+    given = link_clearances(balls)[4]  # the elbow's
+    assert given <= gap + 0.02, (given, gap)
+    assert given >= gap - 0.25  # conservative, not blind: the occlusion depth bounds it
+    paper_clearance = result.distance_m - ELBOW_RADIUS  # the paper's centroid, from the elbow's surface
+    assert paper_clearance > gap + 0.05, (paper_clearance, gap)
+
+
+def test_without_the_space_behind_the_hand_its_far_side_is_missed():
+    centre, radius = hidden_hand(0.03)
+    seen_only = PerceptionParams(conservative=ConservativeParams(occlusion_depth_m=0.0))
+    given = link_clearances(frame([(centre, radius)], params=seen_only).conservative)[4]
+    assert given > 0.03 + 0.02
+
+
+def test_the_arm_and_what_it_hides_are_no_obstacle():
+    near_wall = ([-0.6, 0, 0], [1, 0, 0])  # a wall behind the arm: the arm hides part of it
+    balls = frame(planes=[near_wall]).conservative
+    assert len(balls.p_W) > 0  # the wall is seen
+    assert link_clearances(balls).min() > 0.0
+
+
+def test_the_floor_is_no_obstacle():
+    balls = frame(planes=[([0, 0, 0], [0, 0, 1])]).conservative
+    assert len(balls.p_W) == 0
+
+
+def test_every_link_gets_its_nearest_ball_and_the_tracked_obstacle_is_the_nearest():
+    p_a, p_b, _ = capsules_in_world(PA10, Q)
+    near_elbow = (ELBOW + [0.0, 0.25, 0.0], 0.08)
+    near_hand = (p_b[7] + [0.0, -0.3, 0.0], 0.06)
+    links = len(PA10.capsules) + 1  # and the elbow's circle
+    params = PerceptionParams(conservative=ConservativeParams(max_points=links))
+    balls = frame([near_elbow, near_hand], params=params).conservative
+    assert len(balls.p_W) == links
+    assert np.all(np.diff(balls.clearance) >= 0)  # nearest first
+    by_object = np.linalg.norm(balls.p_W[:, None] - np.array([near_elbow[0], near_hand[0]])[None], axis=2).argmin(1)
+    assert set(by_object.tolist()) == {0, 1}  # the hand's nearest is kept though the elbow's ball has more
+    nearest = by_object[0]
+    assert np.array_equal(balls.tracked, by_object == nearest)
+    assert np.linalg.norm(balls.centroid_W - [near_elbow, near_hand][nearest][0]) < 0.1
+
+
+def test_no_cube_no_ball():
+    balls = conservative_obstacles(np.full((144, 176, 3), np.nan), np.zeros((144, 176), bool), CubeWorld.empty(0.1),
+                                   X_WC, Q)
+    assert len(balls.p_W) == 0 and np.isnan(balls.centroid_W).all()
+
+
+@pytest.mark.parametrize("field, value", [("max_points", 0), ("max_points", 1.5), ("occlusion_depth_m", -0.1),
+                                          ("search_distance_m", 0.0), ("track_radius_m", -1.0)])
+def test_bad_params_name_the_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        ConservativeParams(**{field: value})
