@@ -41,6 +41,8 @@ PSI_TRACKING_TOLERANCE_RAD = 0.05
 """How far the plant's actual ψ may lag outside the feasible set of the desired pose."""
 ELBOW_MIN_DISPLACEMENT_M = 0.01
 """The elbow must move at least this far away from the obstacle's side along y."""
+WHOLE_ARM_MIN_CLEARANCE_M = 0.08
+"""Issue 11: Figs 7 and 8 with the default (whole-arm) law keep at least this much clearance."""
 FEASIBILITY_STRIDE = 5
 """Check the feasible set on every 5th monitor sample (every 25 ms)."""
 
@@ -123,13 +125,43 @@ def full_runs(tmp_path_factory) -> dict:
 
 
 @pytest.fixture(scope="module")
+def law_runs(tmp_path_factory) -> dict:
+    """Fig. 7 with the paper's law (it still avoids), and with the default law at the paper's
+    camera cycle of 100 ms (the paper's law collides there)."""
+    return {"paper": run(tmp_path_factory, "fig7_from_right", ["controller.law=paper"]),
+            "camera_100ms": run(tmp_path_factory, "fig7_from_right", ["rates.camera_period_s=0.1"])}
+
+
+@pytest.mark.parametrize("name", PAPER)
+def test_the_default_law_keeps_most_of_the_stand_off(full_runs, name):
+    """Issue 11's target: minimum clearance >= 8 cm (the stand-off is 15 cm), no protective
+    stop that the flange would feel (it holds its pose anyway)."""
+    m = full_runs[name, True].metrics
+    assert m["min_clearance_m"] >= WHOLE_ARM_MIN_CLEARANCE_M, m["min_clearance_m"]
+
+
+def test_the_papers_law_still_avoids_fig7_and_the_default_law_keeps_more_room(full_runs, law_runs):
+    paper = law_runs["paper"].metrics
+    assert paper["collision"] is False and paper["min_clearance_m"] > 0.0
+    assert full_runs["fig7_from_right", True].metrics["min_clearance_m"] > paper["min_clearance_m"] + 0.05
+    assert paper["protective_stops"] == 0  # the paper's law has no protective stop
+
+
+def test_fig7_at_the_papers_camera_cycle_is_avoided(law_runs):
+    m = law_runs["camera_100ms"].metrics
+    assert m["collision"] is False and m["min_clearance_m"] >= WHOLE_ARM_MIN_CLEARANCE_M, m["min_clearance_m"]
+
+
+@pytest.fixture(scope="module")
 def short_runs(tmp_path_factory) -> dict:
-    """Two 0.3 s runs for determinism, beside the first 0.3 s of the full Fig. 7 run (seed 0,
-    camera worker): seed 0 and seed 1, both with the camera frames computed in this process
-    (for so short a run that is quicker than starting a worker)."""
+    """Short runs for determinism, beside the first 0.3 s of the full Fig. 7 runs (seed 0,
+    camera worker): seed 0, and seed 1 with the paper's law, both with the camera frames
+    computed in this process (for so short a run that is quicker than starting a worker), and
+    a blind run without the camera."""
     return {
         "seed0_in_process": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=0"], camera="in_process"),
-        "seed1": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=1"], camera="in_process"),
+        "seed1_paper": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=1", "controller.law=paper"],
+                           camera="in_process"),
         "blind_camera_off": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "avoidance=false"],
                                 camera="off"),
     }
@@ -375,17 +407,19 @@ def frames_seen(result: Run, until_s: float) -> tuple[int, int]:
     return cycles, positions
 
 
-def test_slow_camera_updates_every_100_ms(full_runs):
+def test_slow_camera_updates_every_100_ms(full_runs, law_runs):
     slow = full_runs["fig7_slow_camera", True]
     assert slow.scenario.rates.camera_period_s == pytest.approx(0.1)
-    cycles, positions = frames_seen(slow, 0.5)
+    cycles, _ = frames_seen(slow, 0.5)
     assert 4 <= cycles <= 6, f"fig7_slow_camera: {cycles} camera cycles in 0.5 s (expected about 5)"
-    assert 4 <= positions <= 6, f"fig7_slow_camera: {positions} seen positions in 0.5 s (expected about 5)"
     # The default 20 ms camera in the same 0.5 s (the first half second of the full Fig 7 run).
     default = full_runs["fig7_from_right", True]
     assert default.scenario.rates.camera_period_s == pytest.approx(0.02)
-    cycles, positions = frames_seen(default, 0.5)
+    cycles, _ = frames_seen(default, 0.5)
     assert 23 <= cycles <= 27, f"fig7_from_right: {cycles} camera cycles in 0.5 s (expected about 25)"
+    # Every frame brings a new report: the paper's centroid moves with the sensor noise (the
+    # default law's nearest ball sits on a lattice, so it moves only with the hand).
+    _, positions = frames_seen(law_runs["paper"], 0.5)
     assert 23 <= positions <= 27, f"fig7_from_right: {positions} seen positions in 0.5 s (expected about 25)"
 
 
@@ -428,8 +462,9 @@ def test_the_camera_cannot_be_off_when_the_controller_reads_it():
         build_diagram(load_scenario("fig7_from_right"), camera="off")
 
 
-def test_another_seed_changes_the_sensor_noise(short_runs, full_runs):
-    a, c = full_runs["fig7_from_right", True].until(0.3), short_runs["seed1"]
+def test_another_seed_changes_the_sensor_noise(short_runs, law_runs):
+    # (the paper's law: its centroid shows the noise; the default law's balls sit on a lattice)
+    a, c = law_runs["paper"].until(0.3), short_runs["seed1_paper"]
     assert a.scenario.seed == 0 and c.scenario.seed == 1
     seen_a = np.column_stack([a.column(k) for k in SEEN])
     seen_c = np.column_stack([c.column(k) for k in SEEN])
