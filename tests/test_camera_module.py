@@ -14,7 +14,6 @@ from drake_srs.camera_scene import InProcessFrames, build_camera_scene
 from drake_srs.camera_worker import WorkerFrames
 from drake_srs.diagram import initial_configuration
 from drake_srs.frame_source import CameraFrame, FrameSourceError
-from drake_srs.kinematics import PA10, elbow_position
 from drake_srs.scenario import load_scenario
 from drake_srs.faults import NO_FAULTS, FrameFaults
 from drake_srs.signals import OBSTACLE_REPORT, CameraFaults
@@ -175,11 +174,12 @@ def test_camera_scene_finds_the_hand_where_it_is_at_the_frame_time(scenario, in_
     frame = in_process.scene.frame(t, q)
     assert isinstance(frame, CameraFrame) and frame.obstacle_W.shape == (OBSTACLE_REPORT.size,)
     header, nearest = OBSTACLE_REPORT.header(frame.obstacle_W), OBSTACLE_REPORT.point(frame.obstacle_W, 0)
-    assert header.frame_time == t and header.count == 1 and frame.compute_s > 0
-    # The cube centroid is on the hand's visible side, within a cube of its centre.
-    assert abs(nearest.y - hand_at(scenario, t)) < scenario.obstacles[0].radius_m + scenario.perception.cube_size_m
-    p_WO = frame.obstacle_W[OBSTACLE_REPORT.position_slice(0)]
-    assert nearest.distance == pytest.approx(np.linalg.norm(p_WO - elbow_position(PA10, q)))
+    assert header.frame_time == t and header.count >= 1 and frame.compute_s > 0
+    # The tracked obstacle's centroid is on the hand's visible side, within a cube of its centre,
+    # and the ball nearest the arm is the hand's.
+    assert abs(header.cy - hand_at(scenario, t)) < scenario.obstacles[0].radius_m + scenario.perception.cube_size_m
+    _, _, distances, tracked = OBSTACLE_REPORT.points(frame.obstacle_W)
+    assert tracked[0] and nearest.distance == distances.min()
     again = in_process.result(t, q)  # the same frame again, through the FrameSource
     assert isinstance(again, CameraFrame)
     np.testing.assert_array_equal(again.obstacle_W, frame.obstacle_W)

@@ -88,16 +88,34 @@ def test_bad_file_names_the_key_and_the_file(tmp_path):
         load_scenario("nope")
 
 
-def test_the_controller_section_mirrors_avoidance_params():
-    """Same names, same defaults: the scenario's knobs are AvoidanceParams' fields."""
+def test_the_controller_section_mirrors_the_laws_params():
+    """Same names, same defaults: the scenario's knobs are AvoidanceParams' fields (the paper's
+    law) and, under whole_arm, WholeArmParams' (d_st is shared); the whole-arm law is the default."""
     import dataclasses
 
-    from drake_srs.control import AvoidanceParams
-    from drake_srs.scenario import Controller
+    from drake_srs.control import AvoidanceParams, WholeArmParams
+    from drake_srs.scenario import Controller, WholeArm
 
+    assert Controller().law == "whole_arm"
     defaults = AvoidanceParams()
     for knob in dataclasses.fields(Controller):
-        assert getattr(Controller(), knob.name) == getattr(defaults, knob.name), knob.name
+        if knob.name not in ("law", "whole_arm"):
+            assert getattr(Controller(), knob.name) == getattr(defaults, knob.name), knob.name
+    whole_arm = WholeArmParams()
+    assert {f.name for f in dataclasses.fields(WholeArm)} == {f.name for f in dataclasses.fields(WholeArmParams)} - {"d_st"}
+    for knob in dataclasses.fields(WholeArm):
+        assert getattr(WholeArm(), knob.name) == getattr(whole_arm, knob.name), knob.name
+    scenario = load_scenario("fig7_from_right", ["controller.d_st=0.2", "controller.whole_arm.stop_distance_m=0.08"])
+    assert scenario.whole_arm_params().d_st == 0.2 and scenario.whole_arm_params().stop_distance_m == 0.08
+    assert scenario.avoidance_params().d_st == 0.2
+
+
+@pytest.mark.parametrize("override, key", [("controller.law=fast", "controller.law"),
+                                           ("perception.max_obstacle_points=17", "perception.max_obstacle_points"),
+                                           ("controller.whole_arm.stop_distance_m=0.5", "controller.whole_arm")])
+def test_bad_law_settings_name_the_key(override, key):
+    with pytest.raises(ScenarioError, match=key):
+        load_scenario("fig7_from_right", [override])
 
 
 def test_the_perception_section_reaches_the_camera_module():
