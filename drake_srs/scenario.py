@@ -190,8 +190,8 @@ class Perception:
     carries (at most signals.MAX_OBSTACLE_POINTS), ..."""
     occlusion_depth_m: float = _CONSERVATIVE.occlusion_depth_m
     """... how far behind a seen surface space counts as occupied, ..."""
-    track_radius_m: float = _CONSERVATIVE.track_radius_m
-    """... and the extent of the tracked obstacle (its velocity is estimated across frames)."""
+    max_object_extent_m: float = _CONSERVATIVE.max_object_extent_m
+    """... and the largest connected obstacle whose velocity is tracked (larger: static structure)."""
 
 
 @dataclass
@@ -265,7 +265,7 @@ class Scenario:
             obstacle=ObstacleParams(search_distance_m=knobs.search_distance_m),
             conservative=None if self.controller.law == "paper" else ConservativeParams(
                 max_points=knobs.max_obstacle_points, occlusion_depth_m=knobs.occlusion_depth_m,
-                search_distance_m=knobs.search_distance_m, track_radius_m=knobs.track_radius_m),
+                search_distance_m=knobs.search_distance_m, max_object_extent_m=knobs.max_object_extent_m),
         )
 
     def avoidance_params(self) -> AvoidanceParams:

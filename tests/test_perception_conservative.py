@@ -105,7 +105,7 @@ def test_no_cube_no_ball():
 
 
 @pytest.mark.parametrize("field, value", [("max_points", 0), ("max_points", 1.5), ("occlusion_depth_m", -0.1),
-                                          ("search_distance_m", 0.0), ("track_radius_m", -1.0)])
+                                          ("search_distance_m", 0.0), ("max_object_extent_m", -1.0)])
 def test_bad_params_name_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         ConservativeParams(**{field: value})

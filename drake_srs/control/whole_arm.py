@@ -37,17 +37,19 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    away, never closer); cell i is reachable safely when every cell from ψ_c's neighbour up
    to i does (P_i = that cumulative minimum, so ψ never sweeps a link through an obstacle to
    reach the far side of it).
-4. Choice. Among the cells reachable safely, the target maximises min(m_i, h) (h =
-   comfort_margin_m) and, among those equal, is the nearest to the nominal ψ (then to ψ_c):
-   with everything clear that is the nominal (followed exactly, tick by tick); when some
-   link is threatened, the nearest-to-nominal ψ that keeps every link h beyond its required
-   clearance; when none does, the max-min-clearance ψ (the safest reachable). Hysteresis:
-   the last frame's target stays while its value is within hysteresis_m of the best and it is
-   at most hysteresis_rad farther from the nominal than the best (cell-to-cell noise in the
-   seen points does not make ψ dither). Where no cell keeps d_req the target is the safest
-   cell, the largest margin were the arm there now (t_i = 0 in d_req: the travel time decides
-   whether a cell is safe, not which unsafe one is least so, else a fast threat would pin ψ
-   where it is), among those reached without passing closer than d_min (or than now).
+4. Choice. A cell is comfortable when it is reachable safely and every link ψ moves (the
+   upper arm, the elbow, the forearm) keeps h = comfort_margin_m beyond its required
+   clearance there, the travel time counted. The target is the comfortable cell nearest the
+   nominal ψ (then ψ_c): with everything clear that is the nominal (followed exactly, tick by
+   tick). Where no cell is comfortable, it is the reachable cell of the largest margin as if
+   the arm were there now, m'_i (t_i = 0 in d_req: an obstacle faster than the elbow makes
+   every far cell fail in time, yet fleeing is still best). The links ψ does not move are
+   left out of both (a threatened wrist or hand has the same margin at every cell: counted,
+   every cell would rank alike and ψ would stay at the nominal while the elbow is hit).
+   Hysteresis: the last frame's target stays while its value is within hysteresis_m of the
+   best and it is at most hysteresis_rad farther from the nominal than the best (cell-to-cell
+   noise in the seen points does not make ψ dither). During a protective stop the target is
+   the safest cell among those reached without passing closer than d_min (or than now).
 5. Protective stop. protective_stop is raised when no reachable cell keeps the stopping
    clearance (m_i + d_st - d_stop ≥ 0 with P_i ≥ 0: d_req with the stop distance d_stop in
    place of the stand-off): the wrist, the hand or the base threatened (no ψ moves
@@ -438,7 +440,7 @@ def plan_arm_angle(
     K = len(arm.capsules)
     t_all = np.append(t_reach, 0.0)
     link_margin = np.full((n + 1, K), math.inf)
-    margin_now = np.full(n + 1, math.inf)  # each cell's margin were the arm there now (t_i = 0)
+    margin_now = np.full(n + 1, math.inf)  # each cell's margin were the arm there now (t_i = 0), of the links ψ moves
     link_clearance = np.full((n + 1, K), math.inf)
     passing = np.full(n + 1, math.inf)
     if len(obstacles.p_W):
@@ -446,7 +448,7 @@ def plan_arm_angle(
         # once (their rows broadcast: their clearance and approach speed do not change with ψ).
         moving = _layout(arm).moving
         alpha_a, beta_a, alpha_b, beta_b, all_radii = _affine_ends(arm, p_wrist, z_flange)
-        for which, elbows in ((moving, p_elbow), (~moving, p_elbow[-1:])):
+        for moves, which, elbows in ((True, moving, p_elbow), (False, ~moving, p_elbow[-1:])):
             if not which.any():
                 continue
             elbows = elbows[:, None, :]
@@ -457,15 +459,17 @@ def plan_arm_angle(
             if closing is None and params.min_approach_speed_m_s == 0.0:
                 least = clearance.min(axis=2)  # (rows, k)
                 link_margin[:, which] = least - params.d_st
-                margin_now = np.minimum(margin_now, least.min(axis=1) - params.d_st)
+                if moves:
+                    margin_now = np.minimum(margin_now, least.min(axis=1) - params.d_st)
                 passing = np.minimum(passing, least.min(axis=1) - params.contact_margin_m)
             else:
                 speed = np.maximum(0.0 if closing is None else closing, params.min_approach_speed_m_s)
-                horizon = latency_s + (t_all if len(elbows) > 1 else t_all[-1:])[:, None, None]
+                horizon = latency_s + (t_all if moves else t_all[-1:])[:, None, None]
                 link_margin[:, which] = np.min(clearance - params.d_st - speed * (horizon + params.stopping_time_s),
                                                axis=2)
                 still = clearance - params.d_st - speed * (latency_s + params.stopping_time_s)
-                margin_now = np.minimum(margin_now, still.min(axis=(1, 2)))
+                if moves:
+                    margin_now = np.minimum(margin_now, still.min(axis=(1, 2)))
                 passing = np.minimum(passing, np.min(clearance - params.contact_margin_m - speed * horizon, axis=(1, 2)))
                 least = clearance.min(axis=2)
             link_clearance[:, which] = least
@@ -476,7 +480,10 @@ def plan_arm_angle(
     reachable = path >= passable
 
     h = params.comfort_margin_m
-    value = np.minimum(margin_now[:n], h)  # ranked as if there now: the travel time decides safety (the path), not rank
+    moved = _layout(arm).moving
+    travel = link_margin[:n][:, moved].min(axis=1) if moved.any() else cell_margin
+    comfortable = reachable & (travel >= h)  # comfortably clear once there, the travel time counted
+    value = np.where(comfortable, h, np.minimum(margin_now[:n], h - 1e-6))
     from_nominal = np.abs(np.remainder(psi - psi_nominal + math.pi, TWO_PI) - math.pi)
     from_current = np.abs(psi - psi_c)
     protective_stop = not bool(np.any(reachable & (cell_margin + (params.d_st - params.stop_distance_m) >= 0.0)))

@@ -17,9 +17,10 @@ other links. Here, from the same kept points (the arm's own pixels already out):
    the frame's q, and to the circle the elbow can move on (ψ moves it there). The nearest
    ball to each capsule and to the circle is kept, then the nearest others, up to max_points
    (with fewer points than capsules + 1, the nearest of the links' own).
-4. The tracked obstacle: the cubes within track_radius_m of the cube nearest the arm; their
-   centroid (by point count) goes in the report for the robot module's velocity tracker, and
-   the kept balls near it are flagged as its own (the tracked velocity applies to them).
+4. The tracked obstacle: the connected set of cubes nearest the arm that is no larger than
+   an object that moves (max_object_extent_m; a table is larger); its centroid (by point
+   count) goes in the report for the robot module's velocity tracker, and the kept balls of
+   its cubes are flagged as its own (the tracked velocity applies to them).
 
 Floor cubes (below min_height_m in W, as for the paper's search) are no obstacles.
 """
@@ -29,6 +30,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
 from drake_srs.kinematics.arm import LINK_NAMES, PA10, SrsArm
 from drake_srs.kinematics.fk import capsules_in_world, elbow_position, shoulder_position, wrist_position
@@ -50,13 +52,14 @@ class ConservativeParams:
     """Balls farther than this from every link and from the elbow's circle are not reported."""
     min_height_m: float = 0.05
     """Cubes whose centroid is lower than this in W are the floor, not obstacles."""
-    track_radius_m: float = 0.25
-    """The tracked obstacle: the cubes within this of the cube nearest the arm."""
+    max_object_extent_m: float = 0.6
+    """The tracked obstacle is the connected set of cubes nearest the arm no larger than this
+    (a hand, a forearm, a box; larger sets — a table, a wall — are static structure)."""
 
     def __post_init__(self):
         if not (int(self.max_points) == self.max_points >= 1):
             raise ValueError(f"ConservativeParams.max_points must be an integer >= 1, got {self.max_points}")
-        for name in ("search_distance_m", "track_radius_m"):
+        for name in ("search_distance_m", "max_object_extent_m"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"ConservativeParams.{name} must be > 0, got {getattr(self, name)}")
         if not self.occlusion_depth_m >= 0:
@@ -162,12 +165,31 @@ def conservative_obstacles(
     chosen = np.concatenate(by_distance)[: params.max_points]  # each link's nearest first, then the nearest others
     chosen = chosen[np.argsort(nearest[chosen], kind="stable")]
 
-    cube_W = transform_points(X_WC, cubes.centroids)
-    first = cube_W[owner[chosen[0]]]
-    group = np.linalg.norm(cube_W - first, axis=1) <= params.track_radius_m
-    centroid = (cube_W[group] * cubes.counts[group, None]).sum(axis=0) / cubes.counts[group].sum()
-    tracked = group[owner[chosen]]
-    return ConservativeObstacles(p_W[chosen], np.full(len(chosen), radius), nearest[chosen], tracked, centroid)
+    tracked, centroid = _tracked_object(cubes, X_WC, owner[candidates[np.argsort(nearest[candidates])]], params)
+    return ConservativeObstacles(p_W[chosen], np.full(len(chosen), radius), nearest[chosen], tracked[owner[chosen]],
+                                 centroid)
+
+
+def _tracked_object(cubes: CubeWorld, X_WC, owners_by_distance: np.ndarray, params: ConservativeParams):
+    """Which cubes (M,) bool are the tracked obstacle's, and its centroid in W (NaN: none): the
+    connected set of cubes (26-neighbours on the lattice) nearest the arm that spans at most
+    max_object_extent_m — a hand, a forearm, a box; a table or a wall is larger, static
+    structure whose velocity is not tracked."""
+    grid_index = cubes.indices - cubes.indices.min(axis=0)
+    occupied = np.zeros(grid_index.max(axis=0) + 1, dtype=bool)
+    occupied[tuple(grid_index.T)] = True
+    labels = ndimage.label(occupied, structure=np.ones((3, 3, 3), dtype=bool))[0][tuple(grid_index.T)]
+    high = np.full((labels.max() + 1, 3), -1)
+    low = np.full((labels.max() + 1, 3), occupied.size)
+    np.maximum.at(high, labels, grid_index)
+    np.minimum.at(low, labels, grid_index)
+    extent = (high - low + 1).max(axis=1) * cubes.cube_size  # per label
+    small = extent[labels[owners_by_distance]] <= params.max_object_extent_m
+    if not small.any():
+        return np.zeros(len(cubes), dtype=bool), np.full(3, np.nan)
+    mine = labels == labels[owners_by_distance[np.argmax(small)]]
+    cube_W = transform_points(X_WC, cubes.centroids[mine])
+    return mine, (cube_W * cubes.counts[mine, None]).sum(axis=0) / cubes.counts[mine].sum()
 
 
 def _elbow_capsule(arm: SrsArm) -> int:
