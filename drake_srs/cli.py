@@ -16,7 +16,7 @@ from drake_srs.models import MODELS_DIR
 from drake_srs.scenario import DEFAULT_FILE, DEFAULT_SCENARIO, ScenarioError, load_scenario, scenario_names
 
 BENCH_DIR = MODELS_DIR.parent / "bench"
-BENCHMARKS = ("ik", "camera_stages", "camera_tables", "camera_render", "robot_module", "simulation",
+BENCHMARKS = ("ik", "camera_stages", "camera_tables", "camera_render", "robot_module", "whole_arm_law", "simulation",
               "simulation_profile", "plant_floor", "oracle", "evaluate", "faults_soak")
 """Scripts in bench/, each with run(out_dir) -> dict (bench/harness.py is what they share)."""
 SUMMARY_KEYS = ("collision", "min_clearance_m", "min_elbow_clearance_m", "ee_position_error_max_m",
