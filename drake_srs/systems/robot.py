@@ -208,8 +208,9 @@ class ArmAngleController(LeafSystem):
     last command; it is held state, so this feedback makes no algebraic loop).
     Outputs (this tick's result, see the module docstring): psi_command (1,) rad,
     intrusion (1,) C_f in m (NaN with no obstacle), clamped (1,) 1.0 where ψ was clamped
-    into its feasible interval, compute_s (1,) the wall-clock seconds the tick took (a
-    measurement, not simulated time).
+    into its feasible interval, compute_s (1,) the CPU seconds of this thread the tick took
+    (time.thread_time: a measurement, not simulated time; time the process spent on its other
+    threads or lost to other processes is not the module's).
     Discrete state, one group read once per tick (signals.ControllerState): the law's state
     (control.ArmAngleState), then the feasible interval's cache (the pose it was computed at,
     NaN: never; the interval's ends, NaN: none).
@@ -245,7 +246,7 @@ class ArmAngleController(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, offset_s, self._update)
 
     def _calc_tick(self, context, value):
-        start = time.perf_counter()
+        start = time.thread_time()
         obstacle = self._obstacle_port.Eval(context)
         inputs = RobotModuleInputs(
             self._pose_port.Eval(context).GetAsMatrix4(),
@@ -262,7 +263,7 @@ class ArmAngleController(LeafSystem):
             tick = held_tick(state, cache, applied)
         else:
             tick = controller_tick(self._arm, self._config, state, cache, inputs, self._params, self._period, applied)
-        value.set_value(_TickValue(tick, time.perf_counter() - start, tick.interval_cache is not cache))
+        value.set_value(_TickValue(tick, time.thread_time() - start, tick.interval_cache is not cache))
 
     def _calc_psi(self, context, output):
         output.SetAtIndex(0, self._tick.Eval(context).tick.result.psi_command_rad)
@@ -299,7 +300,8 @@ class AnalyticIk(LeafSystem):
     Outputs: q_command (7,); state_command (signals.StateCommand: q_command and its change
     over the last tick / period_s), the desired state of a PD-controlled plant with velocity feed-forward;
     ik_status (1,) 0 = ok, 1 = held: no solution, 2 = held: the solution would jump;
-    compute_s (1,) the wall-clock seconds the last tick's solve took (inputs already read).
+    compute_s (1,) the CPU seconds of this thread the last tick's solve took (time.thread_time,
+    inputs already read).
     Discrete state: state_command (14,), ik_status, compute_s (the outputs of the same names,
     which the plant and the monitor read as they are, with no Python call per step).
     """
@@ -335,9 +337,9 @@ class AnalyticIk(LeafSystem):
         command = discrete_state.get_mutable_value(self._state_command)  # starts as the current state
         q_previous = command[STATE_Q].copy()
         X_WE, psi = self._pose_port.Eval(context).GetAsMatrix4(), float(self._psi_port.Eval(context)[0])
-        start = time.perf_counter()
+        start = time.thread_time()
         ik = ik_step(self._arm, self._config, X_WE, psi, q_previous, self._max_joint_step)
-        discrete_state.get_mutable_value(self._compute_time)[0] = time.perf_counter() - start
+        discrete_state.get_mutable_value(self._compute_time)[0] = time.thread_time() - start
         command[STATE_V] = (ik.q_command - q_previous) / self._period
         command[STATE_Q] = ik.q_command
         discrete_state.get_mutable_value(self._status)[0] = ik.status

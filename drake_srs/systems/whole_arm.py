@@ -55,8 +55,8 @@ class ArmAnglePlanner(LeafSystem):
     Inputs: X_WE_desired (RigidTransform), psi_nominal (1,), obstacle_W (report.size, with
     the tracked velocity), psi_current (1,) (WholeArmController's psi_applied: held state).
     Outputs (from the state): plan (control.WholeArmPlan), safety (signals.SafetyStatus),
-    task_rate (1,) 0.0 during a protective stop, else 1.0, compute_s (1,) the wall seconds the
-    last plan took.
+    task_rate (1,) 0.0 during a protective stop, else 1.0, compute_s (1,) the CPU seconds of
+    this thread the last plan took (time.thread_time).
     Abstract state: the plan, the frame time and the time it was made at, the feasible arm
     angles of the pose it was made for, and its compute time. Without a new frame the plan is
     made again once it is T_c old (the pose moves; no frames come in a blind run).
@@ -97,7 +97,7 @@ class ArmAnglePlanner(LeafSystem):
                                                    and math.isnan(planned_for))
         if same_frame and now - planned_at < self._camera_period - 1e-9:
             return EventStatus.DidNothing()
-        start = time.perf_counter()
+        start = time.thread_time()
         X_WE = self._pose_port.Eval(context).GetAsMatrix4()
         if X_WE.tobytes() != pose:
             pose, intervals = X_WE.tobytes(), feasible_arm_angles(self._arm, X_WE, self._config)
@@ -107,7 +107,7 @@ class ArmAnglePlanner(LeafSystem):
             float(self._psi_nominal_port.Eval(context)[0]), intervals, obstacle_points(self._report, obstacle),
             age + self._camera_period, self._params, previous=plan)
         state.get_mutable_abstract_state(self._state).set_value(
-            (plan, frame_time, now, (pose, intervals), time.perf_counter() - start))
+            (plan, frame_time, now, (pose, intervals), time.thread_time() - start))
         return EventStatus.Succeeded()
 
     def _plan(self, context):
@@ -139,8 +139,9 @@ class WholeArmController(LeafSystem):
     watchdog's).
     Outputs (this tick's result, as ArmAngleController's): psi_command (1,) rad, intrusion (1,)
     how far (m) the arm is inside the clearance the plan requires (0 outside, NaN with no
-    obstacle or no feasible arm angle), clamped (1,) always 0.0 (the plan's range already bounds ψ), compute_s (1,) the
-    wall seconds of the tick, psi_applied (1,) the last ψ the IK carried out (from the state).
+    obstacle or no feasible arm angle), clamped (1,) always 0.0 (the plan's range already
+    bounds ψ), compute_s (1,) the CPU seconds of this thread the tick took (time.thread_time),
+    psi_applied (1,) the last ψ the IK carried out (from the state).
     Discrete state: signals.WholeArmControllerState.
     """
 
@@ -168,7 +169,7 @@ class WholeArmController(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, offset_s, self._update)
 
     def _calc_tick(self, context, value):
-        start = time.perf_counter()
+        start = time.thread_time()
         psi, rate, applied = context.get_discrete_state(self._state).value().tolist()
         if float(self._ik_status_port.Eval(context)[0]) != IkStatus.OK:  # the IK held: the arm is where it was
             psi, rate = applied, 0.0
@@ -181,7 +182,7 @@ class WholeArmController(LeafSystem):
             next_state = (result.psi_command_rad, result.state.rate_rad_s, psi)
         margin = plan.margin_current_m
         intrusion = max(0.0, -margin) if math.isfinite(margin) else math.nan  # (±inf: no obstacle, or no plan)
-        value.set_value((next_state, intrusion, time.perf_counter() - start))
+        value.set_value((next_state, intrusion, time.thread_time() - start))
 
     def _calc_psi(self, context, output):
         output.SetAtIndex(0, self._tick.Eval(context)[0][0])
