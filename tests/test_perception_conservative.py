@@ -109,3 +109,20 @@ def test_no_cube_no_ball():
 def test_bad_params_name_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         ConservativeParams(**{field: value})
+
+
+def test_the_points_left_out_early_are_all_beyond_the_search_distance():
+    """The box around the arm that the sub-cubes are looked for in keeps every point within
+    the search distance of a link or of the elbow's circle (so the balls are as without it)."""
+    from drake_srs.perception.conservative import _elbow_circle, _near_the_arm, _circle_distance
+
+    result = frame([(ELBOW + [0.0, 0.25, 0.0], 0.08)], planes=[([-0.6, 0, 0], [1, 0, 0]), ([0, 0, 0], [0, 0, 1])])
+    capsules, circle = capsules_in_world(PA10, Q), _elbow_circle(PA10, Q)
+    search = ConservativeParams().search_distance_m
+    near = _near_the_arm(result.points_C, result.keep, X_WC, capsules, circle, search)
+    assert near.sum() < result.keep.sum()  # it does leave points out
+    left_out = result.points_C[result.keep & ~near].astype(float)
+    points_W = left_out @ X_WC[:3, :3].T + X_WC[:3, 3]
+    p_a, p_b, radii = capsules
+    to_links = point_capsule_clearance(points_W[:, None, :], p_a[None], p_b[None], 0.0).min(axis=1)
+    assert to_links.min() > search and _circle_distance(points_W, circle).min() > search

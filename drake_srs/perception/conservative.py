@@ -35,7 +35,7 @@ from scipy import ndimage
 from drake_srs.kinematics.arm import LINK_NAMES, PA10, SrsArm
 from drake_srs.kinematics.fk import capsules_in_world, elbow_position, shoulder_position, wrist_position
 from drake_srs.perception.cubeworld import CubeWorld, CubeWorldParams, build_cube_world
-from drake_srs.perception.frames import as_configuration, as_pose, transform_points
+from drake_srs.perception.frames import as_configuration, as_pose, inverse_pose, transform_points
 from drake_srs.perception.self_filter import point_capsule_clearance
 
 
@@ -110,18 +110,41 @@ def _occupied_subcubes(points_C, keep, cubes: CubeWorld, params: CubeWorldParams
     return fine.centres[inside], owner[inside]
 
 
-def _circle_distance(p_W: np.ndarray, arm: SrsArm, q: np.ndarray) -> np.ndarray:
-    """(N,): the distance from each point to the circle the elbow moves on when the flange
-    holds its pose at q (about the shoulder-wrist axis, through the elbow)."""
+def _elbow_circle(arm: SrsArm, q: np.ndarray):
+    """The circle the elbow moves on when the flange holds its pose at q (about the
+    shoulder-wrist axis u, through the elbow): its centre (3,), u (3,) and radius."""
     p_S, p_E, p_Wr = shoulder_position(arm), elbow_position(arm, q), wrist_position(arm, q)
     u = p_Wr - p_S
     u /= np.linalg.norm(u)
     centre = p_S + np.dot(p_E - p_S, u) * u
-    radius = np.linalg.norm(p_E - centre)
+    return centre, u, float(np.linalg.norm(p_E - centre))
+
+
+def _circle_distance(p_W: np.ndarray, circle) -> np.ndarray:
+    """(N,): the distance from each point to the circle (centre, u, radius)."""
+    centre, u, radius = circle
     offset = p_W - centre
     along = offset @ u
     across = np.linalg.norm(offset - along[:, None] * u, axis=1)
     return np.hypot(across - radius, along)
+
+
+def _near_the_arm(points_C, keep, X_WC, capsules, circle, reach: float) -> np.ndarray:
+    """keep, and within `reach` (per axis, in C) of the box around the arm's capsule ends and
+    the elbow's circle: a point outside it cannot give a ball within the search distance, so
+    the sub-cubes are found among fewer points."""
+    X_CW = inverse_pose(X_WC)
+    p_a, p_b, _ = capsules
+    centre, _, radius = circle
+    ends_C = transform_points(X_CW, np.concatenate([p_a, p_b]))
+    centre_C = transform_points(X_CW, centre)
+    low = np.minimum(ends_C.min(axis=0), centre_C - radius) - reach
+    high = np.maximum(ends_C.max(axis=0), centre_C + radius) + reach
+    near = keep.copy()
+    with np.errstate(invalid="ignore"):  # NaN points fail the tests
+        for axis in range(3):
+            near &= (points_C[..., axis] >= low[axis]) & (points_C[..., axis] <= high[axis])
+    return near
 
 
 def conservative_obstacles(
@@ -138,21 +161,24 @@ def conservative_obstacles(
     cubes = cubes.select(height_W >= params.min_height_m)
     if len(cubes) == 0:
         return ConservativeObstacles.none()
+    rho = 0.5 * cubes.cube_size * np.sqrt(3.0) / 2.0
+    steps = 0 if params.occlusion_depth_m == 0 else int(np.ceil(params.occlusion_depth_m / (0.5 * rho)))
+    radius = rho if steps == 0 else 1.25 * rho
+    capsules, circle = capsules_in_world(arm, q), _elbow_circle(arm, q)
+    reach = params.search_distance_m + params.occlusion_depth_m + radius + max(capsules[2])
+    keep = _near_the_arm(np.asarray(points_C), np.asarray(keep, dtype=bool), X_WC, capsules, circle, reach)
     centres_C, owner = _occupied_subcubes(points_C, keep, cubes, cube_world)
     if len(centres_C) == 0:
         return ConservativeObstacles.none()
-    rho = 0.5 * cubes.cube_size * np.sqrt(3.0) / 2.0
-    steps = 0 if params.occlusion_depth_m == 0 else int(np.ceil(params.occlusion_depth_m / (0.5 * rho)))
     rays = centres_C / np.linalg.norm(centres_C, axis=1, keepdims=True)
     depth = np.linspace(0.0, params.occlusion_depth_m, steps + 1)
     swept_C = (centres_C[:, None, :] + depth[None, :, None] * rays[:, None, :]).reshape(-1, 3)
     owner = np.repeat(owner, steps + 1)
-    radius = rho if steps == 0 else 1.25 * rho
     p_W = transform_points(X_WC, swept_C)
 
-    p_a, p_b, radii = capsules_in_world(arm, q)
+    p_a, p_b, radii = capsules
     to_links = point_capsule_clearance(p_W[:, None, :], p_a[None], p_b[None], radii[None]) - radius  # (N, K)
-    to_circle = _circle_distance(p_W, arm, q) - arm.capsules[_elbow_capsule(arm)].radius - radius
+    to_circle = _circle_distance(p_W, circle) - arm.capsules[_elbow_capsule(arm)].radius - radius
     distance = np.column_stack([to_links, to_circle])
     nearest = distance.min(axis=1)
     near = nearest <= params.search_distance_m
