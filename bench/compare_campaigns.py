@@ -1,0 +1,104 @@
+"""Two campaign folders of the same trials side by side (e.g. the paper's law in
+bench/baseline/<campaign> and the whole-arm law run with --reuse): contact rates among all
+trials, among the avoidable ones (the oracle's best minimum clearance >= 2 cm) and among those
+avoidable in time (the oracle's latest start at least REACTION_S after the first object sets
+off: a causal controller must see it move first), contacts while the arm moves, minimum
+clearance, flange error, protective stops and, where recorded, the perception's conservatism.
+Prints a markdown table and writes compare_<name>.json.
+
+    python bench/compare_campaigns.py DIR_A DIR_B [--names A B] [--out bench/results]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from drake_srs.evaluate import earlier_records
+
+REACTION_S = 0.15
+"""s: the least time a causal controller needs from an object's first motion to its own: two
+camera frames to see it move (2 × 20 ms), the camera's latency (≤ 50 ms) and the time ψ needs
+to gather speed."""
+
+
+def _start_s(record: dict) -> float:
+    """When the first object sets off (s)."""
+    return min(o["arrive_s"] - o["travel_m"] / o["speed_m_s"] for o in record["parameters"]["objects"])
+
+
+def _rate(hits: int, among: int) -> str:
+    return f"{100.0 * hits / among:.1f} % ({hits}/{among})" if among else "-"
+
+
+def figures(records: dict[int, dict], indices: list[int]) -> dict:
+    """What the avoidance runs of `indices` add up to."""
+    runs = [records[i]["avoidance"] for i in indices]
+    oracle = [records[i]["oracle"] for i in indices]
+    avoidable = [o["avoidable"] for o in oracle]
+    in_time = [o["avoidable"] and o["latest_start_s"] is not None
+               and o["latest_start_s"] >= _start_s(records[i]) + REACTION_S for i, o in zip(indices, oracle)]
+    contact = [bool(r["collision"]) for r in runs]
+    clearance = np.array([r["min_clearance_m"] if r["min_clearance_m"] is not None else np.nan for r in runs])
+    out = {
+        "trials": len(indices),
+        "contact_all": int(sum(contact)),
+        "avoidable": int(sum(avoidable)), "contact_avoidable": int(sum(c and a for c, a in zip(contact, avoidable))),
+        "avoidable_in_time": int(sum(in_time)), "contact_avoidable_in_time": int(sum(c and a for c, a in zip(contact, in_time))),
+        "contact_moving": int(sum(bool(r["moving_at_contact"]) for r in runs)),
+        "min_clearance_median_m": float(np.nanmedian(clearance)), "min_clearance_p5_m": float(np.nanpercentile(clearance, 5)),
+        "flange_error_max_m": max(r["ee_position_error_max_m"] or 0.0 for r in runs),
+        "flange_error_max_rad": max(r["ee_orientation_error_max_rad"] or 0.0 for r in runs),
+        "protective_stop_trials": sum(1 for r in runs if (r.get("protective_stop_s") or 0) > 0),
+    }
+    seen = [r["perception"] for r in runs if r.get("perception")]
+    if seen:
+        counted = sum(p["frames_counted"] for p in seen)
+        out["perception"] = {
+            "frames_counted": counted,
+            "within_2cm_share": 1.0 - sum(p["frames_over_2cm"] + p["frames_missed"] for p in seen) / max(counted, 1),
+            "within_2cm_share_of_seen": 1.0 - sum(p["frames_over_2cm"] for p in seen)
+            / max(counted - sum(p["frames_missed"] for p in seen), 1),
+            "missed_share": sum(p["frames_missed"] for p in seen) / max(counted, 1),
+            "without_arm_point_share": 1.0 - sum(p["frames_with_arm_point"] for p in seen) / max(sum(p["frames"] for p in seen), 1),
+        }
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("folders", nargs=2, type=Path)
+    parser.add_argument("--names", nargs=2, default=None)
+    parser.add_argument("--out", type=Path, default=Path("bench/results"))
+    args = parser.parse_args(argv)
+    names = args.names or [folder.name for folder in args.folders]
+    records = [earlier_records(folder) for folder in args.folders]
+    indices = sorted(set(records[0]) & set(records[1]))
+    same = [i for i in indices if records[0][i]["parameters"] == records[1][i]["parameters"]]
+    table = {name: figures(r, same) for name, r in zip(names, records)}
+    rows = [("trials", "trials"), ("contact, all", ("contact_all", "trials")),
+            ("contact, avoidable", ("contact_avoidable", "avoidable")),
+            (f"contact, avoidable in time (latest start ≥ set-off + {REACTION_S} s)",
+             ("contact_avoidable_in_time", "avoidable_in_time")),
+            ("contact while the arm moves, of all", ("contact_moving", "trials"))]
+    print(f"| {len(same)} trials | " + " | ".join(names) + " |")
+    print("| --- | " + " | ".join("---" for _ in names) + " |")
+    for label, key in rows[1:]:
+        print(f"| {label} | " + " | ".join(_rate(table[n][key[0]], table[n][key[1]]) for n in names) + " |")
+    for label, key, scale, unit in (("min clearance, median", "min_clearance_median_m", 1e3, "mm"),
+                                    ("min clearance, p5", "min_clearance_p5_m", 1e3, "mm"),
+                                    ("worst flange error", "flange_error_max_m", 1e3, "mm")):
+        print(f"| {label} | " + " | ".join(f"{table[n][key] * scale:+.1f} {unit}" for n in names) + " |")
+    print("| trials with a protective stop | " + " | ".join(str(table[n]["protective_stop_trials"]) for n in names) + " |")
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / f"compare_{'_'.join(names)}.json"
+    path.write_text(json.dumps({"folders": [str(f) for f in args.folders], "figures": table}, indent=1) + "\n")
+    print(f"\nwrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
