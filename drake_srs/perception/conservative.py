@@ -30,7 +30,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from drake_srs.kinematics.arm import LINK_NAMES, PA10, SrsArm
 from drake_srs.kinematics.fk import capsules_in_world, elbow_position, shoulder_position, wrist_position
@@ -201,6 +200,8 @@ def _tracked_object(cubes: CubeWorld, X_WC, owners_by_distance: np.ndarray, para
     connected set of cubes (26-neighbours on the lattice) nearest the arm that spans at most
     max_object_extent_m — a hand, a forearm, a box; a table or a wall is larger, static
     structure whose velocity is not tracked."""
+    from scipy import ndimage  # here: importing drake_srs.perception stays numpy alone
+
     grid_index = cubes.indices - cubes.indices.min(axis=0)
     occupied = np.zeros(grid_index.max(axis=0) + 1, dtype=bool)
     occupied[tuple(grid_index.T)] = True
