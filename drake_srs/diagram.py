@@ -135,11 +135,10 @@ def build_diagram(scenario: Scenario, meshcat=None, camera: str = "worker") -> B
     whole_arm = scenario.avoidance and scenario.controller.law == "whole_arm"
     psi0 = scenario.task.psi_nominal_rad
     if whole_arm:
-        controller = builder.AddSystem(WholeArmController(
-            scenario.whole_arm_params(), rates.robot_period_s, psi_initial_rad=psi0))
+        params = scenario.whole_arm_params()
+        controller = builder.AddSystem(WholeArmController(params, rates.robot_period_s, psi_initial_rad=psi0))
         planner = builder.AddSystem(ArmAnglePlanner(
-            PA10, config, scenario.whole_arm_params(), rates.robot_period_s, camera_period_s=rates.camera_period_s,
-            psi_initial_rad=psi0))
+            PA10, config, params, rates.robot_period_s, camera_period_s=rates.camera_period_s, psi_initial_rad=psi0))
         builder.Connect(trajectory.GetOutputPort("X_WE_desired"), planner.GetInputPort("X_WE_desired"))
         builder.Connect(trajectory.GetOutputPort("psi_nominal"), planner.GetInputPort("psi_nominal"))
         builder.Connect(controller.GetOutputPort("psi_applied"), planner.GetInputPort("psi_current"))

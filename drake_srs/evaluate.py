@@ -69,23 +69,25 @@ def run_trial(campaign: Campaign, index: int, reused: dict | None = None) -> dic
             started = time.perf_counter()
             record[label] = outcome(run(scenario, camera=camera, stop_at_contact=True))
             wall[label] = time.perf_counter() - started
-        if same:
-            wall["trial"] = time.perf_counter() - start
-            record["wall_s"] = wall
-            return record
-        started = time.perf_counter()
-        verdict = oracle_of(trial.scenario)
-        wall["oracle"] = time.perf_counter() - started
-        avoidable = bool(verdict.best_min_clearance_m >= AVOIDABLE_M)
-        reason = verdict.reason or ("" if avoidable else f"the best achievable minimum clearance, "
-                                    f"{verdict.best_min_clearance_m:.4f} m, is below {AVOIDABLE_M} m")
-        record["oracle"] = {"avoidable": avoidable, "best_min_clearance_m": _number(verdict.best_min_clearance_m),
-                            "latest_start_s": verdict.latest_start_s, "reason": reason}
+        if not same:
+            started = time.perf_counter()
+            record["oracle"] = _verdict(oracle_of(trial.scenario))
+            wall["oracle"] = time.perf_counter() - started
     except Exception as error:  # noqa: BLE001 (recorded, the campaign goes on)
         record = {"index": index, "error": f"{type(error).__name__}: {error}"}
     wall["trial"] = time.perf_counter() - start
     record["wall_s"] = wall
     return record
+
+
+def _verdict(verdict) -> dict:
+    """The record's oracle part: avoidable (best minimum clearance >= AVOIDABLE_M), the best
+    minimum clearance, the latest start and why a trial is not avoidable."""
+    avoidable = bool(verdict.best_min_clearance_m >= AVOIDABLE_M)
+    reason = verdict.reason or ("" if avoidable else f"the best achievable minimum clearance, "
+                                f"{verdict.best_min_clearance_m:.4f} m, is below {AVOIDABLE_M} m")
+    return {"avoidable": avoidable, "best_min_clearance_m": _number(verdict.best_min_clearance_m),
+            "latest_start_s": verdict.latest_start_s, "reason": reason}
 
 
 def _number(value) -> float | None:

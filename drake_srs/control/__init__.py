@@ -29,6 +29,7 @@ from drake_srs.control.robot_cycle import (
     held_tick,
     ik_step,
     interval_holding,
+    nearest_interval,
     robot_module_step,
 )
 from drake_srs.control.whole_arm import (
@@ -37,6 +38,7 @@ from drake_srs.control.whole_arm import (
     TrackState,
     WholeArmParams,
     WholeArmPlan,
+    hold_plan,
     plan_arm_angle,
     track_step,
 )
@@ -51,5 +53,6 @@ __all__ = [
     "avoidance_direction", "clamp_into_interval", "controller_tick", "current_interval", "held_tick", "ik_step",
     "interval_holding", "intrusion", "minimum_jerk", "nonlinear_gain", "redundancy_circle", "robot_module_step",
     "rotation_from_rpy", "rpy_from_rotation", "wrap_angle",
-    "ObstaclePoints", "TrackResult", "TrackState", "WholeArmParams", "WholeArmPlan", "plan_arm_angle", "track_step",
+    "ObstaclePoints", "TrackResult", "TrackState", "WholeArmParams", "WholeArmPlan", "hold_plan", "nearest_interval",
+    "plan_arm_angle", "track_step",
 ]

@@ -57,16 +57,23 @@ def ik_step(
     return IkResult(q_previous, IkStatus.JOINT_JUMP if jump else IkStatus.NO_SOLUTION)
 
 
-def interval_holding(intervals, psi: float) -> tuple[float, float] | None:
+def nearest_interval(intervals, psi: float) -> tuple[tuple[float, float] | None, float]:
     """The interval of `intervals` (as from feasible_arm_angles) that holds psi, else the one
-    nearest it along the circle; None for no intervals."""
+    nearest it along the circle, and how far psi is from it (rad; 0 inside); (None, inf) for no
+    intervals."""
     best, best_distance = None, math.inf
     for lo, hi in intervals:
         offset = (psi - lo) % TWO_PI
         distance = 0.0 if offset <= hi - lo else min(offset - (hi - lo), TWO_PI - offset)
         if distance < best_distance:
             best, best_distance = (lo, hi), distance
-    return best
+    return best, best_distance
+
+
+def interval_holding(intervals, psi: float) -> tuple[float, float] | None:
+    """The interval of `intervals` that holds psi, else the one nearest it (nearest_interval);
+    None for no intervals."""
+    return nearest_interval(intervals, psi)[0]
 
 
 class FeasibleIntervalCache(NamedTuple):

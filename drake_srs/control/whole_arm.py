@@ -82,9 +82,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from drake_srs.control.arm_angle import TWO_PI
+from drake_srs.control.robot_cycle import nearest_interval
 from drake_srs.kinematics import LINK_NAMES, Config, SrsArm, redundancy_circle, solve_ik_batch
 
-TWO_PI = 2.0 * math.pi
 
 LINK_ROLES = {"base": "base", "S1": "shoulder", "S2": "shoulder", "S3": "upper arm", "E1": "elbow",
               "E2": "forearm", "W1": "wrist", "W2": "hand"}
@@ -222,9 +223,10 @@ def _wrap(angle: float) -> float:
     return math.remainder(angle, TWO_PI)
 
 
-def _hold(arm: SrsArm, psi: float, link: str = "") -> WholeArmPlan:
-    """The safe hold: ψ stays, the protective stop is asked for."""
-    return WholeArmPlan(psi, psi, False, True, link, -math.inf, -math.inf, math.nan, math.nan,
+def hold_plan(arm: SrsArm, psi: float, protective_stop: bool = True) -> WholeArmPlan:
+    """A plan that holds ψ where it is (no rate table): the safe hold, which asks for the
+    protective stop; without it, the plan before the first frame."""
+    return WholeArmPlan(psi, psi, False, protective_stop, "", -math.inf, -math.inf, math.nan, math.nan,
                         np.full(len(arm.capsules), -math.inf), 1.0, 0, [], psi, psi)
 
 
@@ -320,16 +322,6 @@ def capsule_clearance(p_a, p_b, radii, obstacles: ObstaclePoints):
     return clearance, np.maximum(closing, 0.0, out=closing)
 
 
-def _interval_holding(intervals, psi: float):
-    best, best_distance = None, math.inf
-    for lo, hi in intervals:
-        offset = (psi - lo) % TWO_PI
-        distance = 0.0 if offset <= hi - lo else min(offset - (hi - lo), TWO_PI - offset)
-        if distance < best_distance:
-            best, best_distance = (lo, hi), distance
-    return best, best_distance
-
-
 def _cumulative_from(values: np.ndarray, c: int) -> np.ndarray:
     """For each cell, the minimum of `values` over the cells from c's neighbour up to it (inf
     at c): the bottleneck of the path from cell c."""
@@ -382,12 +374,12 @@ def plan_arm_angle(
     previous: the last frame's plan (its target is kept with hysteresis)."""
     X_WE = np.asarray(X_WE, dtype=float)
     psi_c = _wrap(float(psi_current))
-    interval, distance = _interval_holding(intervals, psi_c)
+    interval, distance = nearest_interval(intervals, psi_c)
     if interval is None or distance > 0.0:
-        return _hold(arm, psi_c)
+        return hold_plan(arm, psi_c)
     circle = redundancy_circle(arm, X_WE, psi_c, config)
     if circle is None:
-        return _hold(arm, psi_c)
+        return hold_plan(arm, psi_c)
     step = params.grid_step_rad
     lo = interval[0] + TWO_PI * math.floor((psi_c - interval[0]) / TWO_PI)  # psi_c in [lo, lo + 2π)
     hi = lo + (interval[1] - interval[0])
@@ -399,7 +391,7 @@ def plan_arm_angle(
         g_lo = math.ceil((lo + params.interval_margin_rad) / step - 1e-9)
         g_hi = math.floor((hi - params.interval_margin_rad) / step + 1e-9)
     if g_hi < g_lo:  # an interval narrower than a cell: hold where the arm is
-        return _hold(arm, psi_c)
+        return hold_plan(arm, psi_c)
     ok, edge = _grid_kinematics(arm, _pose_key(X_WE), Config(*config), g_lo, g_hi, step, params.rate_fraction,
                                 params.max_rate_rad_s)
     # The window about ψ_c, cut at the first cell either side that the IK refuses.
@@ -407,7 +399,7 @@ def plan_arm_angle(
     w_hi = min(g_hi, math.floor((psi_c + params.window_rad) / step + 1e-9)) - g_lo
     c = min(max(round(psi_c / step) - g_lo, w_lo), w_hi)
     if w_hi < w_lo or not ok[c]:
-        return _hold(arm, psi_c)
+        return hold_plan(arm, psi_c)
     bad = np.flatnonzero(~ok[w_lo:w_hi + 1]) + w_lo
     first = int(bad[bad < c].max()) + 1 if np.any(bad < c) else w_lo
     last = int(bad[bad > c].min()) - 1 if np.any(bad > c) else w_hi

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -27,6 +28,7 @@ from drake_srs.control import (
     ObstaclePoints,
     TrackState,
     WholeArmParams,
+    hold_plan,
     plan_arm_angle,
     track_step,
 )
@@ -74,7 +76,7 @@ class ArmAnglePlanner(LeafSystem):
         self._psi_nominal_port = self.DeclareVectorInputPort("psi_nominal", 1)
         self._obstacle_port = self.DeclareVectorInputPort("obstacle_W", report.size)
         self._psi_port = self.DeclareVectorInputPort("psi_current", 1)
-        initial = self._hold_plan(float(psi_initial_rad))
+        initial = hold_plan(arm, float(psi_initial_rad), protective_stop=False)  # until the first plan
         self._state = self.DeclareAbstractState(AbstractValue.Make((initial, None, -math.inf, (b"", []), 0.0)))
         self.DeclareAbstractOutputPort("plan", lambda: AbstractValue.Make(initial), self._calc_plan,
                                        {self.abstract_state_ticket(self._state)})
@@ -83,11 +85,6 @@ class ArmAnglePlanner(LeafSystem):
         self.DeclareVectorOutputPort("task_rate", 1, self._calc_rate, {self.abstract_state_ticket(self._state)})
         self.DeclareVectorOutputPort("compute_s", 1, self._calc_compute, {self.abstract_state_ticket(self._state)})
         self.DeclarePeriodicUnrestrictedUpdateEvent(float(period_s), offset_s, self._update)
-
-    def _hold_plan(self, psi: float):
-        """The plan before the first: follow nothing, hold psi (no obstacle is known yet)."""
-        return plan_arm_angle(self._arm, self._config, np.eye(4), psi, psi, [], ObstaclePoints.none(), 0.0,
-                              self._params)._replace(protective_stop=False)
 
     def _update(self, context, state):
         plan, planned_for, planned_at, (pose, intervals), _ = context.get_abstract_state(self._state).get_value()
@@ -128,6 +125,16 @@ class ArmAnglePlanner(LeafSystem):
         output.SetAtIndex(0, context.get_abstract_state(self._state).get_value()[4])
 
 
+class _Tick(NamedTuple):
+    """WholeArmController's cached tick: the commanded ψ and its rate after it, the ψ it
+    started from (the last one the IK carried out), C_f-like intrusion (m) and its CPU seconds."""
+
+    track: TrackState
+    psi_applied: float
+    intrusion_m: float
+    compute_s: float
+
+
 class WholeArmController(LeafSystem):
     """The whole-arm law's tick (control.track_step): ψ moved toward the plan's target within
     the joints' speed limits, one tick every period_s.
@@ -154,8 +161,9 @@ class WholeArmController(LeafSystem):
         self._psi_nominal_port = self.DeclareVectorInputPort("psi_nominal", 1)
         self._ik_status_port = self.DeclareVectorInputPort("ik_status", 1)
         self._hold_port = self.DeclareVectorInputPort("hold", 1)
-        psi = float(psi_initial_rad)
-        self._state = self.DeclareDiscreteState(np.array([psi, 0.0, psi]))
+        initial = WholeArmControllerState(np.zeros(len(WholeArmControllerState.get_fields())))
+        initial.psi_command = initial.psi_applied = float(psi_initial_rad)
+        self._state = self.DeclareDiscreteState(initial[:])
         self._tick = self.DeclareCacheEntry(
             "tick", ValueProducer(allocate=lambda: AbstractValue.Make(object()), calc=self._calc_tick),
             {self.all_input_ports_ticket(), self.xd_ticket()})
@@ -170,34 +178,36 @@ class WholeArmController(LeafSystem):
 
     def _calc_tick(self, context, value):
         start = time.thread_time()
-        psi, rate, applied = context.get_discrete_state(self._state).value().tolist()
+        stored = WholeArmControllerState(context.get_discrete_state(self._state).value())
+        track = TrackState(float(stored.psi_command), float(stored.rate))
         if float(self._ik_status_port.Eval(context)[0]) != IkStatus.OK:  # the IK held: the arm is where it was
-            psi, rate = applied, 0.0
+            track = TrackState(float(stored.psi_applied), 0.0)
         plan = self._plan_port.Eval(context)
         if self._hold_port.HasValue(context) and float(self._hold_port.Eval(context)[0]) > 0.5:
-            next_state = (psi, 0.0, psi)
+            after = TrackState(track.psi_rad, 0.0)
         else:
-            result = track_step(plan, TrackState(psi, rate), self._period, self._params,
-                                float(self._psi_nominal_port.Eval(context)[0]))
-            next_state = (result.psi_command_rad, result.state.rate_rad_s, psi)
+            after = track_step(plan, track, self._period, self._params,
+                               float(self._psi_nominal_port.Eval(context)[0])).state
         margin = plan.margin_current_m
         intrusion = max(0.0, -margin) if math.isfinite(margin) else math.nan  # (±inf: no obstacle, or no plan)
-        value.set_value((next_state, intrusion, time.thread_time() - start))
+        value.set_value(_Tick(after, track.psi_rad, intrusion, time.thread_time() - start))
 
     def _calc_psi(self, context, output):
-        output.SetAtIndex(0, self._tick.Eval(context)[0][0])
+        output.SetAtIndex(0, self._tick.Eval(context).track.psi_rad)
 
     def _calc_intrusion(self, context, output):
-        output.SetAtIndex(0, self._tick.Eval(context)[1])
+        output.SetAtIndex(0, self._tick.Eval(context).intrusion_m)
 
     def _calc_compute(self, context, output):
-        output.SetAtIndex(0, self._tick.Eval(context)[2])
+        output.SetAtIndex(0, self._tick.Eval(context).compute_s)
 
     def _calc_applied(self, context, output):
         output.SetAtIndex(0, WholeArmControllerState(context.get_discrete_state(self._state).value()).psi_applied)
 
     def _update(self, context, discrete_state):
-        discrete_state.get_mutable_value(self._state)[:] = self._tick.Eval(context)[0]
+        tick = self._tick.Eval(context)
+        stored = WholeArmControllerState(discrete_state.get_mutable_value(self._state))
+        stored.psi_command, stored.rate, stored.psi_applied = tick.track.psi_rad, tick.track.rate_rad_s, tick.psi_applied
         return EventStatus.Succeeded()
 
 
