@@ -34,8 +34,8 @@ def _simulate(args) -> int:
     try:
         figures = simulate(scenario, out, replay=not args.no_replay, progress=None if args.quiet else sys.stderr,
                            camera="in_process" if args.camera_in_process else "worker", stop_at_contact=args.stop_at_contact)
-    except OutputFolderError as error:
-        print(f"drake-srs simulate: {error}", file=sys.stderr)
+    except OutputFolderError as error:  # simulate() checks the folder before it runs
+        print(f"drake-srs simulate: --out {error}", file=sys.stderr)
         return 2
     print(json.dumps({key: figures[key] for key in SUMMARY_KEYS}, indent=2))
     print(f"wrote {', '.join(figures['files'])}")
@@ -48,9 +48,15 @@ def _simulate(args) -> int:
 def _evaluate(args) -> int:
     from drake_srs.campaign import load_campaign
     from drake_srs.evaluate import CampaignFolderError, CampaignRunError, evaluate, summary_table
+    from drake_srs.output_folder import OutputFolderError, check_folder_can_be_made
 
     campaign = load_campaign(args.campaign, list(args.set))
     out = Path(args.out or f"out/campaign_{campaign.name}")
+    try:  # before any trial: --out a file, or where no folder can be made
+        check_folder_can_be_made(out)
+    except OutputFolderError as error:
+        print(f"drake-srs evaluate: --out {error}", file=sys.stderr)
+        return 2
     try:
         summary = evaluate(campaign, out, trials=args.trials, workers=args.workers, scheduler=args.scheduler,
                            resume=args.resume, progress=not args.quiet, reuse=args.reuse)

@@ -21,23 +21,40 @@ RUN_FILES = ("metrics.json", "timeseries.csv", "plots.png", "system.svg", "syste
 
 
 class OutputFolderError(ValueError):
-    """The output folder cannot be a run's: it is a file, or holds what a run does not write."""
+    """The output folder cannot be a run's: it is a file, cannot be made, or holds what a run does not write."""
+
+
+def check_folder_can_be_made(out_dir: str | Path) -> None:
+    """Raises OutputFolderError when out_dir exists and is not a folder, or folders cannot be
+    made where it goes: beside it when it exists (a run's staging folder), else in its nearest
+    existing ancestor, which must be a folder this process can make a folder in. That is tried
+    (a hidden folder made and removed at once, nothing left): os.access says yes to root where
+    mkdir still fails (/proc, a read-only filesystem)."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise OutputFolderError(f"{out_dir} is not a folder: a file of that name is there")
+    ancestor = out_dir.resolve().parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise OutputFolderError(f"{out_dir} cannot be made: {ancestor} is a file, not a folder")
+    try:
+        probe = ancestor / f".drake_srs-probe-{secrets.token_hex(4)}"
+        probe.mkdir()
+        probe.rmdir()
+    except OSError as error:
+        raise OutputFolderError(f"{out_dir} cannot be made: no folder can be made in {ancestor} "
+                                f"({error.strerror or error})") from None
 
 
 def check_output_folder(out_dir: str | Path) -> None:
-    """Raises OutputFolderError unless out_dir is absent but can be made (its nearest existing
-    ancestor a writable folder), empty, or holds only a run's files (RUN_FILES): the folders a
-    run may replace."""
+    """Raises OutputFolderError unless out_dir is absent but can be made (a folder can be made
+    in its nearest existing ancestor: check_folder_can_be_made), empty, or holds only a run's
+    files (RUN_FILES): the folders a run may replace."""
     out_dir = Path(out_dir)
+    check_folder_can_be_made(out_dir)
     if not out_dir.exists():
-        ancestor = out_dir.resolve().parent
-        while not ancestor.exists():
-            ancestor = ancestor.parent
-        if not ancestor.is_dir() or not os.access(ancestor, os.W_OK | os.X_OK):
-            raise OutputFolderError(f"{out_dir} cannot be made: {ancestor} is not a folder this user can write in")
         return
-    if not out_dir.is_dir():
-        raise OutputFolderError(f"{out_dir} is not a folder")
     foreign = sorted(entry.name for entry in out_dir.iterdir() if entry.name not in RUN_FILES or not entry.is_file())
     if foreign:
         raise OutputFolderError(

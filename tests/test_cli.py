@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+import drake_srs.evaluate
 import drake_srs.simulation
 from drake_srs.cli import SUMMARY_KEYS, main
 from drake_srs.scenario import DEFAULT_FILE
@@ -72,6 +73,15 @@ BAD_ARGUMENTS = {
     "unreachable first pose": (
         ["--set", "task.waypoints=[{time_s: 0, position_m: [3, 0, 0.5], rpy_rad: [0, 3.14159, 0]}]"],
         ["first task pose", "fig7_from_right"]),
+    # Issue 12, item 5: values the types let through.
+    "NaN": (["--set", "task.psi_nominal_rad=.nan"], ["task.psi_nominal_rad", "finite", DEFAULT_FILE.name]),
+    "infinity": (["--set", "duration_s=.inf"], ["duration_s", "finite", DEFAULT_FILE.name]),
+    "camera looking at itself": (  # fig7_from_right's camera is at [1.6, -1.6, 1.3]
+        ["--set", "camera.look_at_m=[1.6, -1.6, 1.3]"], ["camera.look_at_m", DEFAULT_FILE.name]),
+    "camera looking straight down": (
+        ["--set", "camera.look_at_m=[1.6, -1.6, 0.0]"], ["camera.look_at_m", "straight", DEFAULT_FILE.name]),
+    "camera moved above its look_at": (
+        ["--set", "camera.position_m=[0.3, -0.1, 2.0]"], ["camera.look_at_m", "straight", DEFAULT_FILE.name]),
 }
 
 
@@ -86,6 +96,53 @@ def test_simulate_bad_arguments_exit_non_zero_with_a_message(capsys, tmp_path, c
     missing = [word for word in named if word not in err]
     assert not missing, f"{case}: the message does not name {missing}: {err!r}"
     assert not out_dir.exists(), f"{case}: simulate wrote outputs"
+
+
+def test_simulate_takes_1e6_as_a_float(capsys, fake_simulate, tmp_path):
+    # YAML 1.1 (and so a plain yaml_load) reads 1e6 as a string: the loader's resolver makes it a float.
+    code, out, err = run_cli(capsys, "simulate", *SHORT, "--set", "duration_s=1e6", "--set",
+                             "task.psi_nominal_rad=6e-2", "--out", tmp_path / "out")
+    assert code == 0, err
+    (scenario, out_dir, options), = fake_simulate
+    assert scenario.duration_s == 1e6 and isinstance(scenario.duration_s, float)
+    assert scenario.task.psi_nominal_rad == pytest.approx(0.06)
+
+
+def _out_cases(tmp_path: Path) -> dict[str, Path]:
+    """--out values no run can write into, by name (the folder /proc is Linux's)."""
+    a_file = tmp_path / "a_file"
+    a_file.write_text("mine")
+    cases = {"an existing file": a_file, "under a file": a_file / "run", "deeper under a file": a_file / "a" / "b"}
+    if Path("/proc").is_dir():
+        cases["under /proc"] = Path("/proc/drake_srs_no_such_folder/run")
+    return cases
+
+
+OUT_CASES = ("an existing file", "under a file", "deeper under a file", "under /proc")
+
+
+@pytest.mark.parametrize("command", ["simulate", "evaluate"])
+@pytest.mark.parametrize("case", OUT_CASES)
+def test_an_out_that_cannot_be_a_folder_exits_2_before_running(capsys, monkeypatch, tmp_path, command, case):
+    cases = _out_cases(tmp_path)
+    if case not in cases:
+        pytest.skip("no /proc here")
+    out = cases[case]
+
+    def must_not_run(*args, **kwargs):
+        raise AssertionError(f"{command} ran with --out {out}")
+
+    monkeypatch.setattr(drake_srs.simulation, "run", must_not_run)  # simulate() checks --out, then run()s
+    monkeypatch.setattr(drake_srs.evaluate, "evaluate", must_not_run)
+    before = sorted(path.name for path in tmp_path.iterdir())
+    extra = SHORT if command == "simulate" else ["--trials", "1", "--quiet"]
+    code, stdout, err = run_cli(capsys, command, *extra, "--out", out)
+    assert code == 2, err
+    assert err.startswith(f"drake-srs {command}: --out {out}"), err
+    assert "Traceback" not in err
+    assert sorted(path.name for path in tmp_path.iterdir()) == before  # nothing written, no probe left
+    assert (tmp_path / "a_file").read_text() == "mine"
+    assert not out.exists() or out.is_file()
 
 
 def test_simulate_scenarios_file_that_does_not_exist(capsys, tmp_path):
