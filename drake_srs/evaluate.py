@@ -275,10 +275,17 @@ def earlier_records(folder: Path) -> dict[int, dict]:
     raise CampaignFolderError(f"--reuse {folder}: no {RECORDS} or {RECORDS}.gz there")
 
 
-def _bar(total: int, show: bool):
+def _bar(total: int, show: bool, stream=None):
+    """tqdm's bar on stderr (or `stream`): trials done of total, the rate (trials/s, or
+    s/trial when slower than one a second), the wall time so far and left."""
+    import sys
+
     from tqdm import tqdm
 
-    return tqdm(total=total, unit="trial", disable=not show, smoothing=0.1, dynamic_ncols=True)
+    return tqdm(total=total, unit="trial", disable=not show, smoothing=0.1, dynamic_ncols=True,
+                file=sys.stderr if stream is None else stream,
+                bar_format="{percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} trials "
+                           "[{rate_fmt}, {elapsed} elapsed, {remaining} left]")
 
 
 def _write_atomically(path: Path, text: str) -> None:

@@ -22,16 +22,21 @@ from drake_srs.scene_checks import start_warnings
 
 _log = logging.getLogger(__name__)
 
-PROGRESS_STEPS = 40
 STEP_S = 0.05
 """The simulator advances in steps of this many simulated seconds (the progress bar's, and
 where a run that stops at contact looks for it)."""
+PROGRESS_FORMAT = ("{percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} s simulated "
+                   "[{elapsed} elapsed, {remaining} left{postfix}]")
 
 
-def _progress(fraction: float, wall_s: float, stream) -> None:
-    filled = int(round(fraction * PROGRESS_STEPS))
-    stream.write(f"\r[{'#' * filled}{'.' * (PROGRESS_STEPS - filled)}] {100 * fraction:5.1f} %  {wall_s:6.1f} s")
-    stream.flush()
+def _progress_bar(duration_s: float, stream):
+    """A tqdm bar on `stream` (None: no bar) counting simulated seconds: done of total, the
+    wall time so far and left (tqdm's estimate from its smoothed rate), and the realtime
+    factor (simulated over wall seconds, set by the loop as the bar's postfix)."""
+    from tqdm import tqdm
+
+    return tqdm(total=duration_s, file=stream, disable=stream is None, bar_format=PROGRESS_FORMAT,
+                dynamic_ncols=True, smoothing=0.3, mininterval=0.2)
 
 
 class Run(NamedTuple):
@@ -50,7 +55,8 @@ def run(scenario: Scenario, *, replay: bool = False, progress=None, camera: str 
         stop_at_contact: bool = False) -> Run:
     """Simulates the scenario and measures it, writing nothing (simulate() writes the folder).
 
-    progress: a stream for the progress bar, or None. camera: where the camera frames are
+    progress: a stream for the progress bar (tqdm: simulated seconds of the total, realtime
+    factor, time left), or None. camera: where the camera frames are
     computed (diagram.CAMERAS: in a worker process, in this one, or "off" for a blind run).
     replay: record the run in a Meshcat (for replay.html).
     stop_at_contact: end the run at the first STEP_S step after which an object touches or
@@ -75,19 +81,23 @@ def run(scenario: Scenario, *, replay: bool = False, progress=None, camera: str 
             built.visualizer.StartRecording()
         start = time.perf_counter()
         steps = max(1, int(round(scenario.duration_s / STEP_S)))
-        for k in range(1, steps + 1):
-            simulator.AdvanceTo(scenario.duration_s * k / steps)
-            if progress is not None:
-                _progress(k / steps, time.perf_counter() - start, progress)
-            if stop_at_contact and min(built.monitor.link_clearances(context)) <= 0.0:
-                stopped_at = context.get_time()
-                break
+        with _progress_bar(scenario.duration_s, progress) as bar:
+            for k in range(1, steps + 1):
+                simulator.AdvanceTo(scenario.duration_s * k / steps)
+                if not bar.disable:
+                    now = context.get_time()
+                    bar.set_postfix_str(f"realtime x{now / max(time.perf_counter() - start, 1e-9):.2f}",
+                                        refresh=False)
+                    bar.update(now - bar.n)
+                if stop_at_contact and min(built.monitor.link_clearances(context)) <= 0.0:
+                    stopped_at = context.get_time()
+                    break
         wall_s = time.perf_counter() - start
     finally:
         if built.camera_frames is not None:
             built.camera_frames.close()
-    if progress is not None:
-        progress.write("\n" if stopped_at is None else f"  stopped at contact, t = {stopped_at:.2f} s\n")
+    if progress is not None and stopped_at is not None:
+        progress.write(f"stopped at contact, t = {stopped_at:.2f} s\n")
     if meshcat is not None:
         built.visualizer.StopRecording()
         built.visualizer.PublishRecording()

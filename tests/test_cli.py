@@ -5,6 +5,7 @@ one check runs the installed entry point in a subprocess."""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -209,6 +210,30 @@ def test_short_simulate_writes_metrics(capsys, tmp_path):
     assert summary["stopped_at_contact_s"] is None
     assert str(out_dir / "metrics.json") in out
     assert "%" not in err and "#" not in err
+
+
+def test_short_simulate_shows_progress_on_stderr(capsys, tmp_path):
+    # Issue 12 item 7: tqdm's bar, in simulated seconds of the total, with the time left and the realtime factor.
+    code, out, err = run_cli(capsys, "simulate", "--scenario", "fig7_from_right", "--set", "duration_s=0.2",
+                             "--no-replay", "--camera-in-process", "--out", tmp_path / "run")
+    assert code == 0, err
+    last = err.replace("\r", "\n").strip().splitlines()[-1]  # the bar's final state
+    assert "100%" in last and "0.20/0.20 s simulated" in last, err
+    assert " left" in last and re.search(r"realtime x\d+\.\d\d", last), err
+    assert "s simulated" not in out  # stdout keeps the summary alone
+    json.loads(out[: out.rindex("}") + 1])
+
+
+def test_evaluate_bar_counts_trials_on_stderr_unless_quiet(capsys):
+    from drake_srs.evaluate import _bar
+
+    with _bar(2, True) as bar:
+        bar.update(2)
+    err = capsys.readouterr().err
+    assert "2/2 trials" in err and " left" in err and ("trial/s" in err or "s/trial" in err), err
+    with _bar(2, False) as bar:  # --quiet
+        bar.update(2)
+    assert capsys.readouterr().err == ""
 
 
 @pytest.fixture
