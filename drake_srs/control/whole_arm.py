@@ -306,19 +306,25 @@ def capsule_ends(arm: SrsArm, p_elbow, p_wrist, z_flange, which=None):
 def capsule_clearance(p_a, p_b, radii, obstacles: ObstaclePoints):
     """Clearance (N, K, M) of capsules (ends (N, K, 3), radii (K,)) to obstacle points, and the
     approach speed (N, K, M) of each point towards its nearest capsule point (≥ 0; None where
-    every velocity is 0). The coordinates lead (3, N, K, M): fewer, larger numpy calls."""
-    a = np.moveaxis(p_a, -1, 0)[..., None]  # (3, N, K, 1)
-    d = np.moveaxis(p_b, -1, 0)[..., None] - a
-    w = obstacles.p_W.T[:, None, None, :] - a  # (3, N, K, M)
-    t = np.einsum("inkm,inkm->nkm", w, np.broadcast_to(d, w.shape)) / np.maximum(np.einsum("inkm,inkm->nkm", d, d), 1e-300)
-    np.clip(t, 0.0, 1.0, out=t)
-    w -= t * d  # now the offset from the nearest capsule point
-    dist = np.sqrt(np.einsum("inkm,inkm->nkm", w, w))
-    clearance = dist - radii[:, None] - obstacles.radius
+    every velocity is 0). Expanded into dot products (|p - a - t·d|² = |p - a|² - 2t(p - a)·d
+    + t²|d|²), so the work is a few matrix products of the points with the segments."""
+    N, K = p_a.shape[:2]
+    a = p_a.reshape(-1, 3)
+    d = p_b.reshape(-1, 3) - a
+    p = obstacles.p_W
+    pa = p @ a.T - np.einsum("ij,ij->i", a, a)  # (M, NK): p·a - |a|²
+    pd = p @ d.T - np.einsum("ij,ij->i", a, d)  # (p - a)·d
+    dd = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+    t = np.clip(pd / dd, 0.0, 1.0)
+    squared = np.einsum("ij,ij->i", p, p)[:, None] - pa - pa - np.einsum("ij,ij->i", a, a) + t * (t * dd - 2.0 * pd)
+    dist = np.sqrt(np.maximum(squared, 0.0))
+    clearance = (dist.T.reshape(N, K, -1) - radii[:, None]) - obstacles.radius
     v = obstacles.v_W
     if not np.any(v):
         return clearance, None
-    closing = np.einsum("inkm,im->nkm", w, -v.T) / np.maximum(dist, 1e-12)
+    # v·(p - a - t·d), the point's speed along the offset from its nearest capsule point.
+    along = np.einsum("ij,ij->i", v, p)[:, None] - v @ a.T - t * (v @ d.T)
+    closing = (-along / np.maximum(dist, 1e-12)).T.reshape(N, K, -1)
     return clearance, np.maximum(closing, 0.0, out=closing)
 
 
