@@ -136,12 +136,15 @@ class WholeArm:
     comfort_margin_m: float = _WHOLE_ARM.comfort_margin_m
     hysteresis_m: float = _WHOLE_ARM.hysteresis_m
     hysteresis_rad: float = _WHOLE_ARM.hysteresis_rad
+    futile_margin_m: float = _WHOLE_ARM.futile_margin_m
+    escape_hysteresis_m: float = _WHOLE_ARM.escape_hysteresis_m
     grid_step_rad: float = _WHOLE_ARM.grid_step_rad
     window_rad: float = _WHOLE_ARM.window_rad
     rate_fraction: float = _WHOLE_ARM.rate_fraction
     max_rate_rad_s: float = _WHOLE_ARM.max_rate_rad_s
     max_acceleration_rad_s2: float = _WHOLE_ARM.max_acceleration_rad_s2
     interval_margin_rad: float = _WHOLE_ARM.interval_margin_rad
+    memory_s: float = _WHOLE_ARM.memory_s
 
 
 CONTROL_LAWS = ("whole_arm", "paper")
@@ -191,7 +194,12 @@ class Perception:
     occlusion_depth_m: float = _CONSERVATIVE.occlusion_depth_m
     """... how far behind a seen surface space counts as occupied, ..."""
     max_object_extent_m: float = _CONSERVATIVE.max_object_extent_m
-    """... and the largest connected obstacle whose velocity is tracked (larger: static structure)."""
+    """... the largest connected obstacle whose velocity is tracked (larger: static structure), ..."""
+    conservative_min_points: int = _CONSERVATIVE.min_points
+    """... the NP of its cube-world (min_points is the paper's law's), ..."""
+    conservative_range_margin_m_per_m2: float = 0.007
+    """... and how the self filter's margin grows with depth z, × z² (m; the ToF noise's
+    growth: see SelfFilterParams.range_margin_m_per_m2; the paper's law keeps the fixed one)."""
 
 
 @dataclass
@@ -257,15 +265,20 @@ class Scenario:
     def perception_params(self) -> PerceptionParams:
         """The camera module's parameters: the camera's image and this scenario's knobs."""
         camera, knobs = self.camera, self.perception
+        paper = self.controller.law == "paper"
         return PerceptionParams(
             intrinsics=CameraIntrinsics(camera.width, camera.height, math.radians(camera.fov_y_deg)),
-            cube_world=CubeWorldParams(cube_size_m=knobs.cube_size_m, min_points=knobs.min_points,
+            cube_world=CubeWorldParams(cube_size_m=knobs.cube_size_m,
+                                       min_points=knobs.min_points if paper else knobs.conservative_min_points,
                                        range_of_view_m=knobs.range_of_view_m, pixel_stride=knobs.pixel_stride),
-            self_filter=SelfFilterParams(margin_m=knobs.self_filter_margin_m),
+            self_filter=SelfFilterParams(
+                margin_m=knobs.self_filter_margin_m,
+                range_margin_m_per_m2=0.0 if paper else knobs.conservative_range_margin_m_per_m2),
             obstacle=ObstacleParams(search_distance_m=knobs.search_distance_m),
-            conservative=None if self.controller.law == "paper" else ConservativeParams(
+            conservative=None if paper else ConservativeParams(
                 max_points=knobs.max_obstacle_points, occlusion_depth_m=knobs.occlusion_depth_m,
-                search_distance_m=knobs.search_distance_m, max_object_extent_m=knobs.max_object_extent_m),
+                search_distance_m=knobs.search_distance_m, max_object_extent_m=knobs.max_object_extent_m,
+                min_points=knobs.conservative_min_points),
         )
 
     def avoidance_params(self) -> AvoidanceParams:

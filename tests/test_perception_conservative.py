@@ -126,3 +126,18 @@ def test_the_points_left_out_early_are_all_beyond_the_search_distance():
     p_a, p_b, radii = capsules
     to_links = point_capsule_clearance(points_W[:, None, :], p_a[None], p_b[None], 0.0).min(axis=1)
     assert to_links.min() > search and _circle_distance(points_W, circle).min() > search
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_small_ball_far_from_the_camera_is_seen(seed):
+    """A 3 cm ball 6 cm beside the elbow, 2 m from the camera: its rim goes to the jump-edge
+    filter, and what is left is fewer points than the paper's NP = 20 a cube. With the
+    conservative extraction's own NP it is reported, within 2 cm of its true clearance."""
+    side = np.cross(P_WC - ELBOW, [0.0, 0.0, 1.0])
+    side /= np.linalg.norm(side)
+    gap, radius = 0.06, 0.03
+    centre = ELBOW + side * (ELBOW_RADIUS + gap + radius)
+    assert np.linalg.norm(centre - P_WC) > 2.0
+    paper_np = PerceptionParams(conservative=ConservativeParams(min_points=20))
+    assert len(frame([(centre, radius)], seed=seed, params=paper_np).conservative.p_W) == 0  # NP = 20: nothing
+    assert link_clearances(frame([(centre, radius)], seed=seed).conservative)[4] <= gap + 0.02

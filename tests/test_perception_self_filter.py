@@ -209,6 +209,27 @@ def test_margin_sets_how_far_from_the_capsules_a_point_is_the_arm():
         assert arm_mask(points, X_WC, q).sum() == int(not kept_by_default)
 
 
+def test_the_range_margin_grows_with_the_square_of_the_depth():
+    """A point 8 cm from the forearm, about 2.5 m from the camera, is the arm's with the range
+    margin (5 + 0.007·2.5² ≈ 9.4 cm), not with the fixed 5 cm; about 0.9 m away (5.6 cm) it is
+    not."""
+    q = np.zeros(7)
+    p_a, p_b, radii = capsules_in_world(PA10, q)
+    forearm_mid = (p_a[5] + p_b[5]) / 2
+    growing = SelfFilterParams(range_margin_m_per_m2=0.007)
+    for camera_at, arm_with_range_margin in (([2.6, 0.0, forearm_mid[2] + 0.5], True),
+                                             ([1.0, 0.0, forearm_mid[2] + 0.2], False)):
+        X_WC_here = look_at(camera_at, forearm_mid)
+        point_W = forearm_mid + [0.06 + 0.08, 0.0, 0.0]
+        point_C = transform_points(inverse_pose(X_WC_here), point_W)
+        points = np.full(CAMERA.shape + (3,), np.nan)
+        u = int(round(CAMERA.fx * point_C[0] / point_C[2] + CAMERA.cx))
+        v = int(round(CAMERA.fy * point_C[1] / point_C[2] + CAMERA.cy))
+        points[v, u] = point_C
+        assert not arm_mask(points, X_WC_here, q)[v, u]
+        assert arm_mask(points, X_WC_here, q, params=growing)[v, u] == arm_with_range_margin
+
+
 def test_nearest_obstacle_is_the_nearest_cube_within_the_search_distance():
     q = np.zeros(7)
     elbow_W = elbow_position(PA10, q)

@@ -312,3 +312,20 @@ def test_threat_too_fast_to_escape_stops_yet_steers_away():
                           LATENCY, PARAMS)
     assert plan.protective_stop and plan.threatened_role == "elbow"
     assert min_clearance(plan.psi_target_rad, point)[0] > min_clearance(PSI0, point)[0] + 0.02
+
+
+def test_an_escape_keeps_going_the_way_it_started():
+    """A point coming at the elbow square to its circle: either way out is about as good, and
+    no cell is comfortable. Whichever way the last target lay, ψ keeps going that way."""
+    from drake_srs.kinematics import redundancy_circle
+
+    circle = redundancy_circle(PA10, X_WE, PSI0, CONFIG)
+    outward = (circle.p_elbow - circle.centre) / np.linalg.norm(circle.p_elbow - circle.centre)
+    obstacles = ObstaclePoints.of(circle.p_elbow + 0.19 * outward, v_W=-0.5 * outward)
+    first = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, obstacles, LATENCY, PARAMS)
+    assert not first.follow_nominal and first.psi_target_rad != PSI0
+    for side in (1.0, -1.0):
+        previous = first._replace(psi_target_rad=PSI0 + side * abs(first.psi_target_rad - PSI0))
+        plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, obstacles, LATENCY, PARAMS, previous=previous)
+        assert np.sign(plan.psi_target_rad - PSI0) == side
+        assert min_clearance(plan.psi_target_rad, obstacles.p_W)[0] > min_clearance(PSI0, obstacles.p_W)[0] + 0.02

@@ -39,17 +39,24 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    reach the far side of it).
 4. Choice. A cell is comfortable when it is reachable safely and every link ψ moves (the
    upper arm, the elbow, the forearm) keeps h = comfort_margin_m beyond its required
-   clearance there, the travel time counted. The target is the comfortable cell nearest the
-   nominal ψ (then ψ_c): with everything clear that is the nominal (followed exactly, tick by
-   tick). Where no cell is comfortable, it is the reachable cell of the largest margin as if
-   the arm were there now, m'_i (t_i = 0 in d_req: an obstacle faster than the elbow makes
-   every far cell fail in time, yet fleeing is still best). The links ψ does not move are
-   left out of both (a threatened wrist or hand has the same margin at every cell: counted,
-   every cell would rank alike and ψ would stay at the nominal while the elbow is hit).
-   Hysteresis: the last frame's target stays while its value is within hysteresis_m of the
-   best and it is at most hysteresis_rad farther from the nominal than the best (cell-to-cell
-   noise in the seen points does not make ψ dither). During a protective stop the target is
-   the safest cell among those reached without passing closer than d_min (or than now).
+   clearance there, the travel time counted, or is within futile_margin_m of the most any
+   cell gives it (as if the arm were there now: ψ cannot help a link whose nearest ball is,
+   say, at the wrist end of the forearm, as near at every ψ). The target is the comfortable
+   cell nearest the nominal ψ (then ψ_c): with everything clear that is the nominal
+   (followed exactly, tick by tick). Where no cell is comfortable, ψ escapes: the target is the cell of the largest
+   min(m'_i, P_i - P_c), m'_i its margin as if the arm were there now (t_i = 0 in d_req: an
+   obstacle faster than the elbow makes every far cell fail in time, yet fleeing is still
+   best), less what the way there passes closer than d_min (or than now). The links ψ does
+   not move are left out of both (a threatened wrist or hand has the same margin at every
+   cell: counted, every cell would rank alike and ψ would stay at the nominal while the elbow
+   is hit), and the choice is the same during a protective stop (a hand held near a table
+   stops the task, not the elbow's avoidance). Hysteresis: the last frame's target stays
+   while its value is within hysteresis_m of the best and it is at most hysteresis_rad
+   farther from the nominal than the best (cell-to-cell noise in the seen points does not
+   make ψ dither). Escaping, ψ keeps going the way the last target lay: the best cell that
+   way stays the target while it is within escape_hysteresis_m of the best of all (an escape
+   that turns back on a noisy velocity estimate throws away what it gained, and at a few
+   tenths of a rad/s it has no time to).
 5. Protective stop. protective_stop is raised when no reachable cell keeps the stopping
    clearance (m_i + d_st - d_stop ≥ 0 with P_i ≥ 0: d_req with the stop distance d_stop in
    place of the stand-off): the wrist, the hand or the base threatened (no ψ moves
@@ -115,6 +122,14 @@ class WholeArmParams:
     """m: the last target is kept while its value is within this of the best."""
     hysteresis_rad: float = math.radians(3.0)
     """rad: ...and while it is at most this much farther from the nominal ψ than the best."""
+    futile_margin_m: float = 0.004
+    """m: a link no ψ would give more than this much more margin counts as comfortable
+    wherever it is that close to its best: ψ cannot help it, so it does not steer ψ (it may
+    still stop the task)."""
+    escape_hysteresis_m: float = 0.05
+    """m: while no cell is comfortable, ψ keeps going the way the last target lay while the
+    best cell that way is within this of the best of all (turning back mid-escape throws away
+    the clearance gained)."""
     grid_step_rad: float = math.radians(1.5)
     """rad: δψ, the spacing of the arm-angle grid."""
     window_rad: float = math.pi / 2
@@ -127,14 +142,18 @@ class WholeArmParams:
     """rad/s²: a, the largest change of ψ's rate (full rate of 1 rad/s in 25 ms)."""
     interval_margin_rad: float = 0.02
     """rad: how far inside the ends of the feasible interval the cells are kept."""
+    memory_s: float = 0.5
+    """s: how long the nearest ball seen near each link stays after the frames stop showing it
+    (control.obstacle_memory; 0: no memory)."""
 
     def __post_init__(self):
         for name in ("d_st", "grid_step_rad", "window_rad", "rate_fraction", "max_rate_rad_s",
                      "max_acceleration_rad_s2"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"WholeArmParams.{name} must be > 0, got {getattr(self, name)}")
-        for name in ("contact_margin_m", "stopping_time_s", "stop_distance_m", "min_approach_speed_m_s", "comfort_margin_m",
-                     "hysteresis_m", "hysteresis_rad", "interval_margin_rad"):
+        for name in ("contact_margin_m", "stopping_time_s", "stop_distance_m", "min_approach_speed_m_s",
+                     "comfort_margin_m", "hysteresis_m", "hysteresis_rad", "futile_margin_m", "escape_hysteresis_m",
+                     "interval_margin_rad", "memory_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"WholeArmParams.{name} must be >= 0, got {getattr(self, name)}")
         if self.rate_fraction > 1.0:
@@ -438,7 +457,7 @@ def plan_arm_angle(
     K = len(arm.capsules)
     t_all = np.append(t_reach, 0.0)
     link_margin = np.full((n + 1, K), math.inf)
-    margin_now = np.full(n + 1, math.inf)  # each cell's margin were the arm there now (t_i = 0), of the links ψ moves
+    link_now = np.full((n + 1, K), math.inf)  # each link's margin were the arm there now (t_i = 0)
     link_clearance = np.full((n + 1, K), math.inf)
     passing = np.full(n + 1, math.inf)
     if len(obstacles.p_W):
@@ -456,18 +475,15 @@ def plan_arm_angle(
             clearance, closing = capsule_clearance(p_a, p_b, radii, obstacles)  # (rows, k, M)
             if closing is None and params.min_approach_speed_m_s == 0.0:
                 least = clearance.min(axis=2)  # (rows, k)
-                link_margin[:, which] = least - params.d_st
-                if moves:
-                    margin_now = np.minimum(margin_now, least.min(axis=1) - params.d_st)
+                link_margin[:, which] = link_now[:, which] = least - params.d_st
                 passing = np.minimum(passing, least.min(axis=1) - params.contact_margin_m)
             else:
                 speed = np.maximum(0.0 if closing is None else closing, params.min_approach_speed_m_s)
                 horizon = latency_s + (t_all if moves else t_all[-1:])[:, None, None]
                 link_margin[:, which] = np.min(clearance - params.d_st - speed * (horizon + params.stopping_time_s),
                                                axis=2)
-                still = clearance - params.d_st - speed * (latency_s + params.stopping_time_s)
-                if moves:
-                    margin_now = np.minimum(margin_now, still.min(axis=(1, 2)))
+                link_now[:, which] = np.min(clearance - params.d_st - speed * (latency_s + params.stopping_time_s),
+                                            axis=2)
                 passing = np.minimum(passing, np.min(clearance - params.contact_margin_m - speed * horizon, axis=(1, 2)))
                 least = clearance.min(axis=2)
             link_clearance[:, which] = least
@@ -479,24 +495,40 @@ def plan_arm_angle(
 
     h = params.comfort_margin_m
     moved = _layout(arm).moving
-    travel = link_margin[:n][:, moved].min(axis=1) if moved.any() else cell_margin
-    comfortable = reachable & (travel >= h)  # comfortably clear once there, the travel time counted
-    value = np.where(comfortable, h, np.minimum(margin_now[:n], h - 1e-6))
+    # Each link ψ moves is comfortable at a cell when it keeps h there, the travel time counted,
+    # or when no cell would give it more than futile_margin_m more as if the arm were there now
+    # (a ball at the wrist end of the forearm is as near at every ψ: it may stop the task, it
+    # does not steer ψ).
+    now = link_now[:n][:, moved]
+    best_now = now.max(axis=0)
+    comfortable = reachable & np.all((link_margin[:n][:, moved] >= h) | (now >= best_now - params.futile_margin_m),
+                                     axis=1)
+    margin_now = now.min(axis=1) if moved.any() else np.full(n, math.inf)
+    value = np.where(comfortable, h, np.minimum(margin_now, h - 1e-6))
     from_nominal = np.abs(np.remainder(psi - psi_nominal + math.pi, TWO_PI) - math.pi)
     from_current = np.abs(psi - psi_c)
     protective_stop = not bool(np.any(reachable & (cell_margin + (params.d_st - params.stop_distance_m) >= 0.0)))
-    if not protective_stop:
-        score = np.where(reachable, value, -math.inf)
+    escaping = not comfortable.any()
+    if escaping:  # the cell of most margin, passing no closer than d_min (or than now) on the way
+        score = np.minimum(margin_now, path - passable)
     else:
-        score = np.minimum(margin_now[:n], path - passable)
+        score = np.where(reachable, value, -math.inf)
     best_value = score.max()
     candidates = np.flatnonzero(score >= best_value - 1e-12)
     best = candidates[np.lexsort((from_current[candidates], from_nominal[candidates]))[0]]
-    if previous is not None and not previous.protective_stop and previous.grid_step_rad == step:
+    if previous is not None and previous.grid_step_rad == step and not escaping:
         j = round(_wrap(previous.psi_target_rad - psi_c) / step + psi_c / step) - i_lo
         if 0 <= j < n and score[j] >= score[best] - params.hysteresis_m and \
                 from_nominal[j] <= from_nominal[best] + params.hysteresis_rad and reachable[j] == reachable[best]:
             best = j
+    elif previous is not None and escaping and not previous.follow_nominal:
+        # Escaping: keep going the way the last target lay, unless the other way is clearly better.
+        side = np.sign(_wrap(previous.psi_target_rad - psi_c))
+        same = np.flatnonzero((psi - psi_c) * side > 0.0) if side != 0.0 else np.zeros(0, dtype=int)
+        if len(same):
+            k = same[np.lexsort((from_current[same], from_nominal[same], -score[same]))[0]]
+            if score[k] >= score[best] - params.escape_hysteresis_m:
+                best = k
     follow_nominal = bool(value[best] >= h and from_nominal[best] <= 0.5 * step + 1e-12
                           and reachable[best] and not protective_stop)
     target = psi_c + _wrap(psi_nominal - psi_c) if follow_nominal else float(psi[best])

@@ -30,10 +30,16 @@ class SelfFilterParams:
     margin_m: float = 0.05
     """Covers range noise and mixed pixels on the arm's outline; an obstacle surface 10 cm from
     a link keeps its points."""
+    range_margin_m_per_m2: float = 0.0
+    """The margin grows by this × z² at a point of depth z (m): ToF range noise grows with the
+    square of the distance (the returned light falls with it). 0.007 is 3σ of the SR4000
+    model's noise on a white surface (Sr4000Params: 3.5 mm at amplitude 1000 and 30 MHz, the
+    amplitude 3000/z² at 15 MHz): an arm 2.5 m away then takes 9.4 cm around it."""
 
     def __post_init__(self):
-        if not self.margin_m >= 0:
-            raise ValueError(f"self filter margin_m must be >= 0, got {self.margin_m}")
+        for name in ("margin_m", "range_margin_m_per_m2"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"self filter {name} must be >= 0, got {getattr(self, name)}")
 
 
 def _segment_clearance(x, y, z, a, axis, inverse_length2, radius):
@@ -138,7 +144,9 @@ def arm_mask(
     mask = np.zeros(points.shape[:2], dtype=bool)
     if not params.enabled:
         return mask
-    reach = radii + params.margin_m
+    # The margin at the farthest depth a capsule's box can hold (its ends' depth, its reach).
+    far = np.maximum(p_a[:, 2], p_b[:, 2]) + radii + params.margin_m + 0.1
+    reach = radii + params.margin_m + params.range_margin_m_per_m2 * far ** 2
     if points.shape[:2] == intrinsics.shape:
         boxes = capsule_pixel_boxes(p_a, p_b, reach, intrinsics)
     else:
@@ -151,5 +159,8 @@ def arm_mask(
         window = points[row_start:row_stop, col_start:col_stop]
         clearance = _segment_clearance(
             window[..., 0], window[..., 1], window[..., 2], p_a[k], axis[k], inverse_length2[k], radii[k])
-        mask[row_start:row_stop, col_start:col_stop] |= clearance <= params.margin_m
+        margin = params.margin_m
+        if params.range_margin_m_per_m2:
+            margin = margin + params.range_margin_m_per_m2 * np.square(window[..., 2])
+        mask[row_start:row_stop, col_start:col_stop] |= clearance <= margin
     return mask

@@ -25,11 +25,16 @@ from pydrake.systems.framework import EventStatus, LeafSystem, ValueProducer
 
 from drake_srs.control import (
     IkStatus,
+    ObstacleMemory,
     ObstaclePoints,
+    Recalled,
     TrackState,
     WholeArmParams,
     hold_plan,
+    joined,
     plan_arm_angle,
+    recall,
+    remember,
     track_step,
 )
 from drake_srs.kinematics import LINK_NAMES, PA10, Config, SrsArm, feasible_arm_angles
@@ -46,6 +51,20 @@ def obstacle_points(report: ObstacleReport, obstacle_W) -> ObstaclePoints:
     return ObstaclePoints.of(p_W, radius, np.where(tracked[:, None], velocity, 0.0))
 
 
+class _PlannerState(NamedTuple):
+    """ArmAnglePlanner's abstract state: the plan, the frame time it was made for and the time
+    it was made at, the pose it was made for (X_WE's bytes) with its feasible arm angles, its
+    compute time (s) and the obstacle memory after it."""
+
+    plan: object
+    frame_time: float | None
+    planned_at: float
+    pose: bytes
+    intervals: list
+    compute_s: float
+    memory: ObstacleMemory
+
+
 class ArmAnglePlanner(LeafSystem):
     """The whole-arm law's per-frame plan (control.plan_arm_angle), made at the robot tick at
     which a new camera frame shows (and once before the first).
@@ -59,9 +78,10 @@ class ArmAnglePlanner(LeafSystem):
     Outputs (from the state): plan (control.WholeArmPlan), safety (signals.SafetyStatus),
     task_rate (1,) 0.0 during a protective stop, else 1.0, compute_s (1,) the CPU seconds of
     this thread the last plan took (time.thread_time).
-    Abstract state: the plan, the frame time and the time it was made at, the feasible arm
-    angles of the pose it was made for, and its compute time. Without a new frame the plan is
-    made again once it is T_c old (the pose moves; no frames come in a blind run).
+    Abstract state: _PlannerState. Without a new frame the plan is made again once it is T_c
+    old (the pose moves; no frames come in a blind run). The plan sees the frame's balls and
+    the obstacle memory's (control.obstacle_memory: what was seen near each link stays
+    params.memory_s after the frames stop showing it).
     """
 
     def __init__(self, arm: SrsArm = PA10, config=Config(), params: WholeArmParams = WholeArmParams(),
@@ -77,7 +97,8 @@ class ArmAnglePlanner(LeafSystem):
         self._obstacle_port = self.DeclareVectorInputPort("obstacle_W", report.size)
         self._psi_port = self.DeclareVectorInputPort("psi_current", 1)
         initial = hold_plan(arm, float(psi_initial_rad), protective_stop=False)  # until the first plan
-        self._state = self.DeclareAbstractState(AbstractValue.Make((initial, None, -math.inf, (b"", []), 0.0)))
+        self._state = self.DeclareAbstractState(AbstractValue.Make(
+            _PlannerState(initial, None, -math.inf, b"", [], 0.0, ObstacleMemory.empty(len(arm.capsules)))))
         self.DeclareAbstractOutputPort("plan", lambda: AbstractValue.Make(initial), self._calc_plan,
                                        {self.abstract_state_ticket(self._state)})
         self.DeclareVectorOutputPort("safety", len(SafetyStatus.get_fields()), self._calc_safety,
@@ -87,28 +108,35 @@ class ArmAnglePlanner(LeafSystem):
         self.DeclarePeriodicUnrestrictedUpdateEvent(float(period_s), offset_s, self._update)
 
     def _update(self, context, state):
-        plan, planned_for, planned_at, (pose, intervals), _ = context.get_abstract_state(self._state).get_value()
+        last = context.get_abstract_state(self._state).get_value()
         obstacle = self._obstacle_port.Eval(context)
         frame_time, now = float(obstacle[self._frame_time]), context.get_time()
-        same_frame = frame_time == planned_for or (math.isnan(frame_time) and planned_for is not None
-                                                   and math.isnan(planned_for))
-        if same_frame and now - planned_at < self._camera_period - 1e-9:
+        same_frame = frame_time == last.frame_time or (math.isnan(frame_time) and last.frame_time is not None
+                                                       and math.isnan(last.frame_time))
+        if same_frame and now - last.planned_at < self._camera_period - 1e-9:
             return EventStatus.DidNothing()
         start = time.thread_time()
         X_WE = self._pose_port.Eval(context).GetAsMatrix4()
+        pose, intervals = last.pose, last.intervals
         if X_WE.tobytes() != pose:
             pose, intervals = X_WE.tobytes(), feasible_arm_angles(self._arm, X_WE, self._config)
-        age = 0.0 if math.isnan(frame_time) else max(0.0, now - frame_time)
+        seen_at = now if math.isnan(frame_time) else frame_time
+        psi = float(self._psi_port.Eval(context)[0])
+        seen = obstacle_points(self._report, obstacle)
+        memory, recalled = last.memory, Recalled(ObstaclePoints.none(), np.zeros(0, dtype=int))
+        if self._params.memory_s > 0.0:
+            recalled = recall(memory, seen_at, self._params.memory_s, obstacle[self._report.velocity_slice])
         plan = plan_arm_angle(
-            self._arm, self._config, X_WE, float(self._psi_port.Eval(context)[0]),
-            float(self._psi_nominal_port.Eval(context)[0]), intervals, obstacle_points(self._report, obstacle),
-            age + self._camera_period, self._params, previous=plan)
+            self._arm, self._config, X_WE, psi, float(self._psi_nominal_port.Eval(context)[0]), intervals,
+            joined(seen, recalled), now - seen_at + self._camera_period, self._params, previous=last.plan)
+        if self._params.memory_s > 0.0:
+            memory = remember(memory, self._arm, self._config, X_WE, psi, seen, recalled, seen_at)
         state.get_mutable_abstract_state(self._state).set_value(
-            (plan, frame_time, now, (pose, intervals), time.thread_time() - start))
+            _PlannerState(plan, frame_time, now, pose, intervals, time.thread_time() - start, memory))
         return EventStatus.Succeeded()
 
     def _plan(self, context):
-        return context.get_abstract_state(self._state).get_value()[0]
+        return context.get_abstract_state(self._state).get_value().plan
 
     def _calc_plan(self, context, value):
         value.set_value(self._plan(context))
@@ -122,7 +150,7 @@ class ArmAnglePlanner(LeafSystem):
         output.SetAtIndex(0, 0.0 if self._plan(context).protective_stop else 1.0)
 
     def _calc_compute(self, context, output):
-        output.SetAtIndex(0, context.get_abstract_state(self._state).get_value()[4])
+        output.SetAtIndex(0, context.get_abstract_state(self._state).get_value().compute_s)
 
 
 class _Tick(NamedTuple):

@@ -1,0 +1,103 @@
+"""Obstacle memory for the whole-arm law: for every link, the nearest obstacle ball a frame
+showed stays with the law for memory_s after the frames stop showing it.
+
+Why: near the arm an obstacle leaves the camera's view exactly when it matters. The self
+filter removes the pixels within its margin of the arm, and the arm itself hides what comes at
+it from the side away from the camera. A frame without the obstacle is no evidence that it
+left (a ToF camera sees surfaces, not free space, and the arm's own shadow is never seen).
+
+The memory holds one ball per capsule (arm.capsules order): of the frame's balls and the
+remembered ones, the nearest to that capsule with the arm where it is now. A remembered ball is
+recalled moved on for the time since it was seen, at the tracked obstacle's velocity now where
+it was the tracked obstacle's and that velocity is known (a hand that turns back takes what is
+remembered of it along), else at the velocity it had; it is forgotten memory_s after it was
+last seen, and a capsule's ball is replaced as soon as a frame shows one at least as near.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from drake_srs.control.whole_arm import ObstaclePoints, capsule_clearance, capsule_ends
+from drake_srs.kinematics import Config, SrsArm, redundancy_circle
+
+
+class ObstacleMemory(NamedTuple):
+    """One ball per capsule (K of them): centre p_W (K, 3) in W, radius (K,), velocity v_W
+    (K, 3) as seen, whether it was the tracked obstacle's (K,) bool (it had its velocity), and
+    the frame time it was seen (K,) s; NaN time where a capsule has none."""
+
+    p_W: np.ndarray
+    radius: np.ndarray
+    v_W: np.ndarray
+    tracked: np.ndarray
+    seen_at: np.ndarray
+
+    @classmethod
+    def empty(cls, capsules: int) -> "ObstacleMemory":
+        return cls(np.zeros((capsules, 3)), np.zeros(capsules), np.zeros((capsules, 3)), np.zeros(capsules, bool),
+                   np.full(capsules, np.nan))
+
+
+class Recalled(NamedTuple):
+    """The balls recall gives (moved on to the recall's time) and the memory row of each."""
+
+    points: ObstaclePoints
+    rows: np.ndarray
+
+
+def recall(memory: ObstacleMemory, time_s: float, memory_s: float, tracked_velocity=None) -> Recalled:
+    """The remembered balls seen before time_s (a frame's own balls are its own) and at most
+    memory_s before, each moved on since: the tracked obstacle's at tracked_velocity (3,) (its
+    velocity now; None or NaN: unknown), the others at their own; one per ball, however many
+    capsules keep it."""
+    age = time_s - memory.seen_at
+    keep = np.flatnonzero(np.isfinite(age) & (age > 0.0) & (age <= memory_s))
+    if not len(keep):
+        return Recalled(ObstaclePoints.none(), np.zeros(0, dtype=int))
+    _, first = np.unique(np.column_stack([memory.p_W[keep], memory.seen_at[keep]]), axis=0, return_index=True)
+    rows = keep[np.sort(first)]
+    velocity = memory.v_W[rows]
+    if tracked_velocity is not None and np.all(np.isfinite(tracked_velocity)):
+        velocity = np.where(memory.tracked[rows, None], np.asarray(tracked_velocity, dtype=float), velocity)
+    moved = memory.p_W[rows] + age[rows, None] * velocity
+    return Recalled(ObstaclePoints(moved, memory.radius[rows], velocity), rows)
+
+
+def joined(seen: ObstaclePoints, recalled: Recalled) -> ObstaclePoints:
+    """The frame's balls, then the recalled ones: what the law plans with."""
+    points = recalled.points
+    return ObstaclePoints(np.vstack([seen.p_W, points.p_W]), np.concatenate([seen.radius, points.radius]),
+                          np.vstack([seen.v_W, points.v_W]))
+
+
+def remember(memory: ObstacleMemory, arm: SrsArm, config, X_WE, psi: float, seen: ObstaclePoints,
+             recalled: Recalled, time_s: float) -> ObstacleMemory:
+    """The memory after a frame seen at time_s: per capsule (the arm at pose X_WE and arm angle
+    ψ), the nearest of the frame's balls `seen` (those with a velocity are the tracked
+    obstacle's) and the `recalled` ones (which keep their row, as seen). Unchanged with no
+    ball at all, or where ψ has no elbow (the pose out of reach)."""
+    X_WE = np.asarray(X_WE, dtype=float)
+    points = recalled.points
+    both = joined(seen, recalled)
+    circle = redundancy_circle(arm, X_WE, psi, Config(*config)) if len(both.p_W) else None
+    if circle is None:
+        return memory
+    z_flange = X_WE[:3, 2]
+    p_a, p_b, radii = capsule_ends(arm, circle.p_elbow, X_WE[:3, 3] - arm.d_wf * z_flange, z_flange)
+    clearance, _ = capsule_clearance(p_a, p_b, radii, both)
+    nearest = np.argmin(clearance[0], axis=1)  # (K,): a ball of the frame, or a recalled one
+    from_frame = nearest < len(seen.p_W)
+    frame_ball = np.where(from_frame, nearest, 0)
+    row = recalled.rows[np.maximum(nearest - len(seen.p_W), 0)] if len(points.p_W) else np.zeros_like(nearest)
+    pick, any_seen = from_frame[:, None], len(seen.p_W) > 0
+    seen_tracked = np.any(seen.v_W != 0.0, axis=1)
+    return ObstacleMemory(
+        np.where(pick, seen.p_W[frame_ball] if any_seen else 0.0, memory.p_W[row]),
+        np.where(from_frame, seen.radius[frame_ball] if any_seen else 0.0, memory.radius[row]),
+        np.where(pick, seen.v_W[frame_ball] if any_seen else 0.0, memory.v_W[row]),
+        np.where(from_frame, seen_tracked[frame_ball] if any_seen else False, memory.tracked[row]),
+        np.where(from_frame, time_s, memory.seen_at[row]),
+    )

@@ -1,0 +1,120 @@
+"""The obstacle memory alone (drake_srs.control.obstacle_memory): what was seen near each link
+is recalled, moved on (the tracked obstacle's at its velocity now), until memory_s after it
+was last seen; a nearer ball replaces it at once, a farther one does not; a frame's own balls
+are never recalled to it.
+Then in the planner (ArmAnglePlanner): a ball beside the elbow that the frames stop showing
+keeps ψ away for memory_s, and with no memory ψ goes back at once."""
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+
+from drake_srs.control import ObstacleMemory, ObstaclePoints, WholeArmParams, recall, redundancy_circle, remember
+from drake_srs.kinematics import PA10, arm_angle, config_of, forward_kinematics
+from drake_srs.signals import OBSTACLE_REPORT
+from drake_srs.systems import ArmAnglePlanner
+
+Q0 = np.array([0.0, 0.5, 0.0, 1.5, 0.0, 1.1, 0.0])
+X0 = forward_kinematics(PA10, Q0)
+PSI0 = arm_angle(PA10, Q0)
+CONFIG = config_of(Q0)
+CIRCLE = redundancy_circle(PA10, X0, PSI0, CONFIG)
+OUTWARD = (CIRCLE.p_elbow - CIRCLE.centre) / np.linalg.norm(CIRCLE.p_elbow - CIRCLE.centre)
+K = len(PA10.capsules)
+MEMORY_S = 0.5
+
+
+def at_elbow(gap):
+    """A ball of 3 cm, `gap` m beyond the elbow's surface (E1, 7 cm), outward from its circle."""
+    return CIRCLE.p_elbow + (0.07 + 0.03 + gap) * OUTWARD
+
+
+def seen(*points, velocity=(0.0, 0.0, 0.0)):
+    return ObstaclePoints.of(np.array(points), 0.03, np.asarray(velocity, dtype=float))
+
+
+def step(memory, frame, time_s):
+    """One frame: what the law plans with (the frame's balls, then the recalled ones) and the memory after."""
+    recalled = recall(memory, time_s, MEMORY_S)
+    return recalled, remember(memory, PA10, CONFIG, X0, PSI0, frame, recalled, time_s)
+
+
+def test_a_ball_no_longer_seen_is_recalled_moved_on_until_memory_s():
+    velocity = np.array([0.0, 0.0, 0.1])
+    _, memory = step(ObstacleMemory.empty(K), seen(at_elbow(0.05), velocity=velocity), 0.0)
+    recalled, memory = step(memory, ObstaclePoints.none(), 0.2)
+    assert len(recalled.points.p_W) == 1  # one ball, however many capsules keep it
+    assert recalled.points.p_W[0] == pytest.approx(at_elbow(0.05) + 0.2 * velocity)
+    assert recalled.points.v_W[0] == pytest.approx(velocity)
+    recalled, _ = step(memory, ObstaclePoints.none(), MEMORY_S + 0.01)
+    assert len(recalled.points.p_W) == 0  # forgotten memory_s after it was last seen
+
+
+def test_what_is_remembered_of_the_tracked_obstacle_moves_with_it_now():
+    """A hand seen coming (its balls carry the tracked velocity) that turns back: what is
+    remembered of it is recalled at the velocity the tracker gives now; a static ball stays."""
+    coming, leaving = np.array([0.0, 0.0, -0.3]), np.array([0.0, 0.0, 0.4])
+    _, memory = step(ObstacleMemory.empty(K), seen(at_elbow(0.05), velocity=coming), 0.0)
+    recalled = recall(memory, 0.2, MEMORY_S, tracked_velocity=leaving)
+    assert recalled.points.p_W[0] == pytest.approx(at_elbow(0.05) + 0.2 * leaving)
+    unknown = recall(memory, 0.2, MEMORY_S, tracked_velocity=np.full(3, np.nan))
+    assert unknown.points.p_W[0] == pytest.approx(at_elbow(0.05) + 0.2 * coming)
+    _, static = step(ObstacleMemory.empty(K), seen(at_elbow(0.05)), 0.0)
+    assert recall(static, 0.2, MEMORY_S, tracked_velocity=leaving).points.p_W[0] == pytest.approx(at_elbow(0.05))
+
+
+def test_a_nearer_ball_replaces_the_memory_a_farther_one_does_not():
+    _, memory = step(ObstacleMemory.empty(K), seen(at_elbow(0.10)), 0.0)
+    recalled, nearer = step(memory, seen(at_elbow(0.02)), 0.1)
+    assert len(recalled.points.p_W) == 1  # the frame at 0.1 s plans with the old ball too
+    assert recall(nearer, 0.2, MEMORY_S).points.p_W[0] == pytest.approx(at_elbow(0.02))
+    _, kept = step(memory, seen(at_elbow(0.30)), 0.1)
+    elbow_memory = recall(kept, 0.2, MEMORY_S).points.p_W
+    assert any(np.allclose(p, at_elbow(0.10)) for p in elbow_memory)  # the nearer, older ball stays
+    recalled, _ = step(kept, seen(at_elbow(0.30)), 0.45)
+    assert any(np.allclose(p, at_elbow(0.10)) for p in recalled.points.p_W)
+    recalled, _ = step(kept, seen(at_elbow(0.30)), 0.55)
+    assert not any(np.allclose(p, at_elbow(0.10)) for p in recalled.points.p_W)
+
+
+def test_a_frames_own_balls_are_not_recalled_to_it():
+    _, memory = step(ObstacleMemory.empty(K), seen(at_elbow(0.05)), 0.3)
+    assert len(recall(memory, 0.3, MEMORY_S).points.p_W) == 0
+
+
+def test_nothing_seen_and_nothing_remembered_leaves_the_memory_empty():
+    recalled, memory = step(ObstacleMemory.empty(K), ObstaclePoints.none(), 0.0)
+    assert len(recalled.points.p_W) == 0 and np.isnan(memory.seen_at).all()
+
+
+def planner_targets(memory_s, frames_s=(0.0, 0.02), empty_until_s=0.6):
+    """The planner's target ψ after each frame: a ball beside the elbow in the frames at
+    frames_s, then empty frames every 20 ms."""
+    params = WholeArmParams(memory_s=memory_s)
+    planner = ArmAnglePlanner(PA10, CONFIG, params, 1e-3, camera_period_s=0.02, psi_initial_rad=PSI0)
+    context = planner.CreateDefaultContext()
+    planner.GetInputPort("X_WE_desired").FixValue(context, RigidTransform(X0))
+    planner.GetInputPort("psi_nominal").FixValue(context, [PSI0])
+    planner.GetInputPort("psi_current").FixValue(context, [PSI0])
+    ball = CIRCLE.p_elbow + 0.2 * CIRCLE.tangent / np.linalg.norm(CIRCLE.tangent)
+    simulator = Simulator(planner, context)
+    targets = []
+    for t in np.arange(0.0, empty_until_s, 0.02):
+        points = [ball] if any(abs(t - f) < 1e-9 for f in frames_s) else np.zeros((0, 3))
+        vector = OBSTACLE_REPORT.of(t, points, [0.0] * len(points), radii=[0.03] * len(points),
+                                    tracked=[1.0] * len(points))
+        planner.GetInputPort("obstacle_W").FixValue(context, vector)
+        simulator.AdvanceTo(t + 0.0015)
+        plan = planner.GetOutputPort("plan").Eval(context)
+        targets.append((round(t, 3), plan.follow_nominal))
+    return targets
+
+
+def test_the_planner_keeps_away_from_a_ball_the_frames_stop_showing_for_memory_s():
+    with_memory = dict(planner_targets(MEMORY_S))
+    assert not with_memory[0.0]  # the ball seen: ψ goes away
+    assert not any(with_memory[t] for t in with_memory if t <= 0.02 + MEMORY_S - 1e-9)  # remembered
+    assert with_memory[0.56]  # forgotten: back to the nominal
+    without = dict(planner_targets(0.0))
+    assert not without[0.02] and without[0.04]  # no memory: back at the first empty frame
