@@ -3,7 +3,8 @@ bench/baseline/<campaign> and the whole-arm law run with --reuse): contact rates
 trials, among the avoidable ones (the oracle's best minimum clearance >= 2 cm) and among those
 avoidable in time (the oracle's latest start at least REACTION_S after the first object sets
 off: a causal controller must see it move first), contacts while the arm moves, minimum
-clearance, flange error, protective stops and, where recorded, the perception's conservatism.
+clearance, flange error, protective stops, why the avoidable trials had contact (unseen,
+misjudged, seen late or in time) and, where recorded, the perception's conservatism.
 Prints a markdown table and writes compare_<name>.json.
 
     python bench/compare_campaigns.py DIR_A DIR_B [--names A B] [--out bench/results]
@@ -19,6 +20,10 @@ import numpy as np
 
 from drake_srs.evaluate import earlier_records
 
+SEEN_SHARE = 0.5
+"""A contact's object counts as unseen (or misjudged) when more than this share of the frames
+in which some link was within 0.5 m of it reached the robot module with nothing (or with a
+clearance over 2 cm above the truth)."""
 REACTION_S = 0.15
 """s: the least time a causal controller needs from an object's first motion to its own: two
 camera frames to see it move (2 × 20 ms), the camera's latency (≤ 50 ms) and the time ψ needs
@@ -28,6 +33,19 @@ to gather speed."""
 def _start_s(record: dict) -> float:
     """When the first object sets off (s)."""
     return min(o["arrive_s"] - o["travel_m"] / o["speed_m_s"] for o in record["parameters"]["objects"])
+
+
+def _cause(perception: dict | None, record: dict) -> str:
+    """Why an avoidable trial had contact, as far as the records tell: what the robot module
+    was given (SEEN_SHARE; a campaign without perception records, such as the paper's law's,
+    counts every object as seen), then how much time the oracle left after the object set off."""
+    counted = max(perception["frames_counted"], 1) if perception else 1
+    if perception and perception["frames_missed"] > SEEN_SHARE * counted:
+        return "unseen"
+    if perception and perception["frames_over_2cm"] > SEEN_SHARE * counted:
+        return "misjudged"
+    late = record["oracle"]["latest_start_s"] is None or record["oracle"]["latest_start_s"] < _start_s(record) + 0.3
+    return "seen, late (latest start < set-off + 0.3 s)" if late else "seen, in time"
 
 
 def _rate(hits: int, among: int) -> str:
@@ -54,6 +72,11 @@ def figures(records: dict[int, dict], indices: list[int]) -> dict:
         "flange_error_max_rad": max(r["ee_orientation_error_max_rad"] or 0.0 for r in runs),
         "protective_stop_trials": sum(1 for r in runs if (r.get("protective_stop_s") or 0) > 0),
     }
+    causes = {"unseen": 0, "misjudged": 0, "seen, late (latest start < set-off + 0.3 s)": 0, "seen, in time": 0}
+    for i, r, c, a in zip(indices, runs, contact, avoidable):
+        if c and a:
+            causes[_cause(r.get("perception"), records[i])] += 1
+    out["contact_avoidable_by_cause"] = causes
     seen = [r["perception"] for r in runs if r.get("perception")]
     if seen:
         counted = sum(p["frames_counted"] for p in seen)
@@ -93,6 +116,13 @@ def main(argv=None) -> int:
                                     ("worst flange error", "flange_error_max_m", 1e3, "mm")):
         print(f"| {label} | " + " | ".join(f"{table[n][key] * scale:+.1f} {unit}" for n in names) + " |")
     print("| trials with a protective stop | " + " | ".join(str(table[n]["protective_stop_trials"]) for n in names) + " |")
+    for cause in table[names[0]]["contact_avoidable_by_cause"]:
+        print(f"| contact, avoidable: {cause} | " + " | ".join(
+            str(table[n]["contact_avoidable_by_cause"][cause]) for n in names) + " |")
+    for label, key in (("perception: counted frames within 2 cm", "within_2cm_share"),
+                       ("perception: frames without a ball on the arm", "without_arm_point_share")):
+        print(f"| {label} | " + " | ".join(
+            f"{100 * table[n]['perception'][key]:.2f} %" if "perception" in table[n] else "-" for n in names) + " |")
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / f"compare_{'_'.join(names)}.json"
     path.write_text(json.dumps({"folders": [str(f) for f in args.folders], "figures": table}, indent=1) + "\n")
