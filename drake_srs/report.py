@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_srs.faults import FAULT_KINDS
-from drake_srs.ground_truth import COLUMN, COLUMNS, RUN_COLUMNS, Measurements, columns
+from drake_srs.ground_truth import COLUMN, RUN_COLUMNS, Measurements, columns
 from drake_srs.kinematics import PA10
 from drake_srs.perception_check import perception_check
 
@@ -109,36 +109,15 @@ def write_timeseries(path: Path, times: np.ndarray, data: np.ndarray, object_nam
     np.savetxt(path, np.column_stack([times, data.T]), delimiter=",", header=header, comments="", fmt="%.9g")
 
 
-def write_plots(path: Path, times: np.ndarray, data: np.ndarray, title: str) -> None:
-    """Four panels: clearances, the arm angle, the intrusion, the flange error."""
-    import matplotlib
+def write_plots(path: Path, times: np.ndarray, data: np.ndarray, title: str, d_st: float | None = None,
+                avoidance: bool | None = None) -> None:
+    """plots.png (drake_srs.plots.run_figure): each protected link's clearance with the
+    stand-off d_st and contact marked, the obstacle distance the robot module is shown against
+    the truth, ψ with the protective stops, the intrusion and the flange error (a blind run:
+    avoidance False, or None and nothing seen, has no seen or intrusion panel)."""
+    from drake_srs.plots import run_figure, write_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    column = dict(zip(COLUMNS, data))
-    figure, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
-    axes[0].plot(times, column["min_clearance_m"], label="any link")
-    axes[0].plot(times, column["elbow_clearance_m"], label="elbow (E1)")
-    axes[0].axhline(0.0, color="k", lw=0.8)
-    axes[0].set_ylabel("clearance to the\nobstacle (m)")
-    axes[0].legend(loc="upper right")
-    axes[1].plot(times, column["psi_rad"], label="ψ (actual)")
-    axes[1].plot(times, column["psi_command_rad"], "--", label="ψ commanded")
-    axes[1].set_ylabel("arm angle (rad)")
-    axes[1].legend(loc="upper right")
-    axes[2].plot(times, column["intrusion_m"] * 1e3)
-    axes[2].axhline(0.0, color="k", lw=0.8)
-    axes[2].set_ylabel("intrusion C_f (mm)\n(> 0: in the zone)")
-    axes[3].plot(times, column["ee_position_error_m"] * 1e3, label="position (mm)")
-    axes[3].plot(times, column["ee_orientation_error_rad"] * 1e3, label="orientation (mrad)")
-    axes[3].set_ylabel("flange error")
-    axes[3].set_xlabel("time (s)")
-    axes[3].legend(loc="upper right")
-    axes[0].set_title(title)
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    write_figure(run_figure(times, data, title, d_st=d_st, avoidance=avoidance), path)
 
 
 def write_system_graph(diagram, path: Path) -> Path:
@@ -182,7 +161,9 @@ def write_outputs(out_dir: Path, scenario, times, data, figures: dict, diagram, 
     write_timeseries(written[1], times, data, scenario.object_names())
     if plots:
         written.append(out_dir / "plots.png")
-        write_plots(written[-1], times, data, f"{scenario.name}: avoidance {'on' if scenario.avoidance else 'off'}")
+        law = f" ({scenario.controller.law.replace('_', '-')} law)" if scenario.avoidance else ""
+        write_plots(written[-1], times, data, scenario.name + law, d_st=scenario.controller.d_st,
+                    avoidance=scenario.avoidance)
     written.append(write_system_graph(diagram, out_dir / "system.svg"))
     if meshcat is not None:
         replay = out_dir / "replay.html"
