@@ -7,7 +7,9 @@ import argparse
 import importlib
 import json
 import os
+import secrets
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 from drake_srs.campaign import DEFAULT_CAMPAIGNS
@@ -28,21 +30,112 @@ def _simulate(args) -> int:
     from drake_srs.output_folder import OutputFolderError
     from drake_srs.simulation import simulate
 
+    if args.compare:
+        return _simulate_compare(args)
     overrides = list(args.set) + (["avoidance=false"] if args.no_avoidance else [])
     scenario = load_scenario(args.scenario, overrides)
     out = Path(args.out or f"out/{scenario.name}{'' if scenario.avoidance else '_no_avoidance'}")
     try:
-        figures = simulate(scenario, out, replay=not args.no_replay, progress=None if args.quiet else sys.stderr,
-                           camera="in_process" if args.camera_in_process else "worker", stop_at_contact=args.stop_at_contact)
+        with _earlier_compare_set_aside(out):  # a plain re-run replaces an earlier --compare's folder too
+            figures = simulate(scenario, out, replay=not args.no_replay, progress=None if args.quiet else sys.stderr,
+                               camera="in_process" if args.camera_in_process else "worker",
+                               stop_at_contact=args.stop_at_contact)
     except OutputFolderError as error:  # simulate() checks the folder before it runs
         print(f"drake-srs simulate: --out {error}", file=sys.stderr)
         return 2
+    return _summary(args, figures)
+
+
+def _summary(args, figures: dict, also_written: tuple[str, ...] = ()) -> int:
+    """Prints the run's summary (SUMMARY_KEYS as JSON) and the files written; with --check,
+    exit code 1 when the run had contact."""
     print(json.dumps({key: figures[key] for key in SUMMARY_KEYS}, indent=2))
-    print(f"wrote {', '.join(figures['files'])}")
+    print(f"wrote {', '.join([*figures['files'], *also_written])}")
     if args.check and figures["collision"]:
         print(f"drake-srs simulate: contact (min clearance {figures['min_clearance_m']:.4f} m)", file=sys.stderr)
         return 1
     return 0
+
+
+COMPARE_FILE = "compare.png"
+"""What `simulate --compare` adds to the avoidance run's folder."""
+
+
+@contextmanager
+def _earlier_compare_set_aside(out: Path):
+    """An earlier --compare's compare.png in out moved beside out while a run replaces the
+    folder (output_folder.RUN_FILES has no compare.png: it refuses a folder holding one) and
+    put back when the block fails, so a failed re-run leaves the folder as it was; deleted
+    when the block ends normally (the run replaced the folder whole)."""
+    folder = out.resolve()
+    earlier = folder / COMPARE_FILE
+    if not (folder.is_dir() and earlier.is_file() and not earlier.is_symlink()):
+        yield
+        return
+    aside = folder.with_name(f".{folder.name}.{COMPARE_FILE}.{secrets.token_hex(4)}")
+    os.replace(earlier, aside)
+    try:
+        yield
+    except BaseException:
+        if folder.is_dir() and not (folder / COMPARE_FILE).exists():
+            os.replace(aside, folder / COMPARE_FILE)
+        raise
+    finally:
+        aside.unlink(missing_ok=True)
+
+
+def _read_timeseries(path: Path):
+    """(times, table) from a run's timeseries.csv (time_s, then ground_truth.columns)."""
+    import numpy as np
+
+    values = np.atleast_2d(np.loadtxt(path, delimiter=",", skiprows=1))
+    return values[:, 0], values[:, 1:].T
+
+
+def _simulate_compare(args) -> int:
+    """simulate --compare: the scenario without avoidance (not written; the camera off: the
+    blind controller reads nothing), then with avoidance into --out as a plain run, then
+    compare.png beside its files: the least clearance and ψ of both runs overlaid. Prints the
+    avoidance run's summary and both least clearances; --check looks at the avoidance run."""
+    from drake_srs.output_folder import OutputFolderError, check_output_folder
+    from drake_srs.plots import compare_figure, write_figure
+    from drake_srs.simulation import run, simulate
+
+    if args.no_avoidance:
+        print("drake-srs simulate: --compare runs the scenario both with and without avoidance; "
+              "drop --no-avoidance", file=sys.stderr)
+        return 2
+    with_avoidance = load_scenario(args.scenario, list(args.set) + ["avoidance=true"])
+    blind = load_scenario(args.scenario, list(args.set) + ["avoidance=false"])
+    out = Path(args.out or f"out/{with_avoidance.name}")
+    progress = None if args.quiet else sys.stderr
+    try:
+        with _earlier_compare_set_aside(out):
+            check_output_folder(out)  # before either run
+            if progress is not None:
+                print("drake-srs simulate --compare: 1/2, without avoidance", file=progress)
+            blind_run = run(blind, progress=progress, camera="off", stop_at_contact=args.stop_at_contact)
+            if progress is not None:
+                print("drake-srs simulate --compare: 2/2, with avoidance", file=progress)
+            figures = simulate(with_avoidance, out, replay=not args.no_replay, progress=progress,
+                               camera="in_process" if args.camera_in_process else "worker",
+                               stop_at_contact=args.stop_at_contact)
+    except OutputFolderError as error:
+        print(f"drake-srs simulate: --out {error}", file=sys.stderr)
+        return 2
+    figure = compare_figure(_read_timeseries(out / "timeseries.csv"), (blind_run.times, blind_run.data),
+                            with_avoidance.name, d_st=with_avoidance.controller.d_st)
+    staged = out.resolve().with_name(f".{out.resolve().name}.{COMPARE_FILE}.{secrets.token_hex(4)}.png")
+    try:
+        write_figure(figure, staged)
+        os.replace(staged, out / COMPARE_FILE)  # whole or not at all
+    finally:
+        staged.unlink(missing_ok=True)
+    code = _summary(args, figures, also_written=(str(out / COMPARE_FILE),))
+    least = {"with": figures["min_clearance_m"], "without": blind_run.figures["min_clearance_m"]}
+    print("min clearance: " + ", ".join(
+        f"{value:.4f} m {name} avoidance{' (contact)' if value <= 0.0 else ''}" for name, value in least.items()))
+    return code
 
 
 def _evaluate(args) -> int:
@@ -132,6 +225,9 @@ def parser() -> argparse.ArgumentParser:
                           help="exit 1 when the run had contact (for scripts and CI; the outputs are written either way)")
     simulate.add_argument("--camera-in-process", action="store_true",
                           help="compute the camera frames in this process, not in a worker (slower, same results)")
+    simulate.add_argument("--compare", action="store_true",
+                          help="also run the scenario without avoidance; the outputs are the avoidance run's, plus "
+                          "compare.png: both runs' least clearance and arm angle overlaid")
     simulate.set_defaults(run=_simulate)
 
     evaluate = commands.add_parser(

@@ -12,6 +12,7 @@ hand-made tables; one short run goes through the command line (0.1 s, camera in 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -203,3 +204,104 @@ def not_blank(path) -> bool:
     """Some pixels of the picture are not white."""
     pixels = imread(path)[..., :3]
     return bool((pixels < 0.9).any())
+
+
+# --- simulate --compare ------------------------------------------------------------------------
+
+SHORT = ["--set", "duration_s=0.1", "--no-replay", "--quiet", "--camera-in-process"]
+
+
+def run_cli(capsys, *argv) -> tuple[int, str, str]:
+    from drake_srs.cli import main
+
+    code = main([str(a) for a in argv])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_compare_writes_the_avoidance_run_and_compare_png(capsys, tmp_path):
+    out = tmp_path / "run"
+    code, stdout, err = run_cli(capsys, "simulate", "--compare", *SHORT, "--out", out)
+    assert code == 0, err
+    assert sorted(path.name for path in out.iterdir()) == sorted(
+        ["compare.png", "metrics.json", "plots.png", "timeseries.csv",
+         "system.svg" if (out / "system.svg").exists() else "system.dot"])
+    assert not_blank(out / "compare.png") and not_blank(out / "plots.png")
+    written = json.loads((out / "metrics.json").read_text())
+    assert written["avoidance"] is True and written["duration_s"] == pytest.approx(0.1)
+    summary = json.loads(stdout[: stdout.rindex("}") + 1])  # the avoidance run's summary, as without --compare
+    assert summary["min_clearance_m"] == pytest.approx(written["min_clearance_m"])
+    assert str(out / "compare.png") in stdout
+    both = next(line for line in stdout.splitlines() if line.startswith("min clearance:"))
+    assert f"{written['min_clearance_m']:.4f} m with avoidance" in both and "without avoidance" in both
+    # Run again into the same folder: the earlier compare.png is replaced with the rest, nothing left beside it.
+    code, stdout, err = run_cli(capsys, "simulate", "--compare", *SHORT, "--out", out)
+    assert code == 0, err
+    assert (out / "compare.png").is_file() and not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+@pytest.fixture
+def fake_runs(monkeypatch):
+    """simulation.run and simulate replaced: the blind run touches (min clearance -0.02 m), the
+    avoidance run's collision is `fake_runs["collision"]`; simulate writes metrics.json and
+    timeseries.csv. Records the scenarios run."""
+    import drake_srs.simulation
+    from drake_srs.report import write_timeseries
+    from drake_srs.simulation import Run
+
+    calls = {"collision": False, "run": [], "simulate": []}
+
+    def run(scenario, **options):
+        calls["run"].append((scenario, options))
+        return Run({"min_clearance_m": -0.02}, TIMES, table(blind=True), None)
+
+    def simulate(scenario, out_dir, **options):
+        calls["simulate"].append((scenario, options))
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        write_timeseries(out_dir / "timeseries.csv", TIMES, table(), OBJECTS)
+        (out_dir / "metrics.json").write_text("{}")
+        collision = calls["collision"]
+        from drake_srs.cli import SUMMARY_KEYS
+
+        return {**{key: None for key in SUMMARY_KEYS}, "collision": collision,
+                "min_clearance_m": -0.01 if collision else 0.05,
+                "files": [str(out_dir / "metrics.json"), str(out_dir / "timeseries.csv")]}
+
+    monkeypatch.setattr(drake_srs.simulation, "run", run)
+    monkeypatch.setattr(drake_srs.simulation, "simulate", simulate)
+    return calls
+
+
+@pytest.mark.parametrize("collision", [False, True])
+def test_compare_check_looks_at_the_avoidance_run(capsys, fake_runs, tmp_path, collision):
+    fake_runs["collision"] = collision
+    code, stdout, err = run_cli(capsys, "simulate", "--compare", "--check", "--quiet", "--out", tmp_path / "run")
+    assert code == (1 if collision else 0), err  # the blind run's contact is what --compare is for
+    assert ("contact" in err) == collision
+    (blind, blind_options), = fake_runs["run"]
+    (avoiding, options), = fake_runs["simulate"]
+    assert blind.avoidance is False and blind_options["camera"] == "off"
+    assert avoiding.avoidance is True and avoiding.name == blind.name
+    assert options["camera"] == "worker" and options["replay"] is True
+    assert "-0.0200 m without avoidance (contact)" in stdout
+    assert not_blank(tmp_path / "run" / "compare.png")
+    assert run_cli(capsys, "simulate", "--compare", "--quiet", "--out", tmp_path / "run")[0] == 0  # no --check: 0
+
+
+def test_compare_with_no_avoidance_is_a_usage_error(capsys, fake_runs, tmp_path):
+    code, stdout, err = run_cli(capsys, "simulate", "--compare", "--no-avoidance", "--out", tmp_path / "run")
+    assert code == 2 and "--no-avoidance" in err and not fake_runs["run"] and not (tmp_path / "run").exists()
+
+
+def test_compare_refuses_a_foreign_folder_before_either_run(capsys, fake_runs, tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("not a run's")
+    (out / "compare.png").write_bytes(b"an earlier comparison")
+    code, stdout, err = run_cli(capsys, "simulate", "--compare", "--quiet", "--out", out)
+    assert code == 2 and "notes.txt" in err and "Traceback" not in err, err
+    assert not fake_runs["run"] and not fake_runs["simulate"]
+    assert sorted(path.name for path in out.iterdir()) == ["compare.png", "notes.txt"]  # as it was
+    assert (out / "compare.png").read_bytes() == b"an earlier comparison"
+    assert [path.name for path in tmp_path.iterdir()] == ["mine"]
