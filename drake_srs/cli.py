@@ -9,7 +9,6 @@ import json
 import os
 import secrets
 import sys
-from contextlib import contextmanager
 from pathlib import Path
 
 from drake_srs.campaign import DEFAULT_CAMPAIGNS
@@ -36,10 +35,9 @@ def _simulate(args) -> int:
     scenario = load_scenario(args.scenario, overrides)
     out = Path(args.out or f"out/{scenario.name}{'' if scenario.avoidance else '_no_avoidance'}")
     try:
-        with _earlier_compare_set_aside(out):  # a plain re-run replaces an earlier --compare's folder too
-            figures = simulate(scenario, out, replay=not args.no_replay, progress=None if args.quiet else sys.stderr,
-                               camera="in_process" if args.camera_in_process else "worker",
-                               stop_at_contact=args.stop_at_contact)
+        figures = simulate(scenario, out, replay=not args.no_replay, progress=None if args.quiet else sys.stderr,
+                           camera="in_process" if args.camera_in_process else "worker",
+                           stop_at_contact=args.stop_at_contact)
     except OutputFolderError as error:  # simulate() checks the folder before it runs
         print(f"drake-srs simulate: --out {error}", file=sys.stderr)
         return 2
@@ -59,29 +57,6 @@ def _summary(args, figures: dict, also_written: tuple[str, ...] = ()) -> int:
 
 COMPARE_FILE = "compare.png"
 """What `simulate --compare` adds to the avoidance run's folder."""
-
-
-@contextmanager
-def _earlier_compare_set_aside(out: Path):
-    """An earlier --compare's compare.png in out moved beside out while a run replaces the
-    folder (output_folder.RUN_FILES has no compare.png: it refuses a folder holding one) and
-    put back when the block fails, so a failed re-run leaves the folder as it was; deleted
-    when the block ends normally (the run replaced the folder whole)."""
-    folder = out.resolve()
-    earlier = folder / COMPARE_FILE
-    if not (folder.is_dir() and earlier.is_file() and not earlier.is_symlink()):
-        yield
-        return
-    aside = folder.with_name(f".{folder.name}.{COMPARE_FILE}.{secrets.token_hex(4)}")
-    os.replace(earlier, aside)
-    try:
-        yield
-    except BaseException:
-        if folder.is_dir() and not (folder / COMPARE_FILE).exists():
-            os.replace(aside, folder / COMPARE_FILE)
-        raise
-    finally:
-        aside.unlink(missing_ok=True)
 
 
 def _read_timeseries(path: Path):
@@ -110,16 +85,15 @@ def _simulate_compare(args) -> int:
     out = Path(args.out or f"out/{with_avoidance.name}")
     progress = None if args.quiet else sys.stderr
     try:
-        with _earlier_compare_set_aside(out):
-            check_output_folder(out)  # before either run
-            if progress is not None:
-                print("drake-srs simulate --compare: 1/2, without avoidance", file=progress)
-            blind_run = run(blind, progress=progress, camera="off", stop_at_contact=args.stop_at_contact)
-            if progress is not None:
-                print("drake-srs simulate --compare: 2/2, with avoidance", file=progress)
-            figures = simulate(with_avoidance, out, replay=not args.no_replay, progress=progress,
-                               camera="in_process" if args.camera_in_process else "worker",
-                               stop_at_contact=args.stop_at_contact)
+        check_output_folder(out)  # before either run
+        if progress is not None:
+            print("drake-srs simulate --compare: 1/2, without avoidance", file=progress)
+        blind_run = run(blind, progress=progress, camera="off", stop_at_contact=args.stop_at_contact)
+        if progress is not None:
+            print("drake-srs simulate --compare: 2/2, with avoidance", file=progress)
+        figures = simulate(with_avoidance, out, replay=not args.no_replay, progress=progress,
+                           camera="in_process" if args.camera_in_process else "worker",
+                           stop_at_contact=args.stop_at_contact)
     except OutputFolderError as error:
         print(f"drake-srs simulate: --out {error}", file=sys.stderr)
         return 2
@@ -136,6 +110,27 @@ def _simulate_compare(args) -> int:
     print("min clearance: " + ", ".join(
         f"{value:.4f} m {name} avoidance{' (contact)' if value <= 0.0 else ''}" for name, value in least.items()))
     return code
+
+
+def _snapshot(args) -> int:
+    from drake_srs.snapshot import check_out_path, default_out_path, frame_time, snapshot
+
+    overrides = list(args.set) + (["avoidance=false"] if args.no_avoidance else [])
+    scenario = load_scenario(args.scenario, overrides)
+    try:
+        tick = frame_time(scenario, args.time)
+    except ValueError as error:
+        print(f"drake-srs snapshot: --time {args.time:g}: {error}", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else default_out_path(scenario, args.time)
+    try:
+        check_out_path(out)
+    except ValueError as error:
+        print(f"drake-srs snapshot: --out {error}", file=sys.stderr)
+        return 2
+    written = snapshot(scenario, args.time, out)
+    print(f"wrote {written} (the camera frame at t = {tick:.3f} s)")
+    return 0
 
 
 def _evaluate(args) -> int:
@@ -167,7 +162,7 @@ def _evaluate(args) -> int:
 
 def _graph(args) -> int:
     from drake_srs.diagram import build_diagram
-    from drake_srs.report import write_system_graph
+    from drake_srs.system_graph import write_system_graph
 
     out = Path(args.out)
     built = build_diagram(load_scenario(args.scenario), camera="in_process")
@@ -273,6 +268,19 @@ def parser() -> argparse.ArgumentParser:
     bench.add_argument("--quick", action="store_true",
                        help="fewer repeats, to check that the benchmarks run (their figures are not the reported ones)")
     bench.set_defaults(run=_bench)
+    snapshot = commands.add_parser(
+        "snapshot", help="one camera frame of a run, stage by stage (the paper's Fig. 5): the depth image, the "
+                         "cube-world with and without the arm, the self filter's mask, the obstacle reported and the truth")
+    snapshot.add_argument("--scenario", default=DEFAULT_SCENARIO, help="NAME, FILE or FILE:NAME, as for simulate")
+    snapshot.add_argument("--time", type=float, required=True, metavar="T",
+                          help="seconds into the run (0 <= T <= duration_s): the camera frame nearest T is drawn")
+    snapshot.add_argument("--out", metavar="FILE.png",
+                          help="the picture, its format by its ending (default: out/snapshot_<scenario>_<T>s.png)")
+    snapshot.add_argument("--no-avoidance", action="store_true",
+                          help="the run without avoidance (the camera still takes the frame)")
+    snapshot.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                          help="override a scenario key, e.g. --set rates.camera_period_s=0.1 (repeatable)")
+    snapshot.set_defaults(run=_snapshot)
     return main_parser
 
 

@@ -16,7 +16,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-RUN_FILES = ("metrics.json", "timeseries.csv", "plots.png", "system.svg", "system.dot", "replay.html")
+RUN_FILES = ("metrics.json", "timeseries.csv", "plots.png", "system.svg", "system.dot", "replay.html", "compare.png")
 """What a run may write into its folder (system.dot where Graphviz's dot is missing or fails)."""
 
 

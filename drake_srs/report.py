@@ -4,8 +4,6 @@ the system graph, computed from the monitor's log."""
 from __future__ import annotations
 
 import json
-import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +12,7 @@ from drake_srs.faults import FAULT_KINDS
 from drake_srs.ground_truth import COLUMN, RUN_COLUMNS, Measurements, columns
 from drake_srs.kinematics import PA10
 from drake_srs.perception_check import perception_check
+from drake_srs.system_graph import write_system_graph
 
 
 def _stats(values: np.ndarray, scale: float) -> dict:
@@ -118,37 +117,6 @@ def write_plots(path: Path, times: np.ndarray, data: np.ndarray, title: str, d_s
     from drake_srs.plots import run_figure, write_figure
 
     write_figure(run_figure(times, data, title, d_st=d_st, avoidance=avoidance), path)
-
-
-def write_system_graph(diagram, path: Path) -> Path:
-    """The diagram's system graph as SVG or PNG (by path's suffix) through Graphviz's dot, or
-    as .dot where asked for, where dot is missing, or where it fails (a warning then says why;
-    `dot -Tsvg system.dot -o system.svg` makes the picture later); returns the file written.
-    A failing dot never costs the caller its other outputs."""
-    import warnings
-
-    dot_text = diagram.GetGraphvizString(max_depth=2)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    suffix = path.suffix.lower()
-    dot = shutil.which("dot")
-    if suffix != ".dot" and dot is not None:
-        try:
-            done = subprocess.run([dot, f"-T{suffix[1:]}", "-o", str(path)], input=dot_text.encode(),
-                                  capture_output=True, timeout=120)
-            failure = None if done.returncode == 0 else (
-                f"exit status {done.returncode}: {done.stderr.decode(errors='replace').strip()[-300:] or 'no message'}")
-        except (OSError, subprocess.SubprocessError) as error:
-            failure = f"{type(error).__name__}: {error}"
-        if failure is None:
-            return path
-        path.unlink(missing_ok=True)
-        warnings.warn(f"Graphviz's dot ({dot}) failed to draw {path.name} ({failure}); wrote "
-                      f"{path.with_suffix('.dot').name} instead: to make the picture later, run "
-                      f"`dot -T{suffix[1:]} {path.with_suffix('.dot').name} -o {path.name}` in its folder",
-                      RuntimeWarning, stacklevel=2)
-    path = path.with_suffix(".dot")
-    path.write_text(dot_text)
-    return path
 
 
 def write_outputs(out_dir: Path, scenario, times, data, figures: dict, diagram, meshcat=None,

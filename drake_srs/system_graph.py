@@ -23,7 +23,8 @@ connections. Edges carry no labels (both ends of a Drake connection already name
 except those dashed ones and the long feedback of the measured q from the world to the modules.
 
 system_graph_dot(diagram) is the DOT text; write_system_graph(diagram, path) draws it as .svg
-or .png through Graphviz's dot (or writes .dot), as report.write_system_graph does.
+or .png through Graphviz's dot (or writes .dot): every run's system.svg, `drake-srs graph` and
+`make graph`.
 """
 
 from __future__ import annotations

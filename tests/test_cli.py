@@ -298,3 +298,18 @@ def test_every_benchmark_named_has_a_script_with_run():
         script = BENCH_DIR / f"{name}.py"
         assert script.is_file(), script
         assert "\ndef run(out_dir" in script.read_text(), script
+
+
+@pytest.mark.parametrize("argv, named", [
+    (["--time", "-1"], "--time"),
+    (["--time", "1e9"], "--time"),
+    (["--time", "1.0", "--out", "snapshot.nosuchformat"], "--out"),
+])
+def test_snapshot_bad_time_or_out_exits_2_before_it_runs(capsys, monkeypatch, tmp_path, argv, named):
+    import drake_srs.snapshot
+
+    monkeypatch.setattr(drake_srs.snapshot, "snapshot", lambda *a, **k: pytest.fail("the snapshot ran"))
+    monkeypatch.chdir(tmp_path)
+    code, _, err = run_cli(capsys, "snapshot", "--scenario", "fig7_from_right", *argv)
+    assert code == 2 and named in err
+    assert not any(tmp_path.iterdir())

@@ -28,7 +28,8 @@ import drake_srs.report
 from drake_srs.ground_truth import FAULT_COLUMNS, Measurements, columns
 from drake_srs.kinematics import LINK_NAMES
 from drake_srs.perception_check import perception_check
-from drake_srs.report import metrics, write_system_graph
+from drake_srs.report import metrics
+from drake_srs.system_graph import write_system_graph
 from drake_srs.signals import OBSTACLE_REPORT
 from drake_srs.scenario import load_scenario
 from drake_srs.output_folder import OutputFolderError, check_output_folder, replacing_folder
