@@ -34,14 +34,36 @@ def _simulate(args) -> int:
     overrides = list(args.set) + (["avoidance=false"] if args.no_avoidance else [])
     scenario = load_scenario(args.scenario, overrides)
     out = Path(args.out or f"out/{scenario.name}{'' if scenario.avoidance else '_no_avoidance'}")
+    meshcat = _live_meshcat(args)
     try:
         figures = simulate(scenario, out, replay=not args.no_replay, progress=None if args.quiet else sys.stderr,
                            camera="in_process" if args.camera_in_process else "worker",
-                           stop_at_contact=args.stop_at_contact)
+                           stop_at_contact=args.stop_at_contact, meshcat=meshcat)
     except OutputFolderError as error:  # simulate() checks the folder before it runs
         print(f"drake-srs simulate: --out {error}", file=sys.stderr)
         return 2
-    return _summary(args, figures)
+    return _stay_live(meshcat, _summary(args, figures))
+
+
+def _live_meshcat(args):
+    """simulate --live: a Meshcat the run is drawn in (its URL printed), kept up after the run
+    by _stay_live; None without --live."""
+    if not args.live:
+        return None
+    from pydrake.geometry import StartMeshcat
+
+    meshcat = StartMeshcat()
+    print(f"drake-srs simulate: Meshcat at {meshcat.web_url()} (--live: kept up after the run)", file=sys.stderr)
+    return meshcat
+
+
+def _stay_live(meshcat, code: int) -> int:
+    """With a --live Meshcat, keeps its server up until Ctrl-C; then (or at once) code."""
+    if meshcat is not None:
+        from drake_srs.replay import serve_until_interrupt
+
+        serve_until_interrupt(meshcat)
+    return code
 
 
 def _summary(args, figures: dict, also_written: tuple[str, ...] = ()) -> int:
@@ -84,8 +106,10 @@ def _simulate_compare(args) -> int:
     blind = load_scenario(args.scenario, list(args.set) + ["avoidance=false"])
     out = Path(args.out or f"out/{with_avoidance.name}")
     progress = None if args.quiet else sys.stderr
+    meshcat = None
     try:
         check_output_folder(out)  # before either run
+        meshcat = _live_meshcat(args)
         if progress is not None:
             print("drake-srs simulate --compare: 1/2, without avoidance", file=progress)
         blind_run = run(blind, progress=progress, camera="off", stop_at_contact=args.stop_at_contact)
@@ -93,7 +117,7 @@ def _simulate_compare(args) -> int:
             print("drake-srs simulate --compare: 2/2, with avoidance", file=progress)
         figures = simulate(with_avoidance, out, replay=not args.no_replay, progress=progress,
                            camera="in_process" if args.camera_in_process else "worker",
-                           stop_at_contact=args.stop_at_contact)
+                           stop_at_contact=args.stop_at_contact, meshcat=meshcat)
     except OutputFolderError as error:
         print(f"drake-srs simulate: --out {error}", file=sys.stderr)
         return 2
@@ -109,7 +133,7 @@ def _simulate_compare(args) -> int:
     least = {"with": figures["min_clearance_m"], "without": blind_run.figures["min_clearance_m"]}
     print("min clearance: " + ", ".join(
         f"{value:.4f} m {name} avoidance{' (contact)' if value <= 0.0 else ''}" for name, value in least.items()))
-    return code
+    return _stay_live(meshcat, code)
 
 
 def _snapshot(args) -> int:
@@ -223,6 +247,9 @@ def parser() -> argparse.ArgumentParser:
     simulate.add_argument("--compare", action="store_true",
                           help="also run the scenario without avoidance; the outputs are the avoidance run's, plus "
                           "compare.png: both runs' least clearance and arm angle overlaid")
+    simulate.add_argument("--live", action="store_true",
+                          help="draw the run in a Meshcat server (its URL printed) and keep it up after the run, "
+                          "with the recording to play, until Ctrl-C")
     simulate.set_defaults(run=_simulate)
 
     evaluate = commands.add_parser(
