@@ -174,8 +174,10 @@ def set_default_camera(meshcat, scenario, q_initial=None) -> None:
     meshcat.SetCameraPose(camera, target)
 
 
-def serve_until_interrupt(meshcat, stream=sys.stderr) -> int:
-    """Keeps meshcat's server up (its URL printed on stream) until Ctrl-C; returns 0."""
+def serve_until_interrupt(meshcat, stream=None) -> int:
+    """Keeps meshcat's server up (its URL printed on stream, default stderr) until Ctrl-C;
+    returns 0."""
+    stream = sys.stderr if stream is None else stream
     print(f"Meshcat is live at {meshcat.web_url()} (the run's recording: Animations, play); "
           "Ctrl-C to end", file=stream, flush=True)
     try:
