@@ -257,7 +257,8 @@ def test_simulate_options_reach_simulate(capsys, fake_simulate, monkeypatch, tmp
     (scenario, out_dir, options), = fake_simulate
     assert scenario.name == "fig7_from_right" and scenario.avoidance is False
     assert out_dir == Path("out/fig7_from_right_no_avoidance")
-    assert options == {"replay": False, "progress": None, "camera": "worker", "stop_at_contact": True}
+    assert options == {"replay": False, "progress": None, "camera": "worker", "stop_at_contact": True,
+                       "meshcat": None}  # no --live: simulate starts its own Meshcat for the replay
     assert json.loads(out[: out.rindex("}") + 1]) == {key: None for key in SUMMARY_KEYS}
     # And by default: avoidance on, the whole run, a replay, a progress bar, the camera worker.
     fake_simulate.clear()
