@@ -195,8 +195,11 @@ class Perception:
     """... how far behind a seen surface space counts as occupied, ..."""
     max_object_extent_m: float = _CONSERVATIVE.max_object_extent_m
     """... the largest connected obstacle whose velocity is tracked (larger: static structure), ..."""
-    conservative_min_points: int = _CONSERVATIVE.min_points
-    """... the NP of its cube-world (min_points is the paper's law's), ..."""
+    conservative_min_points: int = 8
+    """... the NP of its cube-world (min_points is the paper's law's: its 20 loses a hand
+    2.5 m from the camera, whose ~35 pixels lose their rim to the jump-edge filter and leave
+    ~13 in one or two cubes; a missed hand costs the whole-arm law more than a speck of
+    noise), ..."""
     conservative_range_margin_m_per_m2: float = 0.007
     """... and how the self filter's margin grows with depth z, × z² (m; the ToF noise's
     growth: see SelfFilterParams.range_margin_m_per_m2; the paper's law keeps the fixed one)."""
@@ -277,8 +280,7 @@ class Scenario:
             obstacle=ObstacleParams(search_distance_m=knobs.search_distance_m),
             conservative=None if paper else ConservativeParams(
                 max_points=knobs.max_obstacle_points, occlusion_depth_m=knobs.occlusion_depth_m,
-                search_distance_m=knobs.search_distance_m, max_object_extent_m=knobs.max_object_extent_m,
-                min_points=knobs.conservative_min_points),
+                search_distance_m=knobs.search_distance_m, max_object_extent_m=knobs.max_object_extent_m),
         )
 
     def avoidance_params(self) -> AvoidanceParams:

@@ -16,7 +16,7 @@ from drake_srs.perception import (
     process_frame,
 )
 from drake_srs.perception.conservative import conservative_obstacles
-from drake_srs.perception.cubeworld import CubeWorld
+from drake_srs.perception.cubeworld import CubeWorld, CubeWorldParams
 from drake_srs.perception.scenes import look_at, render_depth
 from drake_srs.perception.self_filter import point_capsule_clearance
 
@@ -132,12 +132,13 @@ def test_the_points_left_out_early_are_all_beyond_the_search_distance():
 def test_a_small_ball_far_from_the_camera_is_seen(seed):
     """A 3 cm ball 6 cm beside the elbow, 2 m from the camera: its rim goes to the jump-edge
     filter, and what is left is fewer points than the paper's NP = 20 a cube. With the
-    conservative extraction's own NP it is reported, within 2 cm of its true clearance."""
+    whole-arm law's NP = 8 it is reported, within 2 cm of its true clearance."""
     side = np.cross(P_WC - ELBOW, [0.0, 0.0, 1.0])
     side /= np.linalg.norm(side)
     gap, radius = 0.06, 0.03
     centre = ELBOW + side * (ELBOW_RADIUS + gap + radius)
     assert np.linalg.norm(centre - P_WC) > 2.0
-    paper_np = PerceptionParams(conservative=ConservativeParams(min_points=20))
+    paper_np = PerceptionParams(cube_world=CubeWorldParams(min_points=20), conservative=ConservativeParams())
+    whole_arm_np = PerceptionParams(cube_world=CubeWorldParams(min_points=8), conservative=ConservativeParams())
     assert len(frame([(centre, radius)], seed=seed, params=paper_np).conservative.p_W) == 0  # NP = 20: nothing
-    assert link_clearances(frame([(centre, radius)], seed=seed).conservative)[4] <= gap + 0.02
+    assert link_clearances(frame([(centre, radius)], seed=seed, params=whole_arm_np).conservative)[4] <= gap + 0.02

@@ -43,10 +43,11 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    cell gives it (as if the arm were there now: ψ cannot help a link whose nearest ball is,
    say, at the wrist end of the forearm, as near at every ψ). The target is the comfortable
    cell nearest the nominal ψ (then ψ_c): with everything clear that is the nominal
-   (followed exactly, tick by tick). Where no cell is comfortable, ψ escapes: the target is the cell of the largest
-   min(m'_i, P_i - P_c), m'_i its margin as if the arm were there now (t_i = 0 in d_req: an
-   obstacle faster than the elbow makes every far cell fail in time, yet fleeing is still
-   best), less what the way there passes closer than d_min (or than now). The links ψ does
+   (followed exactly, tick by tick). Where no cell is comfortable, ψ escapes: the target is
+   the cell of the largest min(m'_i, P_i - P_c), m'_i its margin as if the arm were there now
+   (t_i = 0 in d_req: an obstacle faster than the elbow makes every far cell fail in time,
+   yet fleeing is still best), less what the way there passes closer than d_min (or than
+   now). The links ψ does
    not move are left out of both (a threatened wrist or hand has the same margin at every
    cell: counted, every cell would rank alike and ψ would stay at the nominal while the elbow
    is hit), and the choice is the same during a protective stop (a hand held near a table

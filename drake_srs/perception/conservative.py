@@ -5,8 +5,9 @@ The paper reports the centroid of the cube nearest the elbow. That point lies on
 the obstacle the camera sees, often the side away from the arm, and it says nothing about the
 other links. Here, from the same kept points (the arm's own pixels already out):
 
-1. Occupied space, finely. The cube-world of edge SC (min_points a cube, fewer than the
-   paper's NP: see ConservativeParams) says where objects are; each of its cubes is split
+1. Occupied space, finely. The cube-world of edge SC (NP points a cube; the whole-arm law's
+   scenarios use fewer than the paper's: scenario.Perception.conservative_min_points) says
+   where objects are; each of its cubes is split
    into 2×2×2 sub-cubes, and each sub-cube holding a point is a ball at its centre of radius
    ρ = (SC/2)·√3/2, which holds every point of it.
 2. What lies behind (Flacco et al. 2012, depth-space distances): the space behind an obstacle
@@ -28,7 +29,7 @@ Floor cubes (below min_height_m in W, as for the paper's search) are no obstacle
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -55,15 +56,10 @@ class ConservativeParams:
     max_object_extent_m: float = 0.6
     """The tracked obstacle is the connected set of cubes nearest the arm no larger than this
     (a hand, a forearm, a box; larger sets — a table, a wall — are static structure)."""
-    min_points: int = 8
-    """NP of the cubes the balls come from. The paper's 20 loses a hand 2.5 m from the camera:
-    its ~35 pixels lose their rim to the jump-edge filter, and the ~13 left share one or two
-    cubes; a missed hand costs more here than a speck of noise."""
 
     def __post_init__(self):
-        for name in ("max_points", "min_points"):
-            if not (int(getattr(self, name)) == getattr(self, name) >= 1):
-                raise ValueError(f"ConservativeParams.{name} must be an integer >= 1, got {getattr(self, name)}")
+        if not (int(self.max_points) == self.max_points >= 1):
+            raise ValueError(f"ConservativeParams.max_points must be an integer >= 1, got {self.max_points}")
         for name in ("search_distance_m", "max_object_extent_m"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"ConservativeParams.{name} must be > 0, got {getattr(self, name)}")
@@ -158,12 +154,8 @@ def conservative_obstacles(
 ) -> ConservativeObstacles:
     """The balls of the obstacles seen in one frame (see the module docstring): organised
     points (H, W, 3) in C, keep (H, W) the pixels off the arm that passed the filters, cubes
-    the cube-world of those pixels (built with cube_world; built again with params.min_points
-    where that NP differs), camera at X_WC, the arm at q."""
+    the cube-world of those pixels (built with cube_world), camera at X_WC, the arm at q."""
     X_WC, q = as_pose(X_WC), as_configuration(q)
-    if params.min_points != cube_world.min_points:
-        cube_world = replace(cube_world, min_points=params.min_points)
-        cubes = build_cube_world(points_C, keep, cube_world)
     if len(cubes) == 0:
         return ConservativeObstacles.none()
     height_W = cubes.centroids @ X_WC[2, :3] + X_WC[2, 3]
