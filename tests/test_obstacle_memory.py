@@ -1,6 +1,6 @@
 """The obstacle memory alone (drake_srs.control.obstacle_memory): what was seen near each link
-is recalled, moved on (the tracked obstacle's at its velocity now), until memory_s after it
-was last seen; a nearer ball replaces it at once, a farther one does not; a frame's own balls
+is recalled, moved on (the tracked obstacle's at its velocity now, never farther than its
+clearance when seen), until memory_s after it was last seen; a nearer ball replaces it at once, a farther one does not; a frame's own balls
 are never recalled to it.
 Then in the planner (ArmAnglePlanner): a ball beside the elbow that the frames stop showing
 keeps ψ away for memory_s, and with no memory ψ goes back at once."""
@@ -51,15 +51,28 @@ def test_a_ball_no_longer_seen_is_recalled_moved_on_until_memory_s():
     assert len(recalled.points.p_W) == 0  # forgotten memory_s after it was last seen
 
 
+def test_a_remembered_ball_moves_on_no_farther_than_its_clearance_when_seen():
+    """A hand coming at 1 m/s that the frames stop showing 5 cm from the elbow has stopped
+    there or touched it; recalled later it is at the elbow's surface, never through the arm."""
+    coming = -1.0 * OUTWARD
+    _, memory = step(ObstacleMemory.empty(K), seen(at_elbow(0.05), velocity=coming), 0.0)
+    for age in (0.03, 0.2, 0.4):
+        recalled = recall(memory, age, MEMORY_S)
+        assert recalled.points.p_W[0] == pytest.approx(at_elbow(0.05 - min(age, 0.05)))
+        assert recalled.points.v_W[0] == pytest.approx(coming)  # still coming, for the stand-off
+    leaving = recall(memory, 0.2, MEMORY_S, tracked_velocity=-coming)  # turned back: not held
+    assert leaving.points.p_W[0] == pytest.approx(at_elbow(0.05 + 0.2))
+
+
 def test_what_is_remembered_of_the_tracked_obstacle_moves_with_it_now():
     """A hand seen coming (its balls carry the tracked velocity) that turns back: what is
     remembered of it is recalled at the velocity the tracker gives now; a static ball stays."""
     coming, leaving = np.array([0.0, 0.0, -0.3]), np.array([0.0, 0.0, 0.4])
     _, memory = step(ObstacleMemory.empty(K), seen(at_elbow(0.05), velocity=coming), 0.0)
-    recalled = recall(memory, 0.2, MEMORY_S, tracked_velocity=leaving)
-    assert recalled.points.p_W[0] == pytest.approx(at_elbow(0.05) + 0.2 * leaving)
-    unknown = recall(memory, 0.2, MEMORY_S, tracked_velocity=np.full(3, np.nan))
-    assert unknown.points.p_W[0] == pytest.approx(at_elbow(0.05) + 0.2 * coming)
+    recalled = recall(memory, 0.1, MEMORY_S, tracked_velocity=leaving)
+    assert recalled.points.p_W[0] == pytest.approx(at_elbow(0.05) + 0.1 * leaving)
+    unknown = recall(memory, 0.1, MEMORY_S, tracked_velocity=np.full(3, np.nan))
+    assert unknown.points.p_W[0] == pytest.approx(at_elbow(0.05) + 0.1 * coming)
     _, static = step(ObstacleMemory.empty(K), seen(at_elbow(0.05)), 0.0)
     assert recall(static, 0.2, MEMORY_S, tracked_velocity=leaving).points.p_W[0] == pytest.approx(at_elbow(0.05))
 

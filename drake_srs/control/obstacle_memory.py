@@ -10,8 +10,11 @@ The memory holds one ball per capsule (arm.capsules order): of the frame's balls
 remembered ones, the nearest to that capsule with the arm where it is now. A remembered ball is
 recalled moved on for the time since it was seen, at the tracked obstacle's velocity now where
 it was the tracked obstacle's and that velocity is known (a hand that turns back takes what is
-remembered of it along), else at the velocity it had; it is forgotten memory_s after it was
-last seen, and a capsule's ball is replaced as soon as a frame shows one at least as near.
+remembered of it along), else at the velocity it had, but never closer to the arm than
+touching it where it was seen: a hand that vanishes beside the elbow has stopped there or
+touched, it has not flown on through the arm (extrapolated on, the remembered hand crossed the
+arm and ψ turned back into the real one, held 2 cm away). It is forgotten memory_s after it was last
+seen, and a capsule's ball is replaced as soon as a frame shows one at least as near.
 """
 
 from __future__ import annotations
@@ -26,19 +29,23 @@ from drake_srs.kinematics import Config, SrsArm, redundancy_circle
 
 class ObstacleMemory(NamedTuple):
     """One ball per capsule (K of them): centre p_W (K, 3) in W, radius (K,), velocity v_W
-    (K, 3) as seen, whether it was the tracked obstacle's (K,) bool (it had its velocity), and
-    the frame time it was seen (K,) s; NaN time where a capsule has none."""
+    (K, 3) as seen, whether it was the tracked obstacle's (K,) bool (it had its velocity), the
+    frame time it was seen (K,) s (NaN where a capsule has none), and its least clearance to
+    the arm then (K,) m along the unit normal away from the arm's nearest point (K, 3): how far
+    it may be moved on towards the arm."""
 
     p_W: np.ndarray
     radius: np.ndarray
     v_W: np.ndarray
     tracked: np.ndarray
     seen_at: np.ndarray
+    clearance_m: np.ndarray
+    normal: np.ndarray
 
     @classmethod
     def empty(cls, capsules: int) -> "ObstacleMemory":
         return cls(np.zeros((capsules, 3)), np.zeros(capsules), np.zeros((capsules, 3)), np.zeros(capsules, bool),
-                   np.full(capsules, np.nan))
+                   np.full(capsules, np.nan), np.zeros(capsules), np.zeros((capsules, 3)))
 
 
 class Recalled(NamedTuple):
@@ -50,9 +57,9 @@ class Recalled(NamedTuple):
 
 def recall(memory: ObstacleMemory, time_s: float, memory_s: float, tracked_velocity=None) -> Recalled:
     """The remembered balls seen before time_s (a frame's own balls are its own) and at most
-    memory_s before, each moved on since: the tracked obstacle's at tracked_velocity (3,) (its
-    velocity now; None or NaN: unknown), the others at their own; one per ball, however many
-    capsules keep it."""
+    memory_s before, each moved on since (no nearer the arm than its clearance_m): the tracked
+    obstacle's at tracked_velocity (3,) (its velocity now; None or NaN: unknown), the others at
+    their own; one per ball, however many capsules keep it."""
     age = time_s - memory.seen_at
     keep = np.flatnonzero(np.isfinite(age) & (age > 0.0) & (age <= memory_s))
     if not len(keep):
@@ -62,7 +69,10 @@ def recall(memory: ObstacleMemory, time_s: float, memory_s: float, tracked_veloc
     velocity = memory.v_W[rows]
     if tracked_velocity is not None and np.all(np.isfinite(tracked_velocity)):
         velocity = np.where(memory.tracked[rows, None], np.asarray(tracked_velocity, dtype=float), velocity)
-    moved = memory.p_W[rows] + age[rows, None] * velocity
+    shift = age[rows, None] * velocity
+    towards = -np.einsum("ij,ij->i", shift, memory.normal[rows])  # how far it came at the arm
+    scale = np.minimum(1.0, np.maximum(memory.clearance_m[rows], 0.0) / np.maximum(towards, 1e-12))
+    moved = memory.p_W[rows] + scale[:, None] * shift
     return Recalled(ObstaclePoints(moved, memory.radius[rows], velocity), rows)
 
 
@@ -89,6 +99,7 @@ def remember(memory: ObstacleMemory, arm: SrsArm, config, X_WE, psi: float, seen
     p_a, p_b, radii = capsule_ends(arm, circle.p_elbow, X_WE[:3, 3] - arm.d_wf * z_flange, z_flange)
     clearance, _ = capsule_clearance(p_a, p_b, radii, both)
     nearest = np.argmin(clearance[0], axis=1)  # (K,): a ball of the frame, or a recalled one
+    least, normal = _away_from_arm(p_a[0], p_b[0], clearance[0], both.p_W)
     from_frame = nearest < len(seen.p_W)
     frame_ball = np.where(from_frame, nearest, 0)
     row = recalled.rows[np.maximum(nearest - len(seen.p_W), 0)] if len(points.p_W) else np.zeros_like(nearest)
@@ -100,4 +111,17 @@ def remember(memory: ObstacleMemory, arm: SrsArm, config, X_WE, psi: float, seen
         np.where(pick, seen.v_W[frame_ball] if any_seen else 0.0, memory.v_W[row]),
         np.where(from_frame, seen_tracked[frame_ball] if any_seen else False, memory.tracked[row]),
         np.where(from_frame, time_s, memory.seen_at[row]),
+        np.where(from_frame, least[nearest], memory.clearance_m[row]),
+        np.where(pick, normal[nearest], memory.normal[row]),
     )
+
+
+def _away_from_arm(p_a, p_b, clearance, p_W):
+    """Each ball's least clearance to the capsules (ends (K, 3), clearance (K, M)) and the unit
+    normal (M, 3) from the nearest capsule's axis point towards its centre."""
+    k = np.argmin(clearance, axis=0)
+    a, d = p_a[k], p_b[k] - p_a[k]
+    t = np.clip(np.einsum("ij,ij->i", p_W - a, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0.0, 1.0)
+    offset = p_W - a - t[:, None] * d
+    normal = offset / np.maximum(np.linalg.norm(offset, axis=1, keepdims=True), 1e-12)
+    return clearance[k, np.arange(len(k))], normal
