@@ -304,10 +304,10 @@ def test_far_side_of_an_obstacle_is_not_reached_through_it():
 
 
 def test_threat_too_fast_to_escape_stops_yet_steers_away():
-    """A point 2 cm from the elbow coming at 1 m/s: no ψ keeps d_req in time (protective stop),
+    """A point 8 cm from the elbow coming at 1 m/s: no ψ keeps d_req in time (protective stop),
     and the target still gives more clearance than ψ0 (the arm escapes while the task pauses)."""
     p_a, _, r, e1, _ = capsule_frame("E1")
-    point = p_a + (r + 0.02) * e1
+    point = p_a + (r + 0.08) * e1
     plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point, v_W=-1.0 * e1),
                           LATENCY, PARAMS)
     assert plan.protective_stop and plan.threatened_role == "elbow"
@@ -329,3 +329,25 @@ def test_an_escape_keeps_going_the_way_it_started():
         plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, obstacles, LATENCY, PARAMS, previous=previous)
         assert np.sign(plan.psi_target_rad - PSI0) == side
         assert min_clearance(plan.psi_target_rad, obstacles.p_W)[0] > min_clearance(PSI0, obstacles.p_W)[0] + 0.02
+
+
+def test_an_arm_that_cannot_get_away_is_at_rest_when_the_obstacle_arrives():
+    """A point coming at the elbow at 1 m/s from 25 cm, square to its circle: ψ escapes, too
+    slowly, then brakes once the point would arrive before the next plan; at contact ψ is at
+    rest. Without rest_before_contact the arm is still moving then."""
+    from drake_srs.kinematics import redundancy_circle
+
+    circle = redundancy_circle(PA10, X_WE, PSI0, CONFIG)
+    outward = (circle.p_elbow - circle.centre) / np.linalg.norm(circle.p_elbow - circle.centre)
+    start = circle.p_elbow + (0.07 + 0.25) * outward
+    velocity = -1.0 * outward
+    for rest in (True, False):
+        params = WholeArmParams(rest_before_contact=rest)
+        psis, _, rates, plans = run(lambda t: start + t * velocity, 0.35, params=params, velocity_at=lambda t: velocity)
+        clearance = np.array([min_clearance(psi, start + k * DT * velocity)[0] for k, psi in enumerate(psis)])
+        contact = int(np.flatnonzero(clearance <= 0.0)[0])
+        assert np.ptp(psis[:contact]) > 0.05  # it did try to get away
+        if rest:
+            assert rates[contact] == 0.0 and any(plan.brake and plan.protective_stop for plan in plans)
+        else:
+            assert abs(rates[contact]) > 0.1 and not any(plan.brake for plan in plans)

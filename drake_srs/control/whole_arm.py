@@ -65,6 +65,13 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    feasible arm angle at all (then ψ is held: the safe hold). threatened_link names the
    link of the least margin at the target (at ψ_c for the safe hold). The caller pauses the
    task (time scaling) while it is raised; ψ keeps steering to the target meanwhile.
+6. At rest before contact (rest_before_contact). Where a point closing on the arm as it is
+   now (speed v_app > 0) would reach d_min before the next plan can act, (c - d_min) ≤
+   v_app·(latency + ψ̇_max/a), the escape has lost: ψ brakes to rest (brake) and the task
+   stops, so the obstacle meets an arm at rest (ISO 10218's speed-and-separation monitoring:
+   stopped before contact) rather than one still moving. The last frame's escape would have
+   gained ψ̇·latency, a centimetre; a point that stops closing releases the brake at the
+   next frame.
 
 Every robot tick (track_step: Python floats, a few µs): ψ follows the target with rate
 |ψ̇| ≤ the cell's joint-speed bound (hard: |Δq_j| ≤ v_max_j·T_r between commands, up to
@@ -146,6 +153,9 @@ class WholeArmParams:
     memory_s: float = 0.5
     """s: how long the nearest ball seen near each link stays after the frames stop showing it
     (control.obstacle_memory; 0: no memory)."""
+    rest_before_contact: bool = True
+    """Brake ψ to rest and stop the task where a closing point would reach the arm before the
+    next plan can act (the module docstring's step 6)."""
 
     def __post_init__(self):
         for name in ("d_st", "grid_step_rad", "window_rad", "rate_fraction", "max_rate_rad_s",
@@ -200,7 +210,8 @@ class WholeArmPlan(NamedTuple):
     clearance_target_m: the least link clearance there. link_margin_m (K,): per capsule
     (arm.capsules order), at the target. The rate table: cell i0 + j is at (i0 + j)·δψ and
     allows |ψ̇| ≤ cell_rate_rad_s[j] (a list of floats for the tick); range_lo_rad,
-    range_hi_rad: the reachable range (unwrapped, as the target)."""
+    range_hi_rad: the reachable range (unwrapped, as the target). brake: a point would reach
+    the arm before the next plan: ψ comes to rest (protective_stop is raised with it)."""
 
     psi_frame_rad: float
     psi_target_rad: float
@@ -217,6 +228,7 @@ class WholeArmPlan(NamedTuple):
     cell_rate_rad_s: list
     range_lo_rad: float
     range_hi_rad: float
+    brake: bool = False
 
     @property
     def threatened_role(self) -> str:
@@ -461,6 +473,8 @@ def plan_arm_angle(
     link_now = np.full((n + 1, K), math.inf)  # each link's margin were the arm there now (t_i = 0)
     link_clearance = np.full((n + 1, K), math.inf)
     passing = np.full(n + 1, math.inf)
+    brake_s = latency_s + cell_rate[c] / params.max_acceleration_rad_s2  # until a next plan could stop ψ
+    brake = False
     if len(obstacles.p_W):
         # The capsules ψ moves (upper arm, elbow, forearm) at every cell and at ψ_c; the others
         # once (their rows broadcast: their clearance and approach speed do not change with ψ).
@@ -487,6 +501,8 @@ def plan_arm_angle(
                                             axis=2)
                 passing = np.minimum(passing, np.min(clearance - params.contact_margin_m - speed * horizon, axis=(1, 2)))
                 least = clearance.min(axis=2)
+                # The arm where it is now (ψ_c: the last row): does a closing point reach d_min first?
+                brake |= bool(np.any((speed[-1] > 0.0) & (clearance[-1] - params.contact_margin_m <= speed[-1] * brake_s)))
             link_clearance[:, which] = least
     margin = link_margin.min(axis=1)
     cell_margin, cell_passing = margin[:n], passing[:n]
@@ -508,7 +524,8 @@ def plan_arm_angle(
     value = np.where(comfortable, h, np.minimum(margin_now, h - 1e-6))
     from_nominal = np.abs(np.remainder(psi - psi_nominal + math.pi, TWO_PI) - math.pi)
     from_current = np.abs(psi - psi_c)
-    protective_stop = not bool(np.any(reachable & (cell_margin + (params.d_st - params.stop_distance_m) >= 0.0)))
+    brake = brake and params.rest_before_contact
+    protective_stop = brake or not bool(np.any(reachable & (cell_margin + (params.d_st - params.stop_distance_m) >= 0.0)))
     escaping = not comfortable.any()
     if escaping:  # the cell of most margin, passing no closer than d_min (or than now) on the way
         score = np.minimum(margin_now, path - passable)
@@ -543,7 +560,7 @@ def plan_arm_angle(
     return WholeArmPlan(
         psi_c, float(target), follow_nominal, protective_stop, threatened, float(margin[n]), float(cell_margin[best]),
         float(link_clearance[n].min()), float(link_clearance[best].min()), target_margin, step, int(i_lo),
-        cell_rate.tolist(), lo_range, hi_range,
+        cell_rate.tolist(), lo_range, hi_range, brake,
     )
 
 
@@ -552,7 +569,8 @@ def track_step(plan: WholeArmPlan, state: TrackState, dt: float, params: WholeAr
     """One robot tick: ψ moved towards the plan's target within its rate table and the
     acceleration bound, inside its reachable range (see the module docstring). state.psi_rad
     is the last command; psi_nominal, the tick's nominal ψ, is the target when the plan
-    follows the nominal. Holds (rate 0) where the plan has no rate table (the safe hold)."""
+    follows the nominal; where the plan brakes, ψ comes to rest where it is. Holds (rate 0)
+    where the plan has no rate table (the safe hold)."""
     rates = plan.cell_rate_rad_s
     psi_frame = plan.psi_frame_rad
     psi = psi_frame + _wrap(state.psi_rad - psi_frame)  # unwrapped, as the plan's target
@@ -560,7 +578,9 @@ def track_step(plan: WholeArmPlan, state: TrackState, dt: float, params: WholeAr
         return TrackResult(TrackState(_wrap(psi), 0.0), _wrap(psi), plan.protective_stop)
     lo, hi = plan.range_lo_rad, plan.range_hi_rad
     target = plan.psi_target_rad
-    if plan.follow_nominal and psi_nominal is not None:
+    if plan.brake:  # to rest where the arm is, at the acceleration bound
+        target = psi
+    elif plan.follow_nominal and psi_nominal is not None:
         target = min(max(psi_frame + _wrap(psi_nominal - psi_frame), lo), hi)
     j = int(round(psi / plan.grid_step_rad)) - plan.i0
     w = rates[0 if j < 0 else len(rates) - 1 if j >= len(rates) else j]
