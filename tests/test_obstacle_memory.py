@@ -1,16 +1,27 @@
 """The obstacle memory alone (drake_srs.control.obstacle_memory): what was seen near each link
-is recalled, moved on (the tracked obstacle's at its velocity now, never farther than its
-clearance when seen), until memory_s after it was last seen; a nearer ball replaces it at once, a farther one does not; a frame's own balls
-are never recalled to it.
+is recalled, moved on (the tracked obstacle's at its velocity now, never nearer the arm than
+touching it), until memory_s after it was last seen; a nearer ball replaces it at once, a
+farther one does not; a frame's own balls are never recalled to it; the tracked velocity holds
+while the tracker restarts.
 Then in the planner (ArmAnglePlanner): a ball beside the elbow that the frames stop showing
-keeps ψ away for memory_s, and with no memory ψ goes back at once."""
+keeps ψ away for memory_s, and with no memory ψ goes back at once; a frame whose velocity is
+unknown is planned with the last known one."""
 
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 
-from drake_srs.control import ObstacleMemory, ObstaclePoints, WholeArmParams, recall, redundancy_circle, remember
+from drake_srs.control import (
+    HeldVelocity,
+    ObstacleMemory,
+    ObstaclePoints,
+    WholeArmParams,
+    held_velocity,
+    recall,
+    redundancy_circle,
+    remember,
+)
 from drake_srs.kinematics import PA10, arm_angle, config_of, forward_kinematics
 from drake_srs.signals import OBSTACLE_REPORT
 from drake_srs.systems import ArmAnglePlanner
@@ -91,6 +102,20 @@ def test_a_nearer_ball_replaces_the_memory_a_farther_one_does_not():
     assert not any(np.allclose(p, at_elbow(0.10)) for p in recalled.points.p_W)
 
 
+def test_the_tracked_velocity_holds_while_the_tracker_restarts_for_memory_s():
+    coming, unknown = np.array([0.0, -1.0, 0.0]), np.full(3, np.nan)
+    velocity, held = held_velocity(HeldVelocity.none(), unknown, 0.0, MEMORY_S)
+    assert np.isnan(velocity).all()  # nothing known yet
+    velocity, held = held_velocity(held, coming, 0.1, MEMORY_S)
+    assert velocity == pytest.approx(coming)
+    velocity, held = held_velocity(held, unknown, 0.1 + MEMORY_S, MEMORY_S)
+    assert velocity == pytest.approx(coming)  # a restart: the last known velocity
+    velocity, _ = held_velocity(held, unknown, 0.11 + MEMORY_S, MEMORY_S)
+    assert np.isnan(velocity).all()  # too old
+    velocity, _ = held_velocity(held, np.zeros(3), 0.2, MEMORY_S)
+    assert not velocity.any()  # a known velocity, even 0, replaces it
+
+
 def test_a_frames_own_balls_are_not_recalled_to_it():
     _, memory = step(ObstacleMemory.empty(K), seen(at_elbow(0.05)), 0.3)
     assert len(recall(memory, 0.3, MEMORY_S).points.p_W) == 0
@@ -131,3 +156,29 @@ def test_the_planner_keeps_away_from_a_ball_the_frames_stop_showing_for_memory_s
     assert with_memory[0.56]  # forgotten: back to the nominal
     without = dict(planner_targets(0.0))
     assert not without[0.02] and without[0.04]  # no memory: back at the first empty frame
+
+
+def test_the_planner_plans_a_frame_of_unknown_velocity_with_the_last_known_one():
+    """A ball coming at the elbow at 1 m/s; the next frame's velocity is unknown (the tracker
+    restarted). With memory the plan still counts the speed (less margin than the bare
+    clearance allows), without it the ball counts as still."""
+    coming = -1.0 * OUTWARD
+
+    def margin_after_restart(memory_s):
+        planner = ArmAnglePlanner(PA10, CONFIG, WholeArmParams(memory_s=memory_s), 1e-3, camera_period_s=0.02,
+                                  psi_initial_rad=PSI0)
+        context = planner.CreateDefaultContext()
+        planner.GetInputPort("X_WE_desired").FixValue(context, RigidTransform(X0))
+        planner.GetInputPort("psi_nominal").FixValue(context, [PSI0])
+        planner.GetInputPort("psi_current").FixValue(context, [PSI0])
+        simulator = Simulator(planner, context)
+        for t, gap, velocity in ((0.0, 0.30, coming), (0.02, 0.28, np.full(3, np.nan))):
+            vector = OBSTACLE_REPORT.of(t, [at_elbow(gap)], [0.0], radii=[0.03], tracked=[1.0])
+            vector[OBSTACLE_REPORT.velocity_slice] = velocity
+            planner.GetInputPort("obstacle_W").FixValue(context, vector)
+            simulator.AdvanceTo(t + 0.0015)
+        return planner.GetOutputPort("plan").Eval(context).margin_current_m
+
+    still = 0.28 - WholeArmParams().d_st
+    assert margin_after_restart(0.0) == pytest.approx(still, abs=1e-6)
+    assert margin_after_restart(MEMORY_S) < still - 1.0 * 0.1  # at least the stopping time's travel

@@ -42,7 +42,15 @@ from drake_srs.control.whole_arm import (
     plan_arm_angle,
     track_step,
 )
-from drake_srs.control.obstacle_memory import ObstacleMemory, Recalled, joined, recall, remember
+from drake_srs.control.obstacle_memory import (
+    HeldVelocity,
+    ObstacleMemory,
+    Recalled,
+    held_velocity,
+    joined,
+    recall,
+    remember,
+)
 from drake_srs.control.watchdog import TaskClock, auto_max_frame_age, frame_age, task_clock_step, tripped
 from drake_srs.control.trajectory import PoseTrajectory, Waypoint, minimum_jerk, rotation_from_rpy, rpy_from_rotation
 
@@ -55,5 +63,6 @@ __all__ = [
     "interval_holding", "intrusion", "minimum_jerk", "nonlinear_gain", "redundancy_circle", "robot_module_step",
     "rotation_from_rpy", "rpy_from_rotation", "wrap_angle",
     "ObstaclePoints", "TrackResult", "TrackState", "WholeArmParams", "WholeArmPlan", "hold_plan", "nearest_interval",
-    "plan_arm_angle", "track_step", "ObstacleMemory", "Recalled", "joined", "recall", "remember",
+    "plan_arm_angle", "track_step", "HeldVelocity", "ObstacleMemory", "Recalled", "held_velocity", "joined",
+    "recall", "remember",
 ]

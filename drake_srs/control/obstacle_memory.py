@@ -15,6 +15,12 @@ touching it where it was seen: a hand that vanishes beside the elbow has stopped
 touched, it has not flown on through the arm (extrapolated on, the remembered hand crossed the
 arm and ψ turned back into the real one, held 2 cm away). It is forgotten memory_s after it was last
 seen, and a capsule's ball is replaced as soon as a frame shows one at least as near.
+
+The tracked obstacle's velocity is remembered too (held_velocity): the tracker restarts its
+estimate, and knows no velocity for two frames, whenever the obstacle's centroid jumps, which it
+does near the arm as the self filter takes part of the hand; a restart is no evidence that the
+hand stopped, so its last known velocity holds for memory_s (a hand at 1 m/s had counted as
+still for the last 60 ms before it hit the forearm, and the arm had not braked).
 """
 
 from __future__ import annotations
@@ -46,6 +52,30 @@ class ObstacleMemory(NamedTuple):
     def empty(cls, capsules: int) -> "ObstacleMemory":
         return cls(np.zeros((capsules, 3)), np.zeros(capsules), np.zeros((capsules, 3)), np.zeros(capsules, bool),
                    np.full(capsules, np.nan), np.zeros(capsules), np.zeros((capsules, 3)))
+
+
+class HeldVelocity(NamedTuple):
+    """The tracked obstacle's last known velocity v_W (3,) (m/s in W; NaN: none yet) and the
+    frame time it was known at (s; NaN: none)."""
+
+    v_W: np.ndarray
+    known_at: float
+
+    @classmethod
+    def none(cls) -> "HeldVelocity":
+        return cls(np.full(3, np.nan), float("nan"))
+
+
+def held_velocity(held: HeldVelocity, velocity_now, time_s: float, memory_s: float):
+    """The tracked obstacle's velocity (3,) at frame time time_s (the tracker's, velocity_now,
+    where it knows it; else the last known, at most memory_s old; else NaN) and the memory
+    after the frame."""
+    velocity_now = np.asarray(velocity_now, dtype=float).reshape(3)
+    if np.all(np.isfinite(velocity_now)):
+        return velocity_now, HeldVelocity(velocity_now, float(time_s))
+    if time_s - held.known_at <= memory_s:
+        return held.v_W, held
+    return np.full(3, np.nan), held
 
 
 class Recalled(NamedTuple):

@@ -24,12 +24,14 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import EventStatus, LeafSystem, ValueProducer
 
 from drake_srs.control import (
+    HeldVelocity,
     IkStatus,
     ObstacleMemory,
     ObstaclePoints,
     Recalled,
     TrackState,
     WholeArmParams,
+    held_velocity,
     hold_plan,
     joined,
     plan_arm_angle,
@@ -41,11 +43,12 @@ from drake_srs.kinematics import LINK_NAMES, PA10, Config, SrsArm, feasible_arm_
 from drake_srs.signals import OBSTACLE_REPORT, ObstacleReport, SafetyStatus, WholeArmControllerState
 
 
-def obstacle_points(report: ObstacleReport, obstacle_W) -> ObstaclePoints:
-    """The report's balls as the law's ObstaclePoints: the tracked obstacle's velocity applies
-    to its own balls (0 to the others, and to all while it is unknown)."""
+def obstacle_points(report: ObstacleReport, obstacle_W, velocity=None) -> ObstaclePoints:
+    """The report's balls as the law's ObstaclePoints: the tracked obstacle's velocity (the
+    report's, or `velocity` (3,) where given) applies to its own balls (0 to the others, and to
+    all while it is unknown)."""
     p_W, radius, _, tracked = report.points(obstacle_W)
-    velocity = np.asarray(obstacle_W[report.velocity_slice], dtype=float)
+    velocity = np.asarray(obstacle_W[report.velocity_slice] if velocity is None else velocity, dtype=float)
     if not np.all(np.isfinite(velocity)):
         velocity = np.zeros(3)
     return ObstaclePoints.of(p_W, radius, np.where(tracked[:, None], velocity, 0.0))
@@ -54,7 +57,7 @@ def obstacle_points(report: ObstacleReport, obstacle_W) -> ObstaclePoints:
 class _PlannerState(NamedTuple):
     """ArmAnglePlanner's abstract state: the plan, the frame time it was made for and the time
     it was made at, the pose it was made for (X_WE's bytes) with its feasible arm angles, its
-    compute time (s) and the obstacle memory after it."""
+    compute time (s), the obstacle memory after it and the tracked velocity it held."""
 
     plan: object
     frame_time: float | None
@@ -63,6 +66,7 @@ class _PlannerState(NamedTuple):
     intervals: list
     compute_s: float
     memory: ObstacleMemory
+    velocity: HeldVelocity
 
 
 class ArmAnglePlanner(LeafSystem):
@@ -81,7 +85,8 @@ class ArmAnglePlanner(LeafSystem):
     Abstract state: _PlannerState. Without a new frame the plan is made again once it is T_c
     old (the pose moves; no frames come in a blind run). The plan sees the frame's balls and
     the obstacle memory's (control.obstacle_memory: what was seen near each link stays
-    params.memory_s after the frames stop showing it).
+    params.memory_s after the frames stop showing it, and so does the tracked velocity while
+    the tracker restarts its estimate).
     """
 
     def __init__(self, arm: SrsArm = PA10, config=Config(), params: WholeArmParams = WholeArmParams(),
@@ -98,7 +103,8 @@ class ArmAnglePlanner(LeafSystem):
         self._psi_port = self.DeclareVectorInputPort("psi_current", 1)
         initial = hold_plan(arm, float(psi_initial_rad), protective_stop=False)  # until the first plan
         self._state = self.DeclareAbstractState(AbstractValue.Make(
-            _PlannerState(initial, None, -math.inf, b"", [], 0.0, ObstacleMemory.empty(len(arm.capsules)))))
+            _PlannerState(initial, None, -math.inf, b"", [], 0.0, ObstacleMemory.empty(len(arm.capsules)),
+                          HeldVelocity.none())))
         self.DeclareAbstractOutputPort("plan", lambda: AbstractValue.Make(initial), self._calc_plan,
                                        {self.abstract_state_ticket(self._state)})
         self.DeclareVectorOutputPort("safety", len(SafetyStatus.get_fields()), self._calc_safety,
@@ -122,17 +128,19 @@ class ArmAnglePlanner(LeafSystem):
             pose, intervals = X_WE.tobytes(), feasible_arm_angles(self._arm, X_WE, self._config)
         seen_at = now if math.isnan(frame_time) else frame_time
         psi = float(self._psi_port.Eval(context)[0])
-        seen = obstacle_points(self._report, obstacle)
+        velocity, held = held_velocity(last.velocity, obstacle[self._report.velocity_slice], seen_at,
+                                       self._params.memory_s)
+        seen = obstacle_points(self._report, obstacle, velocity)
         memory, recalled = last.memory, Recalled(ObstaclePoints.none(), np.zeros(0, dtype=int))
         if self._params.memory_s > 0.0:
-            recalled = recall(memory, seen_at, self._params.memory_s, obstacle[self._report.velocity_slice])
+            recalled = recall(memory, seen_at, self._params.memory_s, velocity)
         plan = plan_arm_angle(
             self._arm, self._config, X_WE, psi, float(self._psi_nominal_port.Eval(context)[0]), intervals,
             joined(seen, recalled), now - seen_at + self._camera_period, self._params, previous=last.plan)
         if self._params.memory_s > 0.0:
             memory = remember(memory, self._arm, self._config, X_WE, psi, seen, recalled, seen_at)
         state.get_mutable_abstract_state(self._state).set_value(
-            _PlannerState(plan, frame_time, now, pose, intervals, time.thread_time() - start, memory))
+            _PlannerState(plan, frame_time, now, pose, intervals, time.thread_time() - start, memory, held))
         return EventStatus.Succeeded()
 
     def _plan(self, context):
