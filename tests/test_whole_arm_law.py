@@ -351,3 +351,17 @@ def test_an_arm_that_cannot_get_away_is_at_rest_when_the_obstacle_arrives():
             assert rates[contact] == 0.0 and any(plan.brake and plan.protective_stop for plan in plans)
         else:
             assert abs(rates[contact]) > 0.1 and not any(plan.brake for plan in plans)
+
+
+def test_a_slow_obstacle_is_outrun_not_waited_for():
+    """A point 5 mm from the elbow coming along its circle's tangent at 0.1 m/s: within the
+    brake's reach of a still arm (0.1 m/s × 55 ms), but ψ's escape opens the gap faster than
+    the point closes it, so the law never brakes and the arm keeps clear."""
+    from drake_srs.kinematics import redundancy_circle
+
+    circle = redundancy_circle(PA10, X_WE, PSI0, CONFIG)
+    tangent = circle.tangent / np.linalg.norm(circle.tangent)
+    start, velocity = circle.p_elbow + (0.07 + 0.005) * tangent, -0.1 * tangent
+    psis, _, _, plans = run(lambda t: start + t * velocity, 0.5, velocity_at=lambda t: velocity)
+    assert not any(plan.brake for plan in plans)
+    assert min(min_clearance(psi, start + k * DT * velocity)[0] for k, psi in enumerate(psis)) > 0.0

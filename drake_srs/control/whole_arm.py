@@ -65,13 +65,16 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    feasible arm angle at all (then ψ is held: the safe hold). threatened_link names the
    link of the least margin at the target (at ψ_c for the safe hold). The caller pauses the
    task (time scaling) while it is raised; ψ keeps steering to the target meanwhile.
-6. At rest before contact (rest_before_contact). Where a point closing on the arm as it is
-   now (speed v_app > 0) would reach d_min before the next plan can act, (c - d_min) ≤
-   v_app·(latency + ψ̇_max/a), the escape has lost: ψ brakes to rest (brake) and the task
-   stops, so the obstacle meets an arm at rest (ISO 10218's speed-and-separation monitoring:
-   stopped before contact) rather than one still moving. The last frame's escape would have
-   gained ψ̇·latency, a centimetre; a point that stops closing releases the brake at the
-   next frame.
+6. At rest before contact (rest_before_contact). Where a point gains on a link ψ moves
+   (the upper arm, the elbow, the forearm) faster than ψ's escape opens the gap, g = v_app -
+   ψ̇_max·max(∂c/∂ψ toward either neighbouring cell) > 0, and would reach d_min before the next
+   plan can act, (c - d_min) ≤ g·(latency + ψ̇_max/a), the escape has lost: ψ brakes to rest
+   (brake) and the task stops, so the obstacle meets an arm at rest (ISO 10218's
+   speed-and-separation monitoring: stopped before contact) rather than one still moving. The
+   last frame's escape would have gained ψ̇·latency, a centimetre; a point that stops gaining
+   releases the brake at the next frame. A slow hand is outrun, never waited for (braking
+   on the conservative clearance alone froze the arm before a 0.12 m/s hand it could have
+   left behind).
 
 Every robot tick (track_step: Python floats, a few µs): ψ follows the target with rate
 |ψ̇| ≤ the cell's joint-speed bound (hard: |Δq_j| ≤ v_max_j·T_r between commands, up to
@@ -360,6 +363,19 @@ def capsule_clearance(p_a, p_b, radii, obstacles: ObstaclePoints):
     return clearance, np.maximum(closing, 0.0, out=closing)
 
 
+def _outrun(clearance, speed, psi, psi_c: float, c: int, rate: float, brake_s: float, d_min: float) -> bool:
+    """Whether a point closing on a link ψ moves (clearance, speed (n + 1, k, M): the cells,
+    then ψ_c) gains on it faster than ψ's escape can open the gap (at rate, towards the better
+    of the cells c ± 1) and would reach d_min within brake_s: the law's step 6."""
+    now, closing = clearance[-1], speed[-1]
+    opening = np.zeros_like(now)
+    for j in (c - 1, c + 1):
+        if 0 <= j < len(psi) and psi[j] != psi_c:
+            opening = np.maximum(opening, (clearance[j] - now) * (rate / abs(psi[j] - psi_c)))
+    gaining = closing - opening
+    return bool(np.any((gaining > 0.0) & (now - d_min <= gaining * brake_s)))
+
+
 def _cumulative_from(values: np.ndarray, c: int) -> np.ndarray:
     """For each cell, the minimum of `values` over the cells from c's neighbour up to it (inf
     at c): the bottleneck of the path from cell c."""
@@ -501,8 +517,8 @@ def plan_arm_angle(
                                             axis=2)
                 passing = np.minimum(passing, np.min(clearance - params.contact_margin_m - speed * horizon, axis=(1, 2)))
                 least = clearance.min(axis=2)
-                # The arm where it is now (ψ_c: the last row): does a closing point reach d_min first?
-                brake |= bool(np.any((speed[-1] > 0.0) & (clearance[-1] - params.contact_margin_m <= speed[-1] * brake_s)))
+                if moves and params.rest_before_contact:
+                    brake = _outrun(clearance, speed, psi, psi_c, c, cell_rate[c], brake_s, params.contact_margin_m)
             link_clearance[:, which] = least
     margin = link_margin.min(axis=1)
     cell_margin, cell_passing = margin[:n], passing[:n]
@@ -524,7 +540,6 @@ def plan_arm_angle(
     value = np.where(comfortable, h, np.minimum(margin_now, h - 1e-6))
     from_nominal = np.abs(np.remainder(psi - psi_nominal + math.pi, TWO_PI) - math.pi)
     from_current = np.abs(psi - psi_c)
-    brake = brake and params.rest_before_contact
     protective_stop = brake or not bool(np.any(reachable & (cell_margin + (params.d_st - params.stop_distance_m) >= 0.0)))
     escaping = not comfortable.any()
     if escaping:  # the cell of most margin, passing no closer than d_min (or than now) on the way
