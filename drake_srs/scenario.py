@@ -202,8 +202,12 @@ class Perception:
     ~13 in one or two cubes; a missed hand costs the whole-arm law more than a speck of
     noise), ..."""
     conservative_range_margin_m_per_m2: float = 0.007
-    """... and how the self filter's margin grows with depth z, × z² (m; the ToF noise's
-    growth: see SelfFilterParams.range_margin_m_per_m2; the paper's law keeps the fixed one)."""
+    """... how the self filter's margin grows with depth z, × z² (m; the ToF noise's
+    growth: see SelfFilterParams.range_margin_m_per_m2; the paper's law keeps the fixed one), ..."""
+    conservative_lateral_margin_m: float = 0.03
+    """... and its margin across the pixel's ray (SelfFilterParams.lateral_margin_m: the
+    margins above then lie along the ray, where the range noise does; the paper's law keeps
+    one margin in every direction)."""
 
 
 @dataclass
@@ -277,7 +281,8 @@ class Scenario:
                                        range_of_view_m=knobs.range_of_view_m, pixel_stride=knobs.pixel_stride),
             self_filter=SelfFilterParams(
                 margin_m=knobs.self_filter_margin_m,
-                range_margin_m_per_m2=0.0 if paper else knobs.conservative_range_margin_m_per_m2),
+                range_margin_m_per_m2=0.0 if paper else knobs.conservative_range_margin_m_per_m2,
+                lateral_margin_m=None if paper else knobs.conservative_lateral_margin_m),
             obstacle=ObstacleParams(search_distance_m=knobs.search_distance_m),
             conservative=None if paper else ConservativeParams(
                 max_points=knobs.max_obstacle_points, occlusion_depth_m=knobs.occlusion_depth_m,

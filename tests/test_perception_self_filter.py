@@ -230,6 +230,38 @@ def test_the_range_margin_grows_with_the_square_of_the_depth():
         assert arm_mask(points, X_WC_here, q, params=growing)[v, u] == arm_with_range_margin
 
 
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_with_a_lateral_margin_every_arm_point_is_still_removed(seed):
+    """Range noise moves a point along its own pixel's ray, so the ray's stretch within the
+    margin still reaches the arm's surface: no lateral margin is needed for that."""
+    rng = np.random.default_rng(seed)
+    q = random_configuration(rng)
+    points = noisy_frame_points(q, rng)
+    along_ray = SelfFilterParams(lateral_margin_m=0.0)
+    assert np.array_equal(arm_mask(points, X_WC, q, params=along_ray), np.isfinite(points[..., 2]))
+
+
+def test_the_lateral_margin_keeps_a_hand_beside_the_arm_far_from_the_camera():
+    """2.5 m from the camera, with the depth-grown margin (9.4 cm there): a point 5 cm beside
+    the forearm, square to the camera's ray, is the arm's in every direction and kept with a
+    3 cm lateral margin; a point 8 cm in front of it along the ray is the arm's either way."""
+    q = np.zeros(7)
+    p_a, p_b, radii = capsules_in_world(PA10, q)
+    forearm_mid = (p_a[5] + p_b[5]) / 2
+    X_WC_here = look_at([forearm_mid[0] + 2.5, forearm_mid[1], forearm_mid[2]], forearm_mid)
+    every_way = SelfFilterParams(range_margin_m_per_m2=0.007)
+    lateral = SelfFilterParams(range_margin_m_per_m2=0.007, lateral_margin_m=0.03)
+    for offset_W, arm_with_lateral in (([0.0, radii[5] + 0.05, 0.0], False), ([radii[5] + 0.08, 0.0, 0.0], True)):
+        point_C = transform_points(inverse_pose(X_WC_here), forearm_mid + np.array(offset_W))
+        points = np.full(CAMERA.shape + (3,), np.nan)
+        u = int(round(CAMERA.fx * point_C[0] / point_C[2] + CAMERA.cx))
+        v = int(round(CAMERA.fy * point_C[1] / point_C[2] + CAMERA.cy))
+        points[v, u] = point_C
+        assert arm_mask(points, X_WC_here, q, params=every_way)[v, u]
+        assert arm_mask(points, X_WC_here, q, params=lateral)[v, u] == arm_with_lateral
+
+
 def test_nearest_obstacle_is_the_nearest_cube_within_the_search_distance():
     q = np.zeros(7)
     elbow_W = elbow_position(PA10, q)

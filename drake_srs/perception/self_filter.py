@@ -24,7 +24,9 @@ _BOX_CORNERS = np.array([[(i >> axis) & 1 for axis in range(3)] for i in range(8
 
 @dataclass(frozen=True)
 class SelfFilterParams:
-    """A point is the arm's when it is within radius + margin of a capsule axis."""
+    """A point is the arm's when it is within radius + margin of a capsule axis; or, with a
+    lateral margin, when the stretch of its pixel's ray within the (depth-grown) margin of it
+    passes within radius + lateral_margin_m of a capsule axis."""
 
     enabled: bool = True
     margin_m: float = 0.05
@@ -35,11 +37,19 @@ class SelfFilterParams:
     square of the distance (the returned light falls with it). 0.007 is 3σ of the SR4000
     model's noise on a white surface (Sr4000Params: 3.5 mm at amplitude 1000 and 30 MHz, the
     amplitude 3000/z² at 15 MHz): an arm 2.5 m away then takes 9.4 cm around it."""
+    lateral_margin_m: float | None = None
+    """None: the margin is the same in every direction. A value: margin_m (+ the depth term) is
+    the margin along the pixel's ray only, where a ToF camera's range noise lies, and this one
+    across it (the pixel's footprint, the outline's mixed pixels, the capsules' fit to the
+    meshes): a hand 4 cm beside the forearm 2.5 m away stays seen, where the same margin in
+    every direction (9.4 cm there) took it for the arm's."""
 
     def __post_init__(self):
         for name in ("margin_m", "range_margin_m_per_m2"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"self filter {name} must be >= 0, got {getattr(self, name)}")
+        if self.lateral_margin_m is not None and not self.lateral_margin_m >= 0:
+            raise ValueError(f"self filter lateral_margin_m must be >= 0 or None, got {self.lateral_margin_m}")
 
 
 def _segment_clearance(x, y, z, a, axis, inverse_length2, radius):
@@ -62,6 +72,38 @@ def _segment_clearance(x, y, z, a, axis, inverse_length2, radius):
     clearance = np.sqrt(distance2, out=distance2)
     clearance -= radius
     return clearance
+
+
+def ray_stretches(points, reach):
+    """Each point's stretch of camera ray within reach of it: its start p - reach·u and its
+    extent 2·reach·u (u = p/|p|; points (..., 3) in C, reach (...) or scalar; NaN stays NaN)."""
+    points = np.asarray(points, dtype=float)
+    rho = np.sqrt(np.einsum("...j,...j->...", points, points))
+    half = points * (np.asarray(reach, dtype=float) / np.maximum(rho, 1e-12))[..., None]
+    return points - half, 2.0 * half
+
+
+def _stretch_axis_distance(start, extent, a, axis):
+    """The distance between segments start + [0, 1]·extent ((..., 3) each) and a capsule axis
+    a + [0, 1]·axis ((3,) each): Ericson's closest points of two segments (Real-Time Collision
+    Detection §5.1.9; the stretches are never degenerate, a sphere's axis is a point)."""
+    r = [start[..., j] - a[j] for j in range(3)]
+    d = [extent[..., j] for j in range(3)]
+    aa = np.maximum(d[0] * d[0] + d[1] * d[1] + d[2] * d[2], 1e-300)
+    c = d[0] * r[0] + d[1] * r[1] + d[2] * r[2]
+    e = float(axis @ axis)
+    if e <= 0.0:  # a sphere: the stretch's point nearest a
+        s, t = np.clip(-c / aa, 0.0, 1.0), 0.0
+    else:
+        b = d[0] * axis[0] + d[1] * axis[1] + d[2] * axis[2]
+        f = r[0] * axis[0] + r[1] * axis[1] + r[2] * axis[2]
+        denom = aa * e - b * b
+        s = np.where(denom > 1e-12 * aa * e, np.clip((b * f - c * e) / np.maximum(denom, 1e-300), 0.0, 1.0), 0.0)
+        t = (b * s + f) / e
+        s = np.where(t < 0.0, np.clip(-c / aa, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / aa, 0.0, 1.0), s))
+        t = np.clip(t, 0.0, 1.0)
+    gap = [r[j] + s * d[j] - t * axis[j] for j in range(3)]
+    return np.sqrt(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2])
 
 
 def _inverse_length2(axis: np.ndarray) -> np.ndarray:
@@ -133,7 +175,9 @@ def arm_mask(
     params: SelfFilterParams = SelfFilterParams(),
 ) -> np.ndarray:
     """(H, W) bool: the pixels whose point (organised points (H, W, 3) in C, camera at X_WC) is
-    within radius + margin of a capsule of the arm at q; NaN points never are. Each capsule is
+    within radius + margin of a capsule of the arm at q (with params.lateral_margin_m: whose
+    ray's stretch within the margin of the point passes within radius + lateral margin of the
+    capsule's axis); NaN points never are. Each capsule is
     tested only on the pixels of its projected box (capsule_pixel_boxes), which is exact for
     points of a pinhole camera with these intrinsics; points of another shape are all tested
     against every capsule. All False when the filter is disabled. Validates X_WC and q."""
@@ -146,7 +190,7 @@ def arm_mask(
         return mask
     # The margin at the farthest depth a capsule's box can hold (its ends' depth, its reach).
     far = np.maximum(p_a[:, 2], p_b[:, 2]) + radii + params.margin_m + 0.1
-    reach = radii + params.margin_m + params.range_margin_m_per_m2 * far ** 2
+    reach = radii + params.margin_m + params.range_margin_m_per_m2 * far ** 2 + (params.lateral_margin_m or 0.0)
     if points.shape[:2] == intrinsics.shape:
         boxes = capsule_pixel_boxes(p_a, p_b, reach, intrinsics)
     else:
@@ -156,11 +200,19 @@ def arm_mask(
     for k, (row_start, row_stop, col_start, col_stop) in enumerate(boxes.tolist()):
         if row_start >= row_stop or col_start >= col_stop:
             continue  # the capsule is out of view
-        window = points[row_start:row_stop, col_start:col_stop]
-        clearance = _segment_clearance(
-            window[..., 0], window[..., 1], window[..., 2], p_a[k], axis[k], inverse_length2[k], radii[k])
+        box = (slice(row_start, row_stop), slice(col_start, col_stop))
+        window = points[box]
         margin = params.margin_m
         if params.range_margin_m_per_m2:
             margin = margin + params.range_margin_m_per_m2 * np.square(window[..., 2])
-        mask[row_start:row_stop, col_start:col_stop] |= clearance <= margin
+        clearance = _segment_clearance(window[..., 0], window[..., 1], window[..., 2], p_a[k], axis[k],
+                                       inverse_length2[k], radii[k])
+        if params.lateral_margin_m is None:
+            on_arm = clearance <= margin
+        else:  # the ray test on the points it can hold (its stretch lies within margin + lateral of the point)
+            on_arm = clearance <= margin + params.lateral_margin_m
+            if on_arm.any():
+                start, extent = ray_stretches(window[on_arm], np.broadcast_to(margin, on_arm.shape)[on_arm])
+                on_arm[on_arm] = _stretch_axis_distance(start, extent, p_a[k], axis[k]) <= radii[k] + params.lateral_margin_m
+        mask[box] |= on_arm
     return mask
