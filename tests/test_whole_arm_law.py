@@ -365,3 +365,14 @@ def test_a_slow_obstacle_is_outrun_not_waited_for():
     psis, _, _, plans = run(lambda t: start + t * velocity, 0.5, velocity_at=lambda t: velocity)
     assert not any(plan.brake for plan in plans)
     assert min(min_clearance(psi, start + k * DT * velocity)[0] for k, psi in enumerate(psis)) > 0.0
+
+
+def test_a_point_already_inside_the_arm_does_not_brake_the_escape():
+    """A ball overlapping the elbow by 2 cm and still closing (the occluded space behind a
+    hand, swept into the arm): no brake, ψ goes on getting away."""
+    p_a, _, r, e1, _ = capsule_frame("E1")
+    closing = ObstaclePoints.of(p_a + (r - 0.02) * e1, v_W=-0.5 * e1)
+    plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, closing, LATENCY, PARAMS)
+    assert not plan.brake and plan.psi_target_rad != PSI0
+    near = ObstaclePoints.of(p_a + (r + 0.01) * e1, v_W=-0.5 * e1)  # 1 cm out, at 0.5 m/s: brakes
+    assert plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, near, LATENCY, PARAMS).brake

@@ -68,13 +68,14 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
 6. At rest before contact (rest_before_contact). Where a point gains on a link ψ moves
    (the upper arm, the elbow, the forearm) faster than ψ's escape opens the gap, g = v_app -
    ψ̇_max·max(∂c/∂ψ toward either neighbouring cell) > 0, and would reach d_min before the next
-   plan can act, (c - d_min) ≤ g·(latency + ψ̇_max/a), the escape has lost: ψ brakes to rest
+   plan can act, 0 < (c - d_min) ≤ g·(latency + ψ̇_max/a), the escape has lost: ψ brakes to rest
    (brake) and the task stops, so the obstacle meets an arm at rest (ISO 10218's
    speed-and-separation monitoring: stopped before contact) rather than one still moving. The
    last frame's escape would have gained ψ̇·latency, a centimetre; a point that stops gaining
    releases the brake at the next frame. A slow hand is outrun, never waited for (braking
    on the conservative clearance alone froze the arm before a 0.12 m/s hand it could have
-   left behind).
+   left behind), and a point already within d_min does not brake: most are the occluded
+   space behind a hand, swept into the arm (Flacco's shadow), which ψ should leave.
 
 Every robot tick (track_step: Python floats, a few µs): ψ follows the target with rate
 |ψ̇| ≤ the cell's joint-speed bound (hard: |Δq_j| ≤ v_max_j·T_r between commands, up to
@@ -366,14 +367,14 @@ def capsule_clearance(p_a, p_b, radii, obstacles: ObstaclePoints):
 def _outrun(clearance, speed, psi, psi_c: float, c: int, rate: float, brake_s: float, d_min: float) -> bool:
     """Whether a point closing on a link ψ moves (clearance, speed (n + 1, k, M): the cells,
     then ψ_c) gains on it faster than ψ's escape can open the gap (at rate, towards the better
-    of the cells c ± 1) and would reach d_min within brake_s: the law's step 6."""
+    of the cells c ± 1) and would reach d_min within brake_s from beyond it: the law's step 6."""
     now, closing = clearance[-1], speed[-1]
     opening = np.zeros_like(now)
     for j in (c - 1, c + 1):
         if 0 <= j < len(psi) and psi[j] != psi_c:
             opening = np.maximum(opening, (clearance[j] - now) * (rate / abs(psi[j] - psi_c)))
     gaining = closing - opening
-    return bool(np.any((gaining > 0.0) & (now - d_min <= gaining * brake_s)))
+    return bool(np.any((gaining > 0.0) & (now > d_min) & (now - d_min <= gaining * brake_s)))
 
 
 def _cumulative_from(values: np.ndarray, c: int) -> np.ndarray:
