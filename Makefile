@@ -15,9 +15,10 @@ $(INSTALLED): pyproject.toml
 demo: $(INSTALLED)
 	$(VENV)/bin/drake-srs simulate --scenario fig7_from_right --out out/demo
 
-# The test files in two processes, one per core; a file's tests stay in one, sharing its long runs.
+# The test files in two processes, one per core; a file's tests stay in one, sharing its long runs
+# (tests/conftest.py), but for the groups a file makes itself (test_diagram.py's two halves).
 test: $(INSTALLED)
-	$(PY) -m pytest -q -n 2 --dist loadfile
+	$(PY) -m pytest -q -n 2 --dist loadgroup
 
 graph: $(INSTALLED)
 	$(VENV)/bin/drake-srs graph --out diagrams/system.svg

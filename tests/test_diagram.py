@@ -1,10 +1,12 @@
 """The whole diagram end to end on the paper's scenarios (issue 4, deliverable 6 and Targets).
 
 Each full scenario is simulated at most once per avoidance setting (module-scoped fixtures,
-replay off, no progress bar) and its results are shared by the tests below; a blind run whose
-flange holds one pose stops at contact (simulate's stop_at_contact: after it nothing the arm
-reads changes, so the rest would check nothing new), and the short runs that are the start of
-a full run are read from that run:
+replay off, no progress bar, the camera frames computed in the simulating process, the first
+time a test reads it) and its results are shared by the tests below; a blind run whose flange
+holds one pose stops at contact (simulate's stop_at_contact: after it nothing the arm reads
+changes, so the rest would check nothing new), and the short runs that are the start of a
+full run are read from that run. The tests come in two halves (HALF, xdist groups: `make
+test`'s two processes take one each), each reading the runs of its own scenarios only:
 
 - with avoidance the obstacle never touches the arm, the flange holds its pose, the joints
   stay inside their limits and the elbow moves away to the side opposite the obstacle;
@@ -55,6 +57,11 @@ FULL_RUNS = [(name, avoidance) for name in CROSSING for avoidance in (True, Fals
 PLOTTED = FULL_RUNS[:2]
 """The runs that draw plots.png (Fig. 7 with and without avoidance); the others skip it
 (simulate's plots=False, as every run here skips replay.html): nothing reads their plots."""
+HALF = {"fig7_from_right": "diagram_fig7", "fig7_slow_camera": "diagram_fig7",
+        "fig8_from_left": "diagram_fig8_line", "line_with_crossing_forearm": "diagram_fig8_line"}
+"""The xdist group of a scenario's tests (`make test`: --dist loadgroup). Fig. 7's half holds the
+runs the others are compared with (Fig. 7's runs, its law and short runs, the slow camera): each
+half simulates about as long, and no test reads a run of the other half."""
 AVOIDANCE_SIDE = {"fig7_from_right": +1.0, "fig8_from_left": -1.0}
 """Which way the elbow's y must go: Fig 7's obstacle comes from -y, Fig 8's from +y."""
 METRICS_KEYS = (
@@ -65,6 +72,29 @@ METRICS_KEYS = (
 JOINT_Q = [f"q_{joint}_rad" for joint in PA10.joint_names]
 LIMIT_MARGINS = [f"limit_margin_{joint}_rad" for joint in PA10.joint_names]
 SEEN = ["seen_x_m", "seen_y_m", "seen_z_m"]
+
+
+def half(name: str) -> pytest.MarkDecorator:
+    return pytest.mark.xdist_group(HALF[name])
+
+
+def on_its_half(*cases) -> list:
+    """pytest.param of each case (a scenario name, or (name, avoidance)), in its scenario's half."""
+    return [pytest.param(*case, marks=half(case[0])) if isinstance(case, tuple) else
+            pytest.param(case, marks=half(case)) for case in cases]
+
+
+class Runs(dict):
+    """key -> Run, simulated the first time a test reads it (so a process simulates only the
+    runs of the tests it was given)."""
+
+    def __init__(self, simulate_one):
+        super().__init__()
+        self._simulate_one = simulate_one
+
+    def __missing__(self, key):
+        self[key] = self._simulate_one(key)
+        return self[key]
 
 
 class Run(NamedTuple):
@@ -94,8 +124,11 @@ class Run(NamedTuple):
         return f"Run({self.scenario.name}, avoidance={self.scenario.avoidance}, out={self.out})"
 
 
-def run(tmp_path_factory, name: str, overrides=(), camera: str = "worker", stop_at_contact: bool = False,
+def run(tmp_path_factory, name: str, overrides=(), camera: str = "in_process", stop_at_contact: bool = False,
         plots: bool = False) -> Run:
+    """simulate() with the camera frames computed in this process by default: the same numbers as
+    in a worker process (test_same_seed_gives_the_same_numbers_wherever_the_camera_frames_are_computed),
+    in less time while the tests' other process has the other core."""
     scenario = load_scenario(name, list(overrides))
     label = "_".join([name, *(o.replace("=", "-").replace(".", "_") for o in overrides)])
     out = tmp_path_factory.mktemp(label[:100])  # a file name has at most 255 bytes
@@ -116,23 +149,28 @@ def stops_at_contact(name: str, avoidance: bool) -> bool:
 
 
 @pytest.fixture(scope="module")
-def full_runs(tmp_path_factory) -> dict:
-    """(scenario name, avoidance) -> Run, each full scenario simulated once."""
-    return {(name, avoidance): run(tmp_path_factory, name, [f"avoidance={'true' if avoidance else 'false'}"],
-                                   stop_at_contact=stops_at_contact(name, avoidance),
-                                   plots=(name, avoidance) in PLOTTED)
-            for name, avoidance in FULL_RUNS}
+def full_runs(tmp_path_factory) -> Runs:
+    """(scenario name, avoidance) -> Run of FULL_RUNS, each full scenario simulated once."""
+    def simulate_one(key):
+        assert key in FULL_RUNS, key
+        name, avoidance = key
+        return run(tmp_path_factory, name, [f"avoidance={'true' if avoidance else 'false'}"],
+                   stop_at_contact=stops_at_contact(name, avoidance), plots=key in PLOTTED)
+
+    return Runs(simulate_one)
+
+
+LAW_RUNS = {"paper": ["controller.law=paper"], "camera_100ms": ["rates.camera_period_s=0.1"]}
 
 
 @pytest.fixture(scope="module")
-def law_runs(tmp_path_factory) -> dict:
+def law_runs(tmp_path_factory) -> Runs:
     """Fig. 7 with the paper's law (it still avoids), and with the default law at the paper's
     camera cycle of 100 ms (the paper's law collides there)."""
-    return {"paper": run(tmp_path_factory, "fig7_from_right", ["controller.law=paper"]),
-            "camera_100ms": run(tmp_path_factory, "fig7_from_right", ["rates.camera_period_s=0.1"])}
+    return Runs(lambda key: run(tmp_path_factory, "fig7_from_right", LAW_RUNS[key]))
 
 
-@pytest.mark.parametrize("name", PAPER)
+@pytest.mark.parametrize("name", on_its_half(*PAPER))
 def test_the_default_law_keeps_most_of_the_stand_off(full_runs, name):
     """Issue 11's target: minimum clearance >= 8 cm (the stand-off is 15 cm), no protective
     stop that the flange would feel (it holds its pose anyway)."""
@@ -140,6 +178,7 @@ def test_the_default_law_keeps_most_of_the_stand_off(full_runs, name):
     assert m["min_clearance_m"] >= WHOLE_ARM_MIN_CLEARANCE_M, m["min_clearance_m"]
 
 
+@half("fig7_from_right")
 def test_the_papers_law_still_avoids_fig7_and_the_default_law_keeps_more_room(full_runs, law_runs):
     paper = law_runs["paper"].metrics
     assert paper["collision"] is False and paper["min_clearance_m"] > 0.0
@@ -147,24 +186,25 @@ def test_the_papers_law_still_avoids_fig7_and_the_default_law_keeps_more_room(fu
     assert paper["protective_stops"] == 0  # the paper's law has no protective stop
 
 
+@half("fig7_from_right")
 def test_fig7_at_the_papers_camera_cycle_is_avoided(law_runs):
     m = law_runs["camera_100ms"].metrics
     assert m["collision"] is False and m["min_clearance_m"] >= WHOLE_ARM_MIN_CLEARANCE_M, m["min_clearance_m"]
 
 
+SHORT_RUNS = {  # key: (overrides, camera)
+    "seed0_worker": (["duration_s=0.3", "seed=0"], "worker"),
+    "seed1_paper": (["duration_s=0.3", "seed=1", "controller.law=paper"], "in_process"),
+    "blind_camera_off": (["duration_s=0.3", "avoidance=false"], "off"),
+}
+
+
 @pytest.fixture(scope="module")
-def short_runs(tmp_path_factory) -> dict:
-    """Short runs for determinism, beside the first 0.3 s of the full Fig. 7 runs (seed 0,
-    camera worker): seed 0, and seed 1 with the paper's law, both with the camera frames
-    computed in this process (for so short a run that is quicker than starting a worker), and
-    a blind run without the camera."""
-    return {
-        "seed0_in_process": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=0"], camera="in_process"),
-        "seed1_paper": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "seed=1", "controller.law=paper"],
-                           camera="in_process"),
-        "blind_camera_off": run(tmp_path_factory, "fig7_from_right", ["duration_s=0.3", "avoidance=false"],
-                                camera="off"),
-    }
+def short_runs(tmp_path_factory) -> Runs:
+    """Short runs for determinism, beside the first 0.3 s of the full Fig. 7 runs (seed 0, the
+    camera frames computed in process): seed 0 with the frames computed in a camera worker
+    process, seed 1 with the paper's law (in process), and a blind run without the camera."""
+    return Runs(lambda key: run(tmp_path_factory, "fig7_from_right", SHORT_RUNS[key][0], camera=SHORT_RUNS[key][1]))
 
 
 def elbow_y(result: Run) -> np.ndarray:
@@ -175,7 +215,7 @@ def elbow_y(result: Run) -> np.ndarray:
 # --- with avoidance: no contact, the flange holds, the elbow moves away ----------------------
 
 
-@pytest.mark.parametrize("name", CROSSING)
+@pytest.mark.parametrize("name", on_its_half(*CROSSING))
 def test_avoidance_keeps_the_arm_clear(full_runs, name):
     m = full_runs[name, True].metrics
     assert m["collision"] is False, m
@@ -183,7 +223,7 @@ def test_avoidance_keeps_the_arm_clear(full_runs, name):
     assert m["min_elbow_clearance_m"] > 0.0, m["min_elbow_clearance_m"]
 
 
-@pytest.mark.parametrize("name", CROSSING)
+@pytest.mark.parametrize("name", on_its_half(*CROSSING))
 def test_avoidance_holds_the_flange_pose(full_runs, name):
     m = full_runs[name, True].metrics
     assert m["ee_position_error_max_m"] <= EE_POSITION_ERROR_BOUND_M, (
@@ -193,7 +233,7 @@ def test_avoidance_holds_the_flange_pose(full_runs, name):
     assert m["joint_limit_violation"] is False
 
 
-@pytest.mark.parametrize("name", PAPER)
+@pytest.mark.parametrize("name", on_its_half(*PAPER))
 def test_avoidance_moves_the_elbow_away_from_the_obstacle(full_runs, name):
     result = full_runs[name, True]
     y = elbow_y(result)
@@ -208,7 +248,7 @@ def test_avoidance_moves_the_elbow_away_from_the_obstacle(full_runs, name):
     assert np.sign(result.column("obstacle_y_m")[closest] - y[closest]) == -side
 
 
-@pytest.mark.parametrize("name", PAPER)
+@pytest.mark.parametrize("name", on_its_half(*PAPER))
 def test_avoidance_returns_to_nominal_once_the_obstacle_has_gone(full_runs, name):
     # The hand withdraws after 3 s; the arm angle comes back towards the nominal ψ = 0.
     result = full_runs[name, True]
@@ -222,7 +262,7 @@ def test_avoidance_returns_to_nominal_once_the_obstacle_has_gone(full_runs, name
 # --- without avoidance: the same scenarios collide ------------------------------------------
 
 
-@pytest.mark.parametrize("name", CROSSING)
+@pytest.mark.parametrize("name", on_its_half(*CROSSING))
 def test_without_avoidance_the_obstacle_hits_the_arm(full_runs, name):
     m = full_runs[name, False].metrics
     assert m["avoidance"] is False
@@ -233,7 +273,7 @@ def test_without_avoidance_the_obstacle_hits_the_arm(full_runs, name):
     assert np.allclose(psi, load_scenario(name).task.psi_nominal_rad)
 
 
-@pytest.mark.parametrize("name", CROSSING)
+@pytest.mark.parametrize("name", on_its_half(*CROSSING))
 def test_a_blind_run_of_a_held_pose_stops_at_contact(full_runs, name):
     result = full_runs[name, False]
     stopped = result.metrics["stopped_at_contact_s"]
@@ -254,7 +294,7 @@ def test_a_blind_run_of_a_held_pose_stops_at_contact(full_runs, name):
     assert result.metrics["realtime_factor"] == pytest.approx(stopped / result.metrics["wall_time_s"])
 
 
-@pytest.mark.parametrize("name", CROSSING)
+@pytest.mark.parametrize("name", on_its_half(*CROSSING))
 def test_an_avoidance_run_goes_the_whole_way(full_runs, name):
     result = full_runs[name, True]
     assert result.metrics["stopped_at_contact_s"] is None
@@ -295,12 +335,12 @@ def assert_joints_within_limits(result: Run) -> None:
     assert np.all(result.column("ik_status") == 0), f"{result}: the IK held its command"
 
 
-@pytest.mark.parametrize("name,avoidance", FULL_RUNS)
+@pytest.mark.parametrize("name,avoidance", on_its_half(*FULL_RUNS))
 def test_psi_stays_inside_the_feasible_set(full_runs, name, avoidance):
     assert_psi_feasible(full_runs[name, avoidance])
 
 
-@pytest.mark.parametrize("name,avoidance", FULL_RUNS)
+@pytest.mark.parametrize("name,avoidance", on_its_half(*FULL_RUNS))
 def test_joints_stay_inside_their_limits(full_runs, name, avoidance):
     assert_joints_within_limits(full_runs[name, avoidance])
 
@@ -322,6 +362,7 @@ def near_limit_run(tmp_path_factory) -> Run:
     return run(tmp_path_factory, "fig7_from_right", PSI_NEAR_LIMIT)
 
 
+@half("fig8_from_left")  # Fig. 7's flange, but none of its runs: it evens the halves
 def test_psi_command_stops_at_the_edge_of_the_feasible_interval(near_limit_run):
     result = near_limit_run
     _, intervals = feasible_intervals(result)
@@ -339,7 +380,7 @@ def test_psi_command_stops_at_the_edge_of_the_feasible_interval(near_limit_run):
 # --- what a run leaves behind ---------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name,avoidance", FULL_RUNS)
+@pytest.mark.parametrize("name,avoidance", on_its_half(*FULL_RUNS))
 def test_metrics_json_has_every_design_key(full_runs, name, avoidance):
     result = full_runs[name, avoidance]
     written = json.loads((result.out / "metrics.json").read_text())
@@ -365,7 +406,7 @@ def test_metrics_json_has_every_design_key(full_runs, name, avoidance):
     assert written["ee_position_error_max_m"] == pytest.approx(result.column("ee_position_error_m").max(), abs=1e-8)
 
 
-@pytest.mark.parametrize("name,avoidance", FULL_RUNS)
+@pytest.mark.parametrize("name,avoidance", on_its_half(*FULL_RUNS))
 def test_output_folder_holds_every_file(full_runs, name, avoidance):
     result = full_runs[name, avoidance]
     out = result.out
@@ -407,6 +448,7 @@ def frames_seen(result: Run, until_s: float) -> tuple[int, int]:
     return cycles, positions
 
 
+@half("fig7_from_right")
 def test_slow_camera_updates_every_100_ms(full_runs, law_runs):
     slow = full_runs["fig7_slow_camera", True]
     assert slow.scenario.rates.camera_period_s == pytest.approx(0.1)
@@ -423,6 +465,7 @@ def test_slow_camera_updates_every_100_ms(full_runs, law_runs):
     assert 23 <= positions <= 27, f"fig7_from_right: {positions} seen positions in 0.5 s (expected about 25)"
 
 
+@half("fig7_from_right")
 def test_first_frame_reaches_the_robot_one_camera_cycle_plus_the_latency_after_it_was_taken(full_runs):
     # The frame of t = 0 is processed during its cycle: it is seen after T_c + L (the monitor
     # samples every 5 ms): 20 ms by default, 100 + 50 ms on the slow camera.
@@ -436,10 +479,11 @@ def test_first_frame_reaches_the_robot_one_camera_cycle_plus_the_latency_after_i
         assert delay < first_seen(result) <= delay + rates.monitor_period_s + 1e-9, result.scenario.name
 
 
+@half("fig7_from_right")
 def test_same_seed_gives_the_same_numbers_wherever_the_camera_frames_are_computed(short_runs, full_runs):
-    # The first 0.3 s of the full Fig. 7 run (worker process) and a 0.3 s run (this process): the
+    # The first 0.3 s of the full Fig. 7 run (this process) and a 0.3 s run (worker process): the
     # same numbers, so a run's start does not depend on its duration either.
-    a, b = full_runs["fig7_from_right", True].until(0.3), short_runs["seed0_in_process"]
+    a, b = full_runs["fig7_from_right", True].until(0.3), short_runs["seed0_worker"]
     assert a.scenario.seed == b.scenario.seed == 0
     assert np.array_equal(a.column("time_s"), b.column("time_s"))
     for column in SEEN:
@@ -449,6 +493,7 @@ def test_same_seed_gives_the_same_numbers_wherever_the_camera_frames_are_compute
             assert np.array_equal(a.column(column), b.column(column), equal_nan=True), column
 
 
+@half("fig7_from_right")
 def test_a_blind_run_without_the_camera_is_the_blind_run_with_it(short_runs, full_runs):
     a, b = full_runs["fig7_from_right", False].until(0.3), short_runs["blind_camera_off"]
     assert np.isnan(b.column("camera_cycle_s")).all() and np.isfinite(a.column("camera_cycle_s")).any()
@@ -462,6 +507,7 @@ def test_the_camera_cannot_be_off_when_the_controller_reads_it():
         build_diagram(load_scenario("fig7_from_right"), camera="off")
 
 
+@half("fig7_from_right")
 def test_another_seed_changes_the_sensor_noise(short_runs, law_runs):
     # (the paper's law: its centroid shows the noise; the default law's balls sit on a lattice)
     a, c = law_runs["paper"].until(0.3), short_runs["seed1_paper"]
