@@ -2,6 +2,7 @@
 packages know nothing of Drake (DESIGN.md's rule of the layout)."""
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -38,7 +39,10 @@ def imports_of(path: Path, modules: set) -> set:
     return found
 
 
+@functools.cache
 def graph() -> dict:
+    """module -> the package modules (and 'pydrake') it imports; parsed once for the file's tests,
+    which only read it."""
     paths = {module_name(p): p for p in PACKAGE.rglob("*.py")}
     edges = {name: imports_of(path, set(paths)) for name, path in paths.items()}
     # importing a.b.c runs a/__init__ and a/b/__init__ first, unless the importer is inside them
