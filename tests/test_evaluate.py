@@ -89,13 +89,18 @@ def test_the_summary_adds_up_the_records(local):
 
 def test_dask_with_one_or_two_workers_gives_the_local_records(local, tmp_path):
     distributed = pytest.importorskip("distributed", reason="dask.distributed is the [cluster] extra")
-    for workers in (1, 2):
-        with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                      dashboard_address=None, silence_logs=50) as cluster:
+    # One cluster, started with one worker and then given a second (one start of the cluster less).
+    with (distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=50) as cluster,
+          distributed.Client(cluster) as client):
+        for workers in (1, 2):
+            cluster.scale(workers)
+            client.wait_for_workers(workers, timeout=120)
+            assert len(client.scheduler_info()["workers"]) == workers
             out = tmp_path / f"dask_{workers}"
             summary = evaluate(tiny(), out, trials=TRIALS, scheduler=cluster.scheduler_address, progress=False)
-        assert summary["throughput"]["scheduler"] == cluster.scheduler_address
-        assert records_of(out) == local["records"], f"{workers} Dask workers"
+            assert summary["throughput"]["scheduler"] == cluster.scheduler_address
+            assert records_of(out) == local["records"], f"{workers} Dask workers"
 
 
 def test_a_used_folder_needs_resume_and_the_same_campaign(local):
