@@ -41,7 +41,7 @@ class SelfFilterParams:
     """None: the margin is the same in every direction. A value: margin_m (+ the depth term) is
     the margin along the pixel's ray only, where a ToF camera's range noise lies, and this one
     across it (the pixel's footprint, the outline's mixed pixels, the capsules' fit to the
-    meshes): a hand 4 cm beside the forearm 2.5 m away stays seen, where the same margin in
+    meshes): a hand 5 cm beside the forearm 2.5 m away stays seen, where the same margin in
     every direction (9.4 cm there) took it for the arm's."""
 
     def __post_init__(self):
