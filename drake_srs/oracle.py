@@ -58,7 +58,7 @@ from typing import NamedTuple, Optional, Sequence, Union
 import numpy as np
 
 from drake_srs.kinematics import PA10, Config, SrsArm, capsules_in_world, solve_ik_batch
-from drake_srs.perception.self_filter import point_capsule_clearance
+from drake_srs.perception.self_filter import point_capsule_clearance, segment_segment_distance
 
 TWO_PI = 2.0 * math.pi
 GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
@@ -110,35 +110,6 @@ Object = Union[SphereObject, CapsuleObject, BoxObject]
 # ---------------------------------------------------------------------------------------------
 # Distances
 # ---------------------------------------------------------------------------------------------
-
-def _dot(a, b):
-    return np.einsum("...i,...i->...", a, b)
-
-
-def segment_segment_distance(p1, q1, p2, q2) -> np.ndarray:
-    """Exact distance (...) between the segments p1-q1 and p2-q2 (..., 3), broadcast; a segment
-    may be a point (p == q). Closest points by Ericson's clamped solution (Real-Time Collision
-    Detection, 5.1.9), vectorised."""
-    p1, q1, p2, q2 = (np.asarray(x, dtype=float) for x in (p1, q1, p2, q2))
-    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
-    a, e, f = _dot(d1, d1), _dot(d2, d2), _dot(d2, r)
-    c, b = _dot(d1, r), _dot(d1, d2)
-    eps = 1e-18
-    point1, point2 = a <= eps, e <= eps
-    a_safe, e_safe = np.where(point1, 1.0, a), np.where(point2, 1.0, e)
-    denom = a * e - b * b
-    general = denom > 1e-12 * np.maximum(a * e, eps)
-    s = np.where(general, np.clip((b * f - c * e) / np.where(general, denom, 1.0), 0.0, 1.0), 0.0)
-    t_raw = (b * s + f) / e_safe
-    t = np.clip(t_raw, 0.0, 1.0)
-    s = np.where(t_raw < 0.0, np.clip(-c / a_safe, 0.0, 1.0),
-                 np.where(t_raw > 1.0, np.clip((b - c) / a_safe, 0.0, 1.0), s))
-    # degenerate segments
-    s = np.where(point1, 0.0, np.where(point2, np.clip(-c / a_safe, 0.0, 1.0), s))
-    t = np.where(point2, 0.0, np.where(point1, np.clip(f / e_safe, 0.0, 1.0), t))
-    gap = p1 + s[..., None] * d1 - p2 - t[..., None] * d2
-    return np.linalg.norm(gap, axis=-1)
-
 
 def point_box_signed_distance(p_B, half) -> np.ndarray:
     """Exact signed distance (...) of points p_B (..., 3), in the box's frame, to the solid box

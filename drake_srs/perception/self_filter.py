@@ -74,36 +74,45 @@ def _segment_clearance(x, y, z, a, axis, inverse_length2, radius):
     return clearance
 
 
-def ray_stretches(points, reach):
-    """Each point's stretch of camera ray within reach of it: its start p - reach·u and its
-    extent 2·reach·u (u = p/|p|; points (..., 3) in C, reach (...) or scalar; NaN stays NaN)."""
+def segment_segment_distance(p1, q1, p2, q2) -> np.ndarray:
+    """Exact distance (...) between the segments p1-q1 and p2-q2 (..., 3), broadcast; a segment
+    may be a point (p == q). Closest points by Ericson's clamped solution (Real-Time Collision
+    Detection, 5.1.9), vectorised one coordinate at a time (on the self filter's path, about
+    twice as fast as over a last axis of 3)."""
+    p1, q1, p2, q2 = (np.asarray(x, dtype=float) for x in (p1, q1, p2, q2))
+    d1 = [q1[..., j] - p1[..., j] for j in range(3)]
+    d2 = [q2[..., j] - p2[..., j] for j in range(3)]
+    r = [p1[..., j] - p2[..., j] for j in range(3)]
+
+    def dot(u, v):
+        return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+    a, e, f = dot(d1, d1), dot(d2, d2), dot(d2, r)
+    c, b = dot(d1, r), dot(d1, d2)
+    eps = 1e-18
+    point1, point2 = a <= eps, e <= eps
+    a_safe, e_safe = np.where(point1, 1.0, a), np.where(point2, 1.0, e)
+    denom = a * e - b * b
+    general = denom > 1e-12 * np.maximum(a * e, eps)
+    s = np.where(general, np.clip((b * f - c * e) / np.where(general, denom, 1.0), 0.0, 1.0), 0.0)
+    t_raw = (b * s + f) / e_safe
+    t = np.clip(t_raw, 0.0, 1.0)
+    s = np.where(t_raw < 0.0, np.clip(-c / a_safe, 0.0, 1.0),
+                 np.where(t_raw > 1.0, np.clip((b - c) / a_safe, 0.0, 1.0), s))
+    # degenerate segments
+    s = np.where(point1, 0.0, np.where(point2, np.clip(-c / a_safe, 0.0, 1.0), s))
+    t = np.where(point2, 0.0, np.where(point1, np.clip(f / e_safe, 0.0, 1.0), t))
+    gap = [r[j] + s * d1[j] - t * d2[j] for j in range(3)]
+    return np.sqrt(dot(gap, gap))
+
+
+def _ray_stretch(points, reach):
+    """Each point's stretch of camera ray within reach of it, its ends p ∓ reach·u (u = p/|p|;
+    points (..., 3) in C, reach (...) or scalar; NaN stays NaN)."""
     points = np.asarray(points, dtype=float)
     rho = np.sqrt(np.einsum("...j,...j->...", points, points))
     half = points * (np.asarray(reach, dtype=float) / np.maximum(rho, 1e-12))[..., None]
-    return points - half, 2.0 * half
-
-
-def _stretch_axis_distance(start, extent, a, axis):
-    """The distance between segments start + [0, 1]·extent ((..., 3) each) and a capsule axis
-    a + [0, 1]·axis ((3,) each): Ericson's closest points of two segments (Real-Time Collision
-    Detection §5.1.9; the stretches are never degenerate, a sphere's axis is a point)."""
-    r = [start[..., j] - a[j] for j in range(3)]
-    d = [extent[..., j] for j in range(3)]
-    aa = np.maximum(d[0] * d[0] + d[1] * d[1] + d[2] * d[2], 1e-300)
-    c = d[0] * r[0] + d[1] * r[1] + d[2] * r[2]
-    e = float(axis @ axis)
-    if e <= 0.0:  # a sphere: the stretch's point nearest a
-        s, t = np.clip(-c / aa, 0.0, 1.0), 0.0
-    else:
-        b = d[0] * axis[0] + d[1] * axis[1] + d[2] * axis[2]
-        f = r[0] * axis[0] + r[1] * axis[1] + r[2] * axis[2]
-        denom = aa * e - b * b
-        s = np.where(denom > 1e-12 * aa * e, np.clip((b * f - c * e) / np.maximum(denom, 1e-300), 0.0, 1.0), 0.0)
-        t = (b * s + f) / e
-        s = np.where(t < 0.0, np.clip(-c / aa, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / aa, 0.0, 1.0), s))
-        t = np.clip(t, 0.0, 1.0)
-    gap = [r[j] + s * d[j] - t * axis[j] for j in range(3)]
-    return np.sqrt(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2])
+    return points - half, points + half
 
 
 def _inverse_length2(axis: np.ndarray) -> np.ndarray:
@@ -197,6 +206,7 @@ def arm_mask(
         boxes = np.tile([0, points.shape[0], 0, points.shape[1]], (len(radii), 1))
     axis = p_b - p_a
     inverse_length2 = _inverse_length2(axis)
+    pending = []  # (rows, columns, capsule) of the points the ray test decides
     for k, (row_start, row_stop, col_start, col_stop) in enumerate(boxes.tolist()):
         if row_start >= row_stop or col_start >= col_stop:
             continue  # the capsule is out of view
@@ -208,11 +218,20 @@ def arm_mask(
         clearance = _segment_clearance(window[..., 0], window[..., 1], window[..., 2], p_a[k], axis[k],
                                        inverse_length2[k], radii[k])
         if params.lateral_margin_m is None:
-            on_arm = clearance <= margin
-        else:  # the ray test on the points it can hold (its stretch lies within margin + lateral of the point)
-            on_arm = clearance <= margin + params.lateral_margin_m
-            if on_arm.any():
-                start, extent = ray_stretches(window[on_arm], np.broadcast_to(margin, on_arm.shape)[on_arm])
-                on_arm[on_arm] = _stretch_axis_distance(start, extent, p_a[k], axis[k]) <= radii[k] + params.lateral_margin_m
-        mask[box] |= on_arm
+            mask[box] |= clearance <= margin
+            continue
+        # A point within the lateral margin is the arm's (its stretch holds it); one beyond
+        # margin + lateral cannot be (the stretch lies within margin of it): the ray test is
+        # needed only in between, once for every capsule's such points after the loop.
+        mask[box] |= clearance <= params.lateral_margin_m
+        rows, columns = np.nonzero((clearance > params.lateral_margin_m) & (clearance <= margin + params.lateral_margin_m))
+        pending.append((rows + row_start, columns + col_start, np.full(len(rows), k)))
+    if pending:
+        rows, columns, k = (np.concatenate(part) for part in zip(*pending))
+        undecided = ~mask[rows, columns]  # another capsule may have taken the point already
+        rows, columns, k = rows[undecided], columns[undecided], k[undecided]
+        near = points[rows, columns]
+        ray_a, ray_b = _ray_stretch(near, params.margin_m + params.range_margin_m_per_m2 * np.square(near[:, 2]))
+        hit = segment_segment_distance(ray_a, ray_b, p_a[k], p_b[k]) <= radii[k] + params.lateral_margin_m
+        mask[rows[hit], columns[hit]] = True
     return mask
