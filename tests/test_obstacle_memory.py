@@ -126,26 +126,36 @@ def test_nothing_seen_and_nothing_remembered_leaves_the_memory_empty():
     assert len(recalled.points.p_W) == 0 and np.isnan(memory.seen_at).all()
 
 
-def planner_targets(memory_s, frames_s=(0.0, 0.02), empty_until_s=0.6):
-    """The planner's target ψ after each frame: a ball beside the elbow in the frames at
-    frames_s, then empty frames every 20 ms."""
-    params = WholeArmParams(memory_s=memory_s)
-    planner = ArmAnglePlanner(PA10, CONFIG, params, 1e-3, camera_period_s=0.02, psi_initial_rad=PSI0)
+def held_pose_planner(memory_s):
+    """An ArmAnglePlanner at the held pose X0 and ψ0 (20 ms frames), run in a
+    Simulator: frame(t, vector) gives it the report `vector` of the frame at t and returns the plan."""
+    planner = ArmAnglePlanner(PA10, CONFIG, WholeArmParams(memory_s=memory_s), 1e-3, camera_period_s=0.02,
+                              psi_initial_rad=PSI0)
     context = planner.CreateDefaultContext()
     planner.GetInputPort("X_WE_desired").FixValue(context, RigidTransform(X0))
     planner.GetInputPort("psi_nominal").FixValue(context, [PSI0])
     planner.GetInputPort("psi_current").FixValue(context, [PSI0])
-    ball = CIRCLE.p_elbow + 0.2 * CIRCLE.tangent / np.linalg.norm(CIRCLE.tangent)
     simulator = Simulator(planner, context)
+
+    def frame(t, vector):
+        planner.GetInputPort("obstacle_W").FixValue(context, vector)
+        simulator.AdvanceTo(t + 0.0015)
+        return planner.GetOutputPort("plan").Eval(context)
+
+    return frame
+
+
+def planner_targets(memory_s, frames_s=(0.0, 0.02), empty_until_s=0.6):
+    """The planner's target ψ after each frame: a ball beside the elbow in the frames at
+    frames_s, then empty frames every 20 ms."""
+    frame = held_pose_planner(memory_s)
+    ball = CIRCLE.p_elbow + 0.2 * CIRCLE.tangent / np.linalg.norm(CIRCLE.tangent)
     targets = []
     for t in np.arange(0.0, empty_until_s, 0.02):
         points = [ball] if any(abs(t - f) < 1e-9 for f in frames_s) else np.zeros((0, 3))
         vector = OBSTACLE_REPORT.of(t, points, [0.0] * len(points), radii=[0.03] * len(points),
                                     tracked=[1.0] * len(points))
-        planner.GetInputPort("obstacle_W").FixValue(context, vector)
-        simulator.AdvanceTo(t + 0.0015)
-        plan = planner.GetOutputPort("plan").Eval(context)
-        targets.append((round(t, 3), plan.follow_nominal))
+        targets.append((round(t, 3), frame(t, vector).follow_nominal))
     return targets
 
 
@@ -165,19 +175,12 @@ def test_the_planner_plans_a_frame_of_unknown_velocity_with_the_last_known_one()
     coming = -1.0 * OUTWARD
 
     def margin_after_restart(memory_s):
-        planner = ArmAnglePlanner(PA10, CONFIG, WholeArmParams(memory_s=memory_s), 1e-3, camera_period_s=0.02,
-                                  psi_initial_rad=PSI0)
-        context = planner.CreateDefaultContext()
-        planner.GetInputPort("X_WE_desired").FixValue(context, RigidTransform(X0))
-        planner.GetInputPort("psi_nominal").FixValue(context, [PSI0])
-        planner.GetInputPort("psi_current").FixValue(context, [PSI0])
-        simulator = Simulator(planner, context)
+        frame = held_pose_planner(memory_s)
         for t, gap, velocity in ((0.0, 0.30, coming), (0.02, 0.28, np.full(3, np.nan))):
             vector = OBSTACLE_REPORT.of(t, [at_elbow(gap)], [0.0], radii=[0.03], tracked=[1.0])
             vector[OBSTACLE_REPORT.velocity_slice] = velocity
-            planner.GetInputPort("obstacle_W").FixValue(context, vector)
-            simulator.AdvanceTo(t + 0.0015)
-        return planner.GetOutputPort("plan").Eval(context).margin_current_m
+            plan = frame(t, vector)
+        return plan.margin_current_m
 
     still = 0.28 - WholeArmParams().d_st
     assert margin_after_restart(0.0) == pytest.approx(still, abs=1e-6)
