@@ -28,6 +28,7 @@ from drake_srs.kinematics import (
     Config,
     capsules_in_world,
     feasible_arm_angles,
+    redundancy_circle,
     solve_ik,
     solve_ik_batch,
 )
@@ -46,6 +47,10 @@ DT = 1e-3
 CAMERA_EVERY = 20
 V_MAX = np.array(PA10.v_max)
 CAPSULE_LINK = [LINK_NAMES[c.link] for c in PA10.capsules]
+CIRCLE = redundancy_circle(PA10, X_WE, PSI0, CONFIG)
+OUTWARD = (CIRCLE.p_elbow - CIRCLE.centre) / np.linalg.norm(CIRCLE.p_elbow - CIRCLE.centre)
+"""The unit vector from the elbow's redundancy circle's centre out to the elbow at ψ0."""
+TANGENT = CIRCLE.tangent / np.linalg.norm(CIRCLE.tangent)
 PROTECTED = ("S3", "E1", "E2", "W1", "W2")
 """Upper arm, elbow, forearm, wrist, hand."""
 
@@ -317,11 +322,7 @@ def test_threat_too_fast_to_escape_stops_yet_steers_away():
 def test_an_escape_keeps_going_the_way_it_started():
     """A point coming at the elbow square to its circle: either way out is about as good, and
     no cell is comfortable. Whichever way the last target lay, ψ keeps going that way."""
-    from drake_srs.kinematics import redundancy_circle
-
-    circle = redundancy_circle(PA10, X_WE, PSI0, CONFIG)
-    outward = (circle.p_elbow - circle.centre) / np.linalg.norm(circle.p_elbow - circle.centre)
-    obstacles = ObstaclePoints.of(circle.p_elbow + 0.19 * outward, v_W=-0.5 * outward)
+    obstacles = ObstaclePoints.of(CIRCLE.p_elbow + 0.19 * OUTWARD, v_W=-0.5 * OUTWARD)
     first = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, obstacles, LATENCY, PARAMS)
     assert not first.follow_nominal and first.psi_target_rad != PSI0
     for side in (1.0, -1.0):
@@ -335,12 +336,8 @@ def test_an_arm_that_cannot_get_away_is_at_rest_when_the_obstacle_arrives():
     """A point coming at the elbow at 1 m/s from 25 cm, square to its circle: ψ escapes, too
     slowly, then brakes once the point would arrive before the next plan; at contact ψ is at
     rest. Without rest_before_contact the arm is still moving then."""
-    from drake_srs.kinematics import redundancy_circle
-
-    circle = redundancy_circle(PA10, X_WE, PSI0, CONFIG)
-    outward = (circle.p_elbow - circle.centre) / np.linalg.norm(circle.p_elbow - circle.centre)
-    start = circle.p_elbow + (0.07 + 0.25) * outward
-    velocity = -1.0 * outward
+    start = CIRCLE.p_elbow + (0.07 + 0.25) * OUTWARD
+    velocity = -1.0 * OUTWARD
     for rest in (True, False):
         params = WholeArmParams(rest_before_contact=rest)
         psis, _, rates, plans = run(lambda t: start + t * velocity, 0.35, params=params, velocity_at=lambda t: velocity)
@@ -357,11 +354,7 @@ def test_a_slow_obstacle_is_outrun_not_waited_for():
     """A point 5 mm from the elbow coming along its circle's tangent at 0.1 m/s: within the
     brake's reach of a still arm (0.1 m/s × 55 ms), but ψ's escape opens the gap faster than
     the point closes it, so the law never brakes and the arm keeps clear."""
-    from drake_srs.kinematics import redundancy_circle
-
-    circle = redundancy_circle(PA10, X_WE, PSI0, CONFIG)
-    tangent = circle.tangent / np.linalg.norm(circle.tangent)
-    start, velocity = circle.p_elbow + (0.07 + 0.005) * tangent, -0.1 * tangent
+    start, velocity = CIRCLE.p_elbow + (0.07 + 0.005) * TANGENT, -0.1 * TANGENT
     psis, _, _, plans = run(lambda t: start + t * velocity, 0.5, velocity_at=lambda t: velocity)
     assert not any(plan.brake for plan in plans)
     assert min(min_clearance(psi, start + k * DT * velocity)[0] for k, psi in enumerate(psis)) > 0.0
