@@ -7,7 +7,6 @@ import argparse
 import importlib
 import json
 import os
-import secrets
 import sys
 from pathlib import Path
 
@@ -123,12 +122,7 @@ def _simulate_compare(args) -> int:
         return 2
     figure = compare_figure(_read_timeseries(out / "timeseries.csv"), (blind_run.times, blind_run.data),
                             with_avoidance.name, d_st=with_avoidance.controller.d_st)
-    staged = out.resolve().with_name(f".{out.resolve().name}.{COMPARE_FILE}.{secrets.token_hex(4)}.png")
-    try:
-        write_figure(figure, staged)
-        os.replace(staged, out / COMPARE_FILE)  # whole or not at all
-    finally:
-        staged.unlink(missing_ok=True)
+    write_figure(figure, out / COMPARE_FILE, staging_dir=out.resolve().parent)  # no stray file in the run folder
     code = _summary(args, figures, also_written=(str(out / COMPARE_FILE),))
     least = {"with": figures["min_clearance_m"], "without": blind_run.figures["min_clearance_m"]}
     print("min clearance: " + ", ".join(

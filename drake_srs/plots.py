@@ -9,6 +9,8 @@ no display): build one, inspect it, or save it with write_figure."""
 
 from __future__ import annotations
 
+import os
+import secrets
 from pathlib import Path
 
 import numpy as np
@@ -225,7 +227,16 @@ def compare_figure(on: tuple[np.ndarray, np.ndarray], off: tuple[np.ndarray, np.
     return figure
 
 
-def write_figure(figure, path: Path, dpi: int = 110) -> Path:
-    """Saves the figure (its format by path's suffix) and returns path."""
-    figure.savefig(path, dpi=dpi)
-    return Path(path)
+def write_figure(figure, path: str | Path, dpi: int = 110, staging_dir: str | Path | None = None) -> Path:
+    """Saves the figure (its format by path's suffix) whole or not at all, and returns path: into
+    a hidden file in staging_dir (path's folder by default; it must be on the same filesystem),
+    then renamed over path. A run folder's own figures stage outside it, so that not even a
+    killed process leaves a stray file in it."""
+    path = Path(path)
+    staging = Path(staging_dir or path.parent) / f".{path.stem}.{secrets.token_hex(4)}{path.suffix}"  # the umask's mode
+    try:
+        figure.savefig(staging, dpi=dpi)
+        os.replace(staging, path)
+    finally:
+        staging.unlink(missing_ok=True)
+    return path

@@ -30,8 +30,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
-import secrets
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -504,16 +502,10 @@ def check_out_path(out_path: str | Path) -> Path:
 
 
 def write_figure(figure, out_path: str | Path, dpi: int = 100) -> Path:
-    """Saves figure to out_path (check_out_path first) whole or not at all: into a hidden file
-    beside it, then renamed over it."""
-    out_path = check_out_path(out_path)
-    staging = out_path.with_name(f".{out_path.stem}.{secrets.token_hex(4)}{out_path.suffix}")  # the umask's mode
-    try:
-        figure.savefig(staging, dpi=dpi)
-        os.replace(staging, out_path)
-    finally:
-        staging.unlink(missing_ok=True)
-    return out_path
+    """Saves figure to out_path (check_out_path first) whole or not at all (plots.write_figure)."""
+    from drake_srs.plots import write_figure as write_whole
+
+    return write_whole(figure, check_out_path(out_path), dpi)
 
 
 def _savefig_formats() -> set[str]:

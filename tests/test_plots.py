@@ -22,7 +22,7 @@ from matplotlib.image import imread
 from drake_srs.ground_truth import columns
 from drake_srs.kinematics import PA10, elbow_position
 from drake_srs.plots import (FLANGE_FLOOR_MM, PROTECTED_LINKS, TITLES, compare_figure, intervals, run_figure,
-                             seen_elbow_distance, table_columns)
+                             seen_elbow_distance, table_columns, write_figure)
 from drake_srs.report import write_plots
 
 N = 201
@@ -305,3 +305,19 @@ def test_compare_refuses_a_foreign_folder_before_either_run(capsys, fake_runs, t
     assert sorted(path.name for path in out.iterdir()) == ["compare.png", "notes.txt"]  # as it was
     assert (out / "compare.png").read_bytes() == b"an earlier comparison"
     assert [path.name for path in tmp_path.iterdir()] == ["mine"]
+
+
+def test_write_figure_replaces_the_file_whole_or_leaves_it(tmp_path):
+    """A figure that fails to save leaves the earlier file as it was and no staging file; one
+    staged elsewhere leaves nothing there either."""
+    figure = run_figure(TIMES, table(), "t", d_st=D_ST, avoidance=True)
+    path = write_figure(figure, tmp_path / "plots.png")
+    before = path.read_bytes()
+    figure.savefig = lambda *args, **kwargs: (_ for _ in ()).throw(OSError("disk full"))
+    with pytest.raises(OSError, match="disk full"):
+        write_figure(figure, path)
+    assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["plots.png"]
+    staging = tmp_path / "staging"
+    staging.mkdir()
+    write_figure(run_figure(TIMES, table(), "t", d_st=D_ST, avoidance=True), tmp_path / "again.png", staging_dir=staging)
+    assert not_blank(tmp_path / "again.png") and not list(staging.iterdir())
