@@ -116,6 +116,7 @@ def outcome(done) -> dict:
         "ee_position_error_max_m": _number(figures["ee_position_error_max_m"]),
         "ee_orientation_error_max_rad": _number(figures["ee_orientation_error_max_rad"]),
         "joint_limit_violation": bool(figures["joint_limit_violation"]),
+        "joint_speed_ratio_max": _number(figures["joint_speed_ratio_max"]),
         "obstacle_seen_fraction": _number(figures["obstacle_seen_fraction"]),
         "stopped_at_contact_s": figures["stopped_at_contact_s"],
         **{key: figures[key] for key in ("watchdog_trips", "watchdog_tripped_s", "task_delay_s", "faults",

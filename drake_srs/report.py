@@ -60,6 +60,7 @@ def metrics(scenario, times: np.ndarray, data: np.ndarray, wall_s: float, peak_m
         "ee_orientation_error_max_rad": float(np.nanmax(column["ee_orientation_error_rad"])),
         "joint_limit_violation": bool(np.nanmin(margins) < 0.0),
         "joint_limit_margin_min_rad": float(np.nanmin(margins)),
+        "joint_speed_ratio_max": _joint_speed_ratio(times, data),
         "ik_held_fraction": float(np.mean(column["ik_status"] != 0)),
         "obstacle_seen_fraction": float(np.mean(column["seen"] > 0.5)),
         "max_intrusion_m": float(np.nanmax(column["intrusion_m"])) if np.isfinite(column["intrusion_m"]).any() else None,
@@ -77,6 +78,16 @@ def metrics(scenario, times: np.ndarray, data: np.ndarray, wall_s: float, peak_m
         **_protective_stops(column["protective_stop"], scenario.rates.monitor_period_s),
         "perception": None if measured is None else perception_check(measured),
     }
+
+
+def _joint_speed_ratio(times: np.ndarray, data: np.ndarray) -> float:
+    """The fastest any joint moved between monitor samples, as a share of its speed limit
+    (PA10.v_max; above 1: a limit broken); 0 with fewer than two samples."""
+    if len(times) < 2:
+        return 0.0
+    q = data[[COLUMN[f"q_{joint}_rad"] for joint in PA10.joint_names]]
+    speed = np.abs(np.diff(q, axis=1)) / np.diff(times)
+    return float(np.nanmax(speed / np.asarray(PA10.v_max, dtype=float)[:, None], initial=0.0))
 
 
 def _protective_stops(stopped: np.ndarray, period_s: float) -> dict:
