@@ -40,6 +40,8 @@ from drake_srs.control.whole_arm import (
     WholeArmPlan,
     hold_plan,
     plan_arm_angle,
+    speed_budget,
+    task_joint_rates,
     track_step,
 )
 from drake_srs.control.obstacle_memory import (
@@ -63,6 +65,6 @@ __all__ = [
     "interval_holding", "intrusion", "minimum_jerk", "nonlinear_gain", "redundancy_circle", "robot_module_step",
     "rotation_from_rpy", "rpy_from_rotation", "wrap_angle",
     "ObstaclePoints", "TrackResult", "TrackState", "WholeArmParams", "WholeArmPlan", "hold_plan", "nearest_interval",
-    "plan_arm_angle", "track_step", "HeldVelocity", "ObstacleMemory", "Recalled", "held_velocity", "joined",
+    "plan_arm_angle", "speed_budget", "task_joint_rates", "track_step", "HeldVelocity", "ObstacleMemory", "Recalled", "held_velocity", "joined",
     "recall", "remember",
 ]

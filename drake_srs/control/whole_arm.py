@@ -18,8 +18,10 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    crosses an infeasible gap) and solve_ik_batch solves them. The cells joined to ψ_c's
    nearest cell without a gap are the reachable ones.
 2. Joint-speed bound. Between neighbouring cells every joint changes by Δq_j, so ψ may move
-   at most ψ̇_max = rate_fraction · min_j v_max_j·δψ/|Δq_j| there (and at most
-   max_rate_rad_s); a cell takes the smaller bound of its two edges. The time to reach cell i
+   at most ψ̇_max = min_j b_j·δψ/|Δq_j| there (and at most max_rate_rad_s), b_j =
+   rate_fraction·v_max_j - |q̇_task,j| the joint's speed left once the flange's own motion
+   (q̇_task, at a fixed ψ: the caller's task_rates) has taken its share; a cell takes the
+   smaller bound of its two edges. The time to reach cell i
    from ψ_c is t_i = Σ δψ/ψ̇_max over the edges on the way, plus ψ̇_max/a for the
    acceleration (a = max_acceleration_rad_s2; an upper bound of the trapezoid's overhead).
 3. Clearance and speed-and-separation. For every cell, capsule k and obstacle point m
@@ -47,7 +49,10 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    the cell of the largest min(m'_i, P_i - P_c), m'_i its margin as if the arm were there now
    (t_i = 0 in d_req: an obstacle faster than the elbow makes every far cell fail in time,
    yet fleeing is still best), less what the way there passes closer than d_min (or than
-   now). The links ψ does
+   now). Both comparisons add the escape reserve T_esc (escape_reserve_s) to T_stop in
+   d_req: a cell is comfortable only while ψ could still leave it in time, so ψ sets off
+   while a fast obstacle is far, and among escapes the cells it is not heading for (a
+   smaller v_app) gain. The links ψ does
    not move are left out of both (a threatened wrist or hand has the same margin at every
    cell: counted, every cell would rank alike and ψ would stay at the nominal while the elbow
    is hit), and the choice is the same during a protective stop (a hand held near a table
@@ -86,9 +91,9 @@ end there) and stays inside the plan's reachable range. With follow_nominal the 
 nominal ψ is the target, clamped into that range.
 
 Approximations, stated: the obstacle's velocity is taken constant over the horizon and
-measured at each cell's nearest point as if the link were still there; the flange's own motion
-is not subtracted from the joints' speed budget (rate_fraction leaves room; the protective stop
-slows the task); cells are δψ apart, so a clearance between cells is interpolated by neither
+measured at each cell's nearest point as if the link were still there; the flange's share of
+the joints' speed is measured at ψ_c and counted on every cell (ArmAnglePlanner differences
+the last two plans' poses, a plan late: rate_fraction leaves room); cells are δψ apart, so a clearance between cells is interpolated by neither
 side (δψ = 1.5° moves an elbow on a 0.3 m circle 8 mm).
 """
 
@@ -157,6 +162,11 @@ class WholeArmParams:
     memory_s: float = 0.5
     """s: how long the nearest ball seen near each link stays after the frames stop showing it
     (control.obstacle_memory; 0: no memory)."""
+    escape_reserve_s: float = 0.3
+    """s: T_esc, added to the horizon where cells are compared (comfort and escape), not where the
+    protective stop is decided: a comfortable cell leaves ψ T_esc to take the link out of the
+    way should the obstacle keep coming (at ψ's 0.5 rad/s the elbow moves about a link's radius
+    in 0.3 s), so ψ sets off before a fast obstacle is near rather than once it is."""
     rest_before_contact: bool = True
     """Brake ψ to rest and stop the task where a closing point would reach the arm before the
     next plan can act (the module docstring's step 6)."""
@@ -168,7 +178,7 @@ class WholeArmParams:
                 raise ValueError(f"WholeArmParams.{name} must be > 0, got {getattr(self, name)}")
         for name in ("contact_margin_m", "stopping_time_s", "stop_distance_m", "min_approach_speed_m_s",
                      "comfort_margin_m", "hysteresis_m", "hysteresis_rad", "futile_margin_m", "escape_hysteresis_m",
-                     "interval_margin_rad", "memory_s"):
+                     "interval_margin_rad", "memory_s", "escape_reserve_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"WholeArmParams.{name} must be >= 0, got {getattr(self, name)}")
         if self.rate_fraction > 1.0:
@@ -391,26 +401,49 @@ def _pose_key(X_WE: np.ndarray) -> bytes:
     return np.ascontiguousarray(X_WE, dtype=float).tobytes()
 
 
-def _edge_rates(q, ok, arm: SrsArm, step: float, rate_fraction: float, max_rate: float) -> np.ndarray:
+def _edge_rates(q, ok, step: float, budget: np.ndarray, max_rate: float) -> np.ndarray:
     """ψ's rate bound on each edge between neighbouring cells (q (n, 7), ok (n,), step apart):
-    rate_fraction·min_j v_max_j·step/|Δq_j| (a joint a whole turn apart counts as unmoved),
-    at most max_rate; 0 on an edge with a refused cell."""
-    v_max = np.asarray(arm.v_max, dtype=float)
+    min_j budget_j·step/|Δq_j| (a joint a whole turn apart counts as unmoved), at most
+    max_rate; 0 on an edge with a refused cell. budget (7,): the joint speed ψ may use."""
     dq = np.abs(np.remainder(np.diff(q, axis=0) + math.pi, TWO_PI) - math.pi)  # (n - 1, 7)
     with np.errstate(divide="ignore", invalid="ignore"):
-        edge = np.minimum(rate_fraction * step * np.min(v_max / dq, axis=1), max_rate)
+        edge = np.minimum(step * np.min(np.where(dq > 0.0, budget / dq, np.inf), axis=1), max_rate)
     return np.where(ok[1:] & ok[:-1], edge, 0.0)
+
+
+def speed_budget(arm: SrsArm, rate_fraction: float, task_joint_rates=None) -> np.ndarray:
+    """The joint speed (7,) rad/s left to ψ: rate_fraction of each joint's limit less what the
+    task itself moves it at (task_joint_rates, at a fixed ψ; None: the flange at rest), never
+    below 0 (a joint the task alone drives to its share leaves ψ nothing on cells that move it)."""
+    budget = rate_fraction * np.asarray(arm.v_max, dtype=float)
+    if task_joint_rates is not None:
+        task = np.abs(np.asarray(task_joint_rates, dtype=float))
+        budget = np.maximum(budget - np.where(np.isfinite(task), task, 0.0), 0.0)
+    return budget
+
+
+def task_joint_rates(arm: SrsArm, config, X_WE_before, X_WE_now, psi: float, dt: float):
+    """How fast the flange's own motion moves each joint (7,) rad/s at arm angle ψ: the IK of
+    the pose dt seconds ago and now, differenced (a joint a whole turn apart counts as
+    unmoved); None when dt ≤ 0 or ψ is out of reach at either pose."""
+    if not dt > 0.0:
+        return None
+    q, ok = solve_ik_batch(arm, np.stack([np.asarray(X_WE_before, dtype=float), np.asarray(X_WE_now, dtype=float)]),
+                           np.array([psi]), config)
+    if not ok.all():
+        return None
+    return (np.remainder(q[1, 0] - q[0, 0] + math.pi, TWO_PI) - math.pi) / dt
 
 
 @functools.lru_cache(maxsize=16)
 def _grid_kinematics(arm: SrsArm, pose: bytes, config: Config, g_lo: int, g_hi: int, step: float,
-                     rate_fraction: float, max_rate: float):
+                     budget: tuple, max_rate: float):
     """The cells g_lo..g_hi (ψ = i·step) of one pose: whether solve_ik_batch solves each, and
     the rate bound of each edge between neighbours (_edge_rates). Remembered: a held pose
     (the flange at rest while an obstacle comes) asks for the same cells frame after frame."""
     X_WE = np.frombuffer(pose, dtype=float).reshape(4, 4)
     q, ok = solve_ik_batch(arm, X_WE, np.arange(g_lo, g_hi + 1) * step, config)
-    edge = _edge_rates(q, ok, arm, step, rate_fraction, max_rate)
+    edge = _edge_rates(q, ok, step, np.array(budget), max_rate)
     ok.flags.writeable = False
     edge.flags.writeable = False
     return ok, edge
@@ -419,6 +452,7 @@ def _grid_kinematics(arm: SrsArm, pose: bytes, config: Config, g_lo: int, g_hi: 
 def plan_arm_angle(
     arm: SrsArm, config, X_WE, psi_current: float, psi_nominal: float, intervals, obstacles: ObstaclePoints,
     latency_s: float, params: WholeArmParams = WholeArmParams(), previous: WholeArmPlan | None = None,
+    task_rates=None,
 ) -> WholeArmPlan:
     """One camera frame's plan (see the module docstring): the target ψ, the protective-stop
     flag, the threatened link and the rate table track_step follows.
@@ -426,7 +460,9 @@ def plan_arm_angle(
     X_WE (4, 4): the desired flange pose; psi_current: where the arm is (the last command);
     intervals: feasible_arm_angles(arm, X_WE, config); obstacles: the seen points;
     latency_s: how old the frame is plus how long until the next can take effect (s);
-    previous: the last frame's plan (its target is kept with hysteresis)."""
+    previous: the last frame's plan (its target is kept with hysteresis); task_rates (7,): how
+    fast the flange's own motion moves each joint (task_joint_rates; None: at rest), taken
+    from ψ's share of the joints' speed limits (speed_budget)."""
     X_WE = np.asarray(X_WE, dtype=float)
     psi_c = _wrap(float(psi_current))
     interval, distance = nearest_interval(intervals, psi_c)
@@ -447,7 +483,8 @@ def plan_arm_angle(
         g_hi = math.floor((hi - params.interval_margin_rad) / step + 1e-9)
     if g_hi < g_lo:  # an interval narrower than a cell: hold where the arm is
         return hold_plan(arm, psi_c)
-    ok, edge = _grid_kinematics(arm, _pose_key(X_WE), Config(*config), g_lo, g_hi, step, params.rate_fraction,
+    budget = speed_budget(arm, params.rate_fraction, task_rates)
+    ok, edge = _grid_kinematics(arm, _pose_key(X_WE), Config(*config), g_lo, g_hi, step, tuple(budget.tolist()),
                                 params.max_rate_rad_s)
     # The window about ψ_c, cut at the first cell either side that the IK refuses.
     w_lo = max(g_lo, math.ceil((psi_c - params.window_rad) / step - 1e-9)) - g_lo
@@ -471,7 +508,7 @@ def plan_arm_angle(
         cell_rate[1:] = np.minimum(cell_rate[1:], edge)
     else:  # one cell: the bound at ψ_c from a step of δψ/4 each way
         q2, ok2 = solve_ik_batch(arm, X_WE, psi_c + np.array([-0.25, 0.25]) * step, config)
-        cell_rate[:] = _edge_rates(q2, ok2, arm, 0.5 * step, params.rate_fraction, params.max_rate_rad_s)[0]
+        cell_rate[:] = _edge_rates(q2, ok2, 0.5 * step, budget, params.max_rate_rad_s)[0]
     edge_time = step / np.maximum(edge, 1e-12)
     t_reach = np.zeros(n)
     t_reach[c + 1:] = np.cumsum(edge_time[c:])
@@ -488,6 +525,7 @@ def plan_arm_angle(
     t_all = np.append(t_reach, 0.0)
     link_margin = np.full((n + 1, K), math.inf)
     link_now = np.full((n + 1, K), math.inf)  # each link's margin were the arm there now (t_i = 0)
+    link_comfort = np.full((n + 1, K), math.inf)  # link_margin less the escape reserve
     link_clearance = np.full((n + 1, K), math.inf)
     passing = np.full(n + 1, math.inf)
     brake_s = latency_s + cell_rate[c] / params.max_acceleration_rad_s2  # until a next plan could stop ψ
@@ -507,15 +545,16 @@ def plan_arm_angle(
             clearance, closing = capsule_clearance(p_a, p_b, radii, obstacles)  # (rows, k, M)
             if closing is None and params.min_approach_speed_m_s == 0.0:
                 least = clearance.min(axis=2)  # (rows, k)
-                link_margin[:, which] = link_now[:, which] = least - params.d_st
+                link_margin[:, which] = link_now[:, which] = link_comfort[:, which] = least - params.d_st
                 passing = np.minimum(passing, least.min(axis=1) - params.contact_margin_m)
             else:
                 speed = np.maximum(0.0 if closing is None else closing, params.min_approach_speed_m_s)
                 horizon = latency_s + (t_all if moves else t_all[-1:])[:, None, None]
                 link_margin[:, which] = np.min(clearance - params.d_st - speed * (horizon + params.stopping_time_s),
                                                axis=2)
-                link_now[:, which] = np.min(clearance - params.d_st - speed * (latency_s + params.stopping_time_s),
-                                            axis=2)
+                reserve = params.stopping_time_s + params.escape_reserve_s
+                link_comfort[:, which] = np.min(clearance - params.d_st - speed * (horizon + reserve), axis=2)
+                link_now[:, which] = np.min(clearance - params.d_st - speed * (latency_s + reserve), axis=2)
                 passing = np.minimum(passing, np.min(clearance - params.contact_margin_m - speed * horizon, axis=(1, 2)))
                 least = clearance.min(axis=2)
                 if moves and params.rest_before_contact:
@@ -535,7 +574,7 @@ def plan_arm_angle(
     # does not steer ψ).
     now = link_now[:n][:, moved]
     best_now = now.max(axis=0)
-    comfortable = reachable & np.all((link_margin[:n][:, moved] >= h) | (now >= best_now - params.futile_margin_m),
+    comfortable = reachable & np.all((link_comfort[:n][:, moved] >= h) | (now >= best_now - params.futile_margin_m),
                                      axis=1)
     margin_now = now.min(axis=1) if moved.any() else np.full(n, math.inf)
     value = np.where(comfortable, h, np.minimum(margin_now, h - 1e-6))

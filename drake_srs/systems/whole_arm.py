@@ -37,6 +37,7 @@ from drake_srs.control import (
     plan_arm_angle,
     recall,
     remember,
+    task_joint_rates,
     track_step,
 )
 from drake_srs.kinematics import LINK_NAMES, PA10, Config, SrsArm, feasible_arm_angles
@@ -134,9 +135,14 @@ class ArmAnglePlanner(LeafSystem):
         memory, recalled = last.memory, Recalled(ObstaclePoints.none(), np.zeros(0, dtype=int))
         if self._params.memory_s > 0.0:
             recalled = recall(memory, seen_at, self._params.memory_s, velocity)
+        task_rates = None  # the flange's own joint motion since the last plan, which ψ's rate must leave room for
+        if last.pose and last.pose != pose:
+            task_rates = task_joint_rates(self._arm, self._config, np.frombuffer(last.pose).reshape(4, 4), X_WE, psi,
+                                          now - last.planned_at)
         plan = plan_arm_angle(
             self._arm, self._config, X_WE, psi, float(self._psi_nominal_port.Eval(context)[0]), intervals,
-            joined(seen, recalled), now - seen_at + self._camera_period, self._params, previous=last.plan)
+            joined(seen, recalled), now - seen_at + self._camera_period, self._params, previous=last.plan,
+            task_rates=task_rates)
         if self._params.memory_s > 0.0:
             memory = remember(memory, self._arm, self._config, X_WE, psi, seen, recalled, seen_at)
         state.get_mutable_abstract_state(self._state).set_value(
