@@ -224,13 +224,14 @@ def test_avoidance_keeps_the_arm_clear(full_runs, name):
 
 
 @pytest.mark.parametrize("name", on_its_half(*CROSSING))
-def test_avoidance_holds_the_flange_pose(full_runs, name):
+def test_avoidance_holds_the_flange_pose_within_the_joint_limits(full_runs, name):
     m = full_runs[name, True].metrics
     assert m["ee_position_error_max_m"] <= EE_POSITION_ERROR_BOUND_M, (
         f"{name}: flange position error {m['ee_position_error_max_m'] * 1e3:.3f} mm "
         f"> {EE_POSITION_ERROR_BOUND_M * 1e3} mm")
     assert m["ee_orientation_error_max_rad"] <= EE_ORIENTATION_ERROR_BOUND_RAD, m["ee_orientation_error_max_rad"]
     assert m["joint_limit_violation"] is False
+    assert m["joint_speed_ratio_max"] <= 1.0, m["joint_speed_ratio_max"]  # the line moves the joints itself
 
 
 @pytest.mark.parametrize("name", on_its_half(*PAPER))

@@ -20,6 +20,8 @@ from drake_srs.control.whole_arm import (
     WholeArmParams,
     capsule_ends,
     plan_arm_angle,
+    speed_budget,
+    task_joint_rates,
     track_step,
 )
 from drake_srs.kinematics import (
@@ -369,3 +371,55 @@ def test_a_point_already_inside_the_arm_does_not_brake_the_escape():
     assert not plan.brake and plan.psi_target_rad != PSI0
     near = ObstaclePoints.of(p_a + (r + 0.01) * e1, v_W=-0.5 * e1)  # 1 cm out, at 0.5 m/s: brakes
     assert plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, near, LATENCY, PARAMS).brake
+
+
+def test_the_escape_reserve_sets_psi_off_while_a_fast_obstacle_is_still_far():
+    """A point 0.45 m from the elbow coming at it at 1 m/s: the nominal keeps its stand-off for
+    the latency and T_stop (0.45 - 0.15 - 1·0.14 m), but not with ψ's escape reserve too, so ψ
+    sets off; the reserve decides no protective stop (the margin stays T_stop's)."""
+    p_a, _, r, e1, _ = capsule_frame("E1")
+    coming = ObstaclePoints.of(p_a + (r + 0.45) * e1, v_W=-1.0 * e1)
+    without = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, coming, LATENCY,
+                             WholeArmParams(escape_reserve_s=0.0))
+    assert without.follow_nominal
+    plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, coming, LATENCY, PARAMS)
+    assert PARAMS.escape_reserve_s > 0.0 and not plan.follow_nominal and plan.psi_target_rad != PSI0
+    assert not plan.protective_stop
+    assert plan.margin_current_m == pytest.approx(without.margin_current_m, abs=1e-12)
+    assert plan.margin_current_m == pytest.approx(0.45 - PARAMS.d_st - 1.0 * (LATENCY + PARAMS.stopping_time_s), abs=1e-9)
+
+
+def test_the_task_joint_rates_are_the_poses_ik_differenced():
+    """A flange moving 1 cm along x in 20 ms: the joints' rates at a fixed ψ are the IK's change
+    over the time; no time, or a pose out of reach, gives none."""
+    moved = X_WE.copy()
+    moved[0, 3] += 0.01
+    rates = task_joint_rates(PA10, CONFIG, X_WE, moved, PSI0, 0.02)
+    expected = (solve_ik(PA10, moved, PSI0, CONFIG) - Q0) / 0.02
+    np.testing.assert_allclose(rates, expected, atol=1e-9)
+    assert np.abs(rates).max() > 0.1
+    assert task_joint_rates(PA10, CONFIG, X_WE, moved, PSI0, 0.0) is None
+    far = X_WE.copy()
+    far[:3, 3] = [3.0, 0.0, 0.3]
+    assert task_joint_rates(PA10, CONFIG, X_WE, far, PSI0, 0.02) is None
+
+
+def test_psi_leaves_the_moving_flange_its_share_of_each_joint_speed():
+    """With the task moving S1 at 0.5 rad/s, ψ's share of S1 is rate_fraction·1 - 0.5 rad/s
+    (never below 0), and on every edge of the plan's rate table ψ's rate times each joint's
+    change per rad of ψ stays within that joint's share."""
+    task = np.array([0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    budget = speed_budget(PA10, PARAMS.rate_fraction, task)
+    np.testing.assert_allclose(budget, PARAMS.rate_fraction * V_MAX - np.abs(task))
+    assert speed_budget(PA10, 0.8, np.full(7, 10.0)).tolist() == [0.0] * 7
+    np.testing.assert_allclose(speed_budget(PA10, 0.8, None), 0.8 * V_MAX)
+    near = ObstaclePoints.of(point_beside("E1", 0.0, 0.3, 0.05))
+    still = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, near, LATENCY, PARAMS)
+    moving = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, near, LATENCY, PARAMS, task_rates=task)
+    rates = np.array(moving.cell_rate_rad_s)
+    assert np.all(rates <= np.array(still.cell_rate_rad_s) + 1e-12) and rates.max() < max(still.cell_rate_rad_s)
+    psi = (moving.i0 + np.arange(len(rates))) * moving.grid_step_rad
+    q, ok = solve_ik_batch(PA10, X_WE, psi, CONFIG)
+    per_rad = np.abs(np.diff(q, axis=0)) / moving.grid_step_rad  # (edges, 7)
+    edge_rate = np.minimum(rates[:-1], rates[1:])
+    assert np.all(edge_rate[:, None] * per_rad <= budget * (1 + 1e-9))

@@ -428,11 +428,11 @@ def task_joint_rates(arm: SrsArm, config, X_WE_before, X_WE_now, psi: float, dt:
     unmoved); None when dt ≤ 0 or ψ is out of reach at either pose."""
     if not dt > 0.0:
         return None
-    q, ok = solve_ik_batch(arm, np.stack([np.asarray(X_WE_before, dtype=float), np.asarray(X_WE_now, dtype=float)]),
-                           np.array([psi]), config)
+    poses = np.stack([np.asarray(X_WE_before, dtype=float), np.asarray(X_WE_now, dtype=float)])
+    q, ok = solve_ik_batch(arm, poses, np.array([psi, psi]), config)  # (2, 7)
     if not ok.all():
         return None
-    return (np.remainder(q[1, 0] - q[0, 0] + math.pi, TWO_PI) - math.pi) / dt
+    return (np.remainder(q[1] - q[0] + math.pi, TWO_PI) - math.pi) / dt
 
 
 @functools.lru_cache(maxsize=16)
