@@ -1,6 +1,7 @@
 """Timing of the whole-arm arm-angle law (drake_srs.control.whole_arm, issue 11), the default
 law, side by side with the paper's: its per-camera-frame work (what ArmAnglePlanner does at
-each frame: plan_arm_angle, plus feasible_arm_angles when the flange pose has moved) and its
+each frame: plan_arm_angle, plus feasible_arm_angles and task_joint_rates when the flange pose
+has moved) and its
 per-robot-tick work (what WholeArmController and AnalyticIk do each tick: track_step, then
 ik_step at the ψ it commands), beside the paper's law's tick (robot_module_step: eqs 7-10 and
 the IK) on the same inputs. At the Fig. 7 task pose (flange [0.6, 0, 0.3], rpy [0, π, 0], ψ
@@ -44,7 +45,8 @@ from drake_srs.control import (
     robot_module_step,
 )
 from drake_srs.control.trajectory import rotation_from_rpy
-from drake_srs.control.whole_arm import ObstaclePoints, TrackState, WholeArmParams, plan_arm_angle, track_step
+from drake_srs.control.whole_arm import (ObstaclePoints, TrackState, WholeArmParams, plan_arm_angle, task_joint_rates,
+                                        track_step)
 from drake_srs.kinematics import PA10, Config, elbow_position, feasible_arm_angles, solve_ik
 from drake_srs.signals import MAX_OBSTACLE_POINTS
 
@@ -153,10 +155,15 @@ def closed_loop(key: str, points: int, frames: int, rng) -> dict:
         # --- the frame: ArmAnglePlanner._update's work
         w, c = time.perf_counter(), time.thread_time()
         recomputed = X.tobytes() != pose_key
+        task_rates = None
         if recomputed:
+            if pose_key is not None:  # the flange's own joint motion since the last frame, as the planner finds it
+                task_rates = task_joint_rates(PA10, CONFIG, np.frombuffer(pose_key).reshape(4, 4), X, applied,
+                                              CAMERA_EVERY * DT)
             pose_key, intervals = X.tobytes(), feasible_arm_angles(PA10, X, CONFIG)
         w1, c1 = time.perf_counter(), time.thread_time()
-        plan = plan_arm_angle(PA10, CONFIG, X, applied, PSI_NOMINAL, intervals, o, LATENCY_S, PARAMS, previous=plan)
+        plan = plan_arm_angle(PA10, CONFIG, X, applied, PSI_NOMINAL, intervals, o, LATENCY_S, PARAMS, previous=plan,
+                              task_rates=task_rates)
         w2, c2 = time.perf_counter(), time.thread_time()
         if timed:
             clock.add("frame", w2 - w, c2 - c)
