@@ -1,7 +1,7 @@
 """How conservative the perception was, per camera frame (issue 11's targets): the clearance the
 robot module was given for each link against the true clearance, and the reported points that
-lie on the arm itself. A pure function of the monitor's Measurements (numpy and the
-kinematics' capsules, no Drake).
+lie on the arm itself. A pure function of the monitor's Measurements and the true scene
+(TrueScene: numpy, the kinematics' capsules and the oracle's distances; no Drake).
 
 For each distinct frame the robot module received (a distinct, finite frame_time in
 Measurements.obstacle_reports, read from the first sample that carried it), the arm is taken
@@ -19,21 +19,24 @@ object, moving or static).
   The target: overestimate ≤ CONSERVATIVE_M in ≥ 99 % of the counted frames, i.e.
   (frames_counted - frames_over_2cm - frames_missed) / frames_counted ≥ 0.99.
 - Arm point: a reported point whose ball reaches link k (given clearance ≤ ARM_TOLERANCE_M)
-  while link k's true clearance exceeds 2ρ_m + ARM_MARGIN_M. The measurements do not say which
-  object a point came from; this proxy does without: a real object's surface within the
-  point's ball (on it, for the space hidden behind a pixel) is within 2ρ_m + ARM_TOLERANCE_M of
-  link k, so with nothing that near, what the ball holds is the arm itself (or a phantom,
-  which is as false an obstacle); ARM_MARGIN_M, more than ARM_TOLERANCE_M, leaves room for
-  what moves between the frame and its sample. The target: no arm point in ≥ 99.9 % of all
-  frames.
+  and that is no true object's: its ball, swept back towards the camera along its ray by the
+  perception's occlusion depth (the balls are the seen surface and the space hidden behind it,
+  Flacco's shadow), comes no nearer than ARM_MARGIN_M to any true object (the scenario's, at
+  the frame's sample: drake_srs.oracle's objects and distances). What such a ball holds is
+  the arm itself, or a phantom, which is as false an obstacle; a hand's shadow reaching the
+  wrist behind it is not. ARM_MARGIN_M leaves room for the range noise and for what moves
+  between the frame and its sample. The target: no arm point in ≥ 99.9 % of all frames.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple, Sequence
 
 import numpy as np
 
 from drake_srs.ground_truth import Measurements
 from drake_srs.kinematics import LINK_NAMES, PA10, SrsArm, capsules_in_world
+from drake_srs.oracle import Object, link_object_clearance
 from drake_srs.perception.self_filter import point_capsule_clearance
 from drake_srs.signals import OBSTACLE_REPORT
 
@@ -47,8 +50,7 @@ CONSERVATIVE_M = 0.02
 ARM_TOLERANCE_M = 0.01
 """A point's ball reaches a link when its given clearance to the link is at most this."""
 ARM_MARGIN_M = 0.05
-"""A ball reaching link k holds no object when link k's true clearance exceeds twice the
-ball's radius plus this."""
+"""A ball (swept back along its ray) holds no object when every true object is farther than this."""
 _FRAME_TIME = OBSTACLE_REPORT.fields.index("frame_time")
 
 
@@ -74,31 +76,58 @@ def frame_samples(measured: Measurements) -> tuple[np.ndarray, np.ndarray]:
     return finite[first], np.where(np.abs(times[before] - taken) <= np.abs(times[after] - taken), before, after)
 
 
-def check_frame(report: np.ndarray, q: np.ndarray, true_clearances: np.ndarray,
+class TrueScene(NamedTuple):
+    """What the arm-point test compares the balls with: the true objects at the monitor's
+    times (drake_srs.oracle objects, e.g. trial_oracle.objects_of), the camera's position in W
+    and how far behind a seen surface the perception counts space as occupied (m)."""
+
+    objects: Sequence[Object]
+    camera_W: np.ndarray
+    occlusion_depth_m: float = 0.0
+
+
+def false_balls(p_W: np.ndarray, radii: np.ndarray, scene: TrueScene, k: int) -> np.ndarray:
+    """(P,) bool: which balls hold no true object at sample k, swept back towards the camera
+    by the occlusion depth (see the module docstring)."""
+    if not len(p_W):
+        return np.zeros(0, dtype=bool)
+    ray = p_W - np.asarray(scene.camera_W, dtype=float)
+    ray /= np.maximum(np.linalg.norm(ray, axis=1, keepdims=True), 1e-12)
+    back = p_W - (scene.occlusion_depth_m + radii)[:, None] * ray
+    nearest = np.full(len(p_W), np.inf)
+    for obj in scene.objects:
+        clearance = link_object_clearance(back[None, None], p_W[None, None], radii, obj, np.array([k]))[0, 0]
+        nearest = np.minimum(nearest, clearance)
+    return nearest > ARM_MARGIN_M
+
+
+def check_frame(report: np.ndarray, q: np.ndarray, true_clearances: np.ndarray, scene: TrueScene, k: int,
                 arm: SrsArm = PA10) -> tuple[bool, float, bool, bool]:
-    """One frame (its report, the arm's q and the links' true clearances there): whether it
-    counts, its overestimate (m; NaN when not counted or missed), whether it was missed and
-    whether it holds an arm point."""
+    """One frame (its report, the arm's q, the links' true clearances and the true scene at
+    sample k): whether it counts, its overestimate (m; NaN when not counted or missed), whether
+    it was missed and whether it holds an arm point."""
     p_W, radii, _, _ = OBSTACLE_REPORT.points(report)
     given = link_clearances_given(p_W, radii, q, arm)
     relevant = true_clearances < RELEVANCE_M
     counted, missed = bool(relevant.any()), bool(relevant.any() and len(p_W) == 0)
     overestimate = (float(np.max(given.min(axis=0)[relevant] - true_clearances[relevant]))
                     if counted and not missed else np.nan)
-    arm_point = bool(np.any((given <= ARM_TOLERANCE_M) & (true_clearances > 2 * radii[:, None] + ARM_MARGIN_M)))
+    reaching = np.any(given <= ARM_TOLERANCE_M, axis=1)
+    arm_point = bool(reaching.any() and np.any(false_balls(p_W[reaching], radii[reaching], scene, k)))
     return counted, overestimate, missed, arm_point
 
 
-def perception_check(measured: Measurements, arm: SrsArm = PA10) -> dict:
+def perception_check(measured: Measurements, scene: TrueScene, arm: SrsArm = PA10) -> dict:
     """The run's figures: frames received, frames counted (some link within RELEVANCE_M of an
     object), the overestimate's median, 99th percentile and maximum (m, over the counted
     frames with a point; None without one), the counted frames with a point over
-    CONSERVATIVE_M, the frames with an arm point, and the counted frames missed (no point)."""
+    CONSERVATIVE_M, the frames with an arm point (against the true scene) and the counted
+    frames missed (no point)."""
     reports = np.asarray(measured.obstacle_reports, dtype=float).reshape(len(measured.times), -1)
     q = np.asarray(measured.q, dtype=float).reshape(-1, 7)
     truth = np.asarray(measured.link_clearances, dtype=float).reshape(-1, len(LINK_NAMES))
     first, nearest = frame_samples(measured)
-    checks = np.array([check_frame(reports[f], q[k], truth[k], arm) for f, k in zip(first, nearest)],
+    checks = np.array([check_frame(reports[f], q[k], truth[k], scene, k, arm) for f, k in zip(first, nearest)],
                       dtype=float).reshape(-1, 4)
     counted, overestimate, missed, arm_point = checks.T
     seen = overestimate[np.isfinite(overestimate)]

@@ -11,8 +11,9 @@ import numpy as np
 from drake_srs.faults import FAULT_KINDS
 from drake_srs.ground_truth import COLUMN, RUN_COLUMNS, Measurements, columns
 from drake_srs.kinematics import PA10
-from drake_srs.perception_check import perception_check
+from drake_srs.perception_check import TrueScene, perception_check
 from drake_srs.system_graph import write_system_graph
+from drake_srs.trial_oracle import objects_of
 
 
 def _stats(values: np.ndarray, scale: float) -> dict:
@@ -76,8 +77,17 @@ def metrics(scenario, times: np.ndarray, data: np.ndarray, wall_s: float, peak_m
         "samples": int(len(times)),
         **_run_figures(times, column),
         **_protective_stops(column["protective_stop"], scenario.rates.monitor_period_s),
-        "perception": None if measured is None else perception_check(measured),
+        "perception": None if measured is None else perception_check(measured, true_scene(scenario, measured.times)),
     }
+
+
+def true_scene(scenario, times: np.ndarray) -> TrueScene:
+    """The scenario's true objects at the monitor's times, its camera and its perception's
+    occlusion depth (0 for the paper's law's extraction, which sweeps nothing): what
+    perception_check compares the reported balls with."""
+    conservative = scenario.perception_params().conservative
+    return TrueScene(objects_of(scenario, times), np.asarray(scenario.camera.position_m, dtype=float),
+                     0.0 if conservative is None else conservative.occlusion_depth_m)
 
 
 def _joint_speed_ratio(times: np.ndarray, data: np.ndarray) -> float:

@@ -28,7 +28,7 @@ import drake_srs.report
 from drake_srs.ground_truth import FAULT_COLUMNS, Measurements, columns
 from drake_srs.kinematics import LINK_NAMES
 from drake_srs.perception_check import perception_check
-from drake_srs.report import metrics
+from drake_srs.report import metrics, true_scene
 from drake_srs.system_graph import write_system_graph
 from drake_srs.signals import OBSTACLE_REPORT
 from drake_srs.scenario import load_scenario
@@ -255,5 +255,18 @@ def test_metrics_count_the_protective_stops_and_check_the_perception():
     figures = metrics(scenario, measured.times, data, 1.0, 1.0, measured=measured)
     assert figures["protective_stops"] == 2
     assert figures["protective_stop_s"] == pytest.approx(5 * scenario.rates.monitor_period_s)
-    assert figures["perception"] == perception_check(measured) and figures["perception"]["frames"] == 1
+    assert figures["perception"] == perception_check(measured, true_scene(scenario, measured.times))
+    assert figures["perception"]["frames"] == 1
     assert metrics(scenario, measured.times, data, 1.0, 1.0)["perception"] is None  # no measurements given
+
+
+def test_the_true_scene_is_the_scenarios_objects_camera_and_sweep():
+    """perception_check's true scene: every object of the scenario at the monitor's times, its
+    camera, and the occlusion depth the whole-arm law's perception sweeps (none for the paper's)."""
+    scenario = load_scenario("fig7_from_right")
+    times = np.array([0.0, 0.005])
+    scene = true_scene(scenario, times)
+    assert len(scene.objects) == len(scenario.object_names())
+    assert scene.camera_W.tolist() == scenario.camera.position_m
+    assert scene.occlusion_depth_m == scenario.perception.occlusion_depth_m > 0.0
+    assert true_scene(load_scenario("fig7_from_right", ["controller.law=paper"]), times).occlusion_depth_m == 0.0
