@@ -327,6 +327,8 @@ def _run_figures(runs: list[dict], avoidable: np.ndarray) -> dict:
         "min_clearance_p5_m": _percentile([r["min_clearance_m"] for r in runs], 5),
         "ee_position_error_max_m": max((r["ee_position_error_max_m"] or 0.0) for r in runs),
         "ee_orientation_error_max_rad": max((r["ee_orientation_error_max_rad"] or 0.0) for r in runs),
+        "joint_speed_ratio_max": max((r.get("joint_speed_ratio_max") for r in runs
+                                      if r.get("joint_speed_ratio_max") is not None), default=None),
     }
 
 
@@ -422,6 +424,10 @@ def _percent2(value) -> str:
     return "-" if value is None else f"{100 * value:.2f} %"
 
 
+def _ratio(value) -> str:
+    return "-" if value is None else f"{value:.2f}"
+
+
 def _seconds(value) -> str:
     return "-" if value is None else f"{value:.2f} s"
 
@@ -435,7 +441,9 @@ def _safety_lines(summary: dict) -> list[str]:
             f"{'':12}overestimate p99: {_mm(p['overestimate_p99_worst_m'])} (worst trial), "
             f"{_mm(p['overestimate_p99_median_m'])} (median trial)",
             f"protective stops: {stop['trials']} trials, {_seconds(stop['total_s'])} in all, "
-            f"median {_seconds(stop['median_s'])}"]
+            f"median {_seconds(stop['median_s'])}",
+            f"fastest joint: {_ratio(summary['with_avoidance']['joint_speed_ratio_max'])} of its speed limit "
+            f"(blind {_ratio(summary['blind']['joint_speed_ratio_max'])})"]
 
 
 def summary_table(summary: dict) -> str:

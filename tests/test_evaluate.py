@@ -85,6 +85,9 @@ def test_the_summary_adds_up_the_records(local):
     text = summary_table(summary)
     assert "with avoidance" in text and "blind" in text and "approach link" in text
     assert "perception:" in text and "protective stops:" in text
+    fastest = max(r["avoidance"]["joint_speed_ratio_max"] for r in records)
+    assert summary["with_avoidance"]["joint_speed_ratio_max"] == fastest and 0.0 <= fastest <= 1.0
+    assert f"fastest joint: {fastest:.2f} of its speed limit" in text
 
 
 def test_dask_with_one_or_two_workers_gives_the_local_records(local, tmp_path):
