@@ -550,11 +550,11 @@ def plan_arm_angle(
             else:
                 speed = np.maximum(0.0 if closing is None else closing, params.min_approach_speed_m_s)
                 horizon = latency_s + (t_all if moves else t_all[-1:])[:, None, None]
-                link_margin[:, which] = np.min(clearance - params.d_st - speed * (horizon + params.stopping_time_s),
-                                               axis=2)
+                beyond = clearance - params.d_st
                 reserve = params.stopping_time_s + params.escape_reserve_s
-                link_comfort[:, which] = np.min(clearance - params.d_st - speed * (horizon + reserve), axis=2)
-                link_now[:, which] = np.min(clearance - params.d_st - speed * (latency_s + reserve), axis=2)
+                link_margin[:, which] = np.min(beyond - speed * (horizon + params.stopping_time_s), axis=2)
+                link_comfort[:, which] = np.min(beyond - speed * (horizon + reserve), axis=2)
+                link_now[:, which] = np.min(beyond - speed * (latency_s + reserve), axis=2)
                 passing = np.minimum(passing, np.min(clearance - params.contact_margin_m - speed * horizon, axis=(1, 2)))
                 least = clearance.min(axis=2)
                 if moves and params.rest_before_contact:
