@@ -72,8 +72,8 @@ def figures(records: dict[int, dict], indices: list[int]) -> dict:
         "flange_error_max_m": max(r["ee_position_error_max_m"] or 0.0 for r in runs),
         "flange_error_max_rad": max(r["ee_orientation_error_max_rad"] or 0.0 for r in runs),
         "protective_stop_trials": sum(1 for r in runs if (r.get("protective_stop_s") or 0) > 0),
-        "joint_speed_ratio_max": max((r["joint_speed_ratio_max"] for r in runs if r.get("joint_speed_ratio_max") is not None),
-                                     default=None),
+        "joint_speed_ratio_max": max((r["joint_speed_ratio_max"] for r in runs
+                                      if r.get("joint_speed_ratio_max") is not None), default=None),
     }
     causes = {"unseen": 0, "misjudged": 0, "seen, late (latest start < set-off + 0.3 s)": 0, "seen, in time": 0}
     for i, r, c, a in zip(indices, runs, contact, avoidable):
@@ -118,8 +118,9 @@ def main(argv=None) -> int:
                                     ("min clearance, p5", "min_clearance_p5_m", 1e3, "mm"),
                                     ("worst flange error", "flange_error_max_m", 1e3, "mm")):
         print(f"| {label} | " + " | ".join(f"{table[n][key] * scale:+.1f} {unit}" for n in names) + " |")
-    print("| fastest joint, share of its speed limit | " + " | ".join(
-        "-" if table[n]["joint_speed_ratio_max"] is None else f"{table[n]['joint_speed_ratio_max']:.2f}" for n in names) + " |")
+    fastest = [table[n]["joint_speed_ratio_max"] for n in names]
+    print("| fastest joint, share of its speed limit | "
+          + " | ".join("-" if f is None else f"{f:.2f}" for f in fastest) + " |")
     print("| trials with a protective stop | " + " | ".join(str(table[n]["protective_stop_trials"]) for n in names) + " |")
     for cause in table[names[0]]["contact_avoidable_by_cause"]:
         print(f"| contact, avoidable: {cause} | " + " | ".join(

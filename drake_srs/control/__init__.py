@@ -65,6 +65,6 @@ __all__ = [
     "interval_holding", "intrusion", "minimum_jerk", "nonlinear_gain", "redundancy_circle", "robot_module_step",
     "rotation_from_rpy", "rpy_from_rotation", "wrap_angle",
     "ObstaclePoints", "TrackResult", "TrackState", "WholeArmParams", "WholeArmPlan", "hold_plan", "nearest_interval",
-    "plan_arm_angle", "speed_budget", "task_joint_rates", "track_step", "HeldVelocity", "ObstacleMemory", "Recalled", "held_velocity", "joined",
-    "recall", "remember",
+    "plan_arm_angle", "speed_budget", "task_joint_rates", "track_step", "HeldVelocity", "ObstacleMemory", "Recalled",
+    "held_velocity", "joined", "recall", "remember",
 ]

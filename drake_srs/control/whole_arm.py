@@ -21,9 +21,9 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    at most ψ̇_max = min_j b_j·δψ/|Δq_j| there (and at most max_rate_rad_s), b_j =
    rate_fraction·v_max_j - |q̇_task,j| the joint's speed left once the flange's own motion
    (q̇_task, at a fixed ψ: the caller's task_rates) has taken its share; a cell takes the
-   smaller bound of its two edges. The time to reach cell i
-   from ψ_c is t_i = Σ δψ/ψ̇_max over the edges on the way, plus ψ̇_max/a for the
-   acceleration (a = max_acceleration_rad_s2; an upper bound of the trapezoid's overhead).
+   smaller bound of its two edges. The time to reach cell i from ψ_c is t_i = Σ δψ/ψ̇_max
+   over the edges on the way, plus ψ̇_max/a for the acceleration (a =
+   max_acceleration_rad_s2; an upper bound of the trapezoid's overhead).
 3. Clearance and speed-and-separation. For every cell, capsule k and obstacle point m
    (centre p_m, radius ρ_m, velocity v_m): the clearance c = |p_m - x| - r_k - ρ_m (x the
    capsule's segment point nearest p_m) and the approach speed v_app = max(0, -v_m·n),
@@ -93,8 +93,9 @@ nominal ψ is the target, clamped into that range.
 Approximations, stated: the obstacle's velocity is taken constant over the horizon and
 measured at each cell's nearest point as if the link were still there; the flange's share of
 the joints' speed is measured at ψ_c and counted on every cell (ArmAnglePlanner differences
-the last two plans' poses, a plan late: rate_fraction leaves room); cells are δψ apart, so a clearance between cells is interpolated by neither
-side (δψ = 1.5° moves an elbow on a 0.3 m circle 8 mm).
+the last two plans' poses, a plan late: rate_fraction leaves room); cells are δψ apart, so a
+clearance between cells is interpolated by neither side (δψ = 1.5° moves an elbow on a 0.3 m
+circle 8 mm).
 """
 
 from __future__ import annotations
