@@ -5,7 +5,8 @@ avoidable in time (the oracle's latest start at least REACTION_S after the first
 off: a causal controller must see it move first), contacts while the arm moves, minimum
 clearance, flange error, the fastest joint (a share of its speed limit, where recorded),
 protective stops, why the avoidable trials had contact (unseen,
-misjudged, seen late or in time) and, where recorded, the perception's conservatism.
+hidden from the camera, misjudged, seen late or in time) and, where recorded, the perception's
+conservatism, over all links and over the links the camera could see.
 Prints a markdown table and writes compare_<name>.json.
 
     python bench/compare_campaigns.py DIR_A DIR_B [--names A B] [--out bench/results]
@@ -22,9 +23,10 @@ import numpy as np
 from drake_srs.evaluate import earlier_records
 
 SEEN_SHARE = 0.5
-"""A contact's object counts as unseen (or misjudged) when more than this share of the frames
-in which some link was within 0.5 m of it reached the robot module with nothing (or with a
-clearance over 2 cm above the truth)."""
+"""A contact's object counts as unseen (hidden, misjudged) when more than this share of the
+frames in which some link was within 0.5 m of it reached the robot module with nothing (had a
+link whose nearest true point the camera could not see, gave a link it could see a clearance
+over 2 cm above the truth)."""
 REACTION_S = 0.15
 """s: the least time a causal controller needs from an object's first motion to its own: two
 camera frames to see it move (2 × 20 ms), the camera's latency (≤ 50 ms) and the time ψ needs
@@ -43,7 +45,9 @@ def _cause(perception: dict | None, record: dict) -> str:
     counted = max(perception["frames_counted"], 1) if perception else 1
     if perception and perception["frames_missed"] > SEEN_SHARE * counted:
         return "unseen"
-    if perception and perception["frames_over_2cm"] > SEEN_SHARE * counted:
+    if perception and perception.get("frames_hidden", 0) > SEEN_SHARE * counted:
+        return "hidden"
+    if perception and perception.get("frames_over_2cm_observable", perception["frames_over_2cm"]) > SEEN_SHARE * counted:
         return "misjudged"
     late = record["oracle"]["latest_start_s"] is None or record["oracle"]["latest_start_s"] < _start_s(record) + 0.3
     return "seen, late (latest start < set-off + 0.3 s)" if late else "seen, in time"
@@ -75,7 +79,7 @@ def figures(records: dict[int, dict], indices: list[int]) -> dict:
         "joint_speed_ratio_max": max((r["joint_speed_ratio_max"] for r in runs
                                       if r.get("joint_speed_ratio_max") is not None), default=None),
     }
-    causes = {"unseen": 0, "misjudged": 0, "seen, late (latest start < set-off + 0.3 s)": 0, "seen, in time": 0}
+    causes = {"unseen": 0, "hidden": 0, "misjudged": 0, "seen, late (latest start < set-off + 0.3 s)": 0, "seen, in time": 0}
     for i, r, c, a in zip(indices, runs, contact, avoidable):
         if c and a:
             causes[_cause(r.get("perception"), records[i])] += 1
@@ -91,6 +95,13 @@ def figures(records: dict[int, dict], indices: list[int]) -> dict:
             "missed_share": sum(p["frames_missed"] for p in seen) / max(counted, 1),
             "without_arm_point_share": 1.0 - sum(p["frames_with_arm_point"] for p in seen) / max(sum(p["frames"] for p in seen), 1),
         }
+        sighted = [p for p in seen if "frames_observable" in p]
+        if sighted:
+            observable = sum(p["frames_observable"] for p in sighted)
+            out["perception"]["hidden_share"] = (sum(p["frames_hidden"] for p in sighted)
+                                                 / max(sum(p["frames_counted"] for p in sighted), 1))
+            out["perception"]["observable_within_2cm_share"] = 1.0 - sum(
+                p["frames_over_2cm_observable"] + p["frames_missed_observable"] for p in sighted) / max(observable, 1)
     return out
 
 
@@ -126,9 +137,12 @@ def main(argv=None) -> int:
         print(f"| contact, avoidable: {cause} | " + " | ".join(
             str(table[n]["contact_avoidable_by_cause"][cause]) for n in names) + " |")
     for label, key in (("perception: counted frames within 2 cm", "within_2cm_share"),
+                       ("perception: frames within 2 cm on the links the camera could see", "observable_within_2cm_share"),
+                       ("perception: counted frames with a link hidden from the camera", "hidden_share"),
                        ("perception: frames without a ball on the arm", "without_arm_point_share")):
         print(f"| {label} | " + " | ".join(
-            f"{100 * table[n]['perception'][key]:.2f} %" if "perception" in table[n] else "-" for n in names) + " |")
+            f"{100 * table[n]['perception'][key]:.2f} %" if key in table[n].get("perception", {}) else "-"
+            for n in names) + " |")
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / f"compare_{'_'.join(names)}.json"
     path.write_text(json.dumps({"folders": [str(f) for f in args.folders], "figures": table}, indent=1) + "\n")

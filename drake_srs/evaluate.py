@@ -356,10 +356,16 @@ def _perception(runs: list[dict]) -> dict:
     were measured have none): the share of counted frames given at most 2 cm too much
     clearance (a missed frame is not), of counted frames missed, and of frames without an
     arm point; a percentile cannot be pooled from per-run ones, so the overestimate's 99th
-    percentile of the worst run and of the median run."""
+    percentile of the worst run and of the median run. Where the runs tell what the camera
+    could see (perception_check's frames_hidden, ...; older records do not): the share of
+    counted frames with a link hidden from it, and the within-2-cm share over the observable
+    links alone."""
     checks = [r["perception"] for r in runs if r.get("perception")]
     total = {key: sum(c[key] for c in checks) for key in ("frames", "frames_counted", "frames_over_2cm",
                                                           "frames_missed", "frames_with_arm_point")}
+    sighted = [c for c in checks if "frames_observable" in c]
+    seen = {key: sum(c[key] for c in sighted) for key in ("frames_counted", "frames_hidden", "frames_observable",
+                                                          "frames_over_2cm_observable", "frames_missed_observable")}
     p99 = [c["overestimate_p99_m"] for c in checks if c["overestimate_p99_m"] is not None]
     return {
         "trials": len(checks), "frames": total["frames"], "frames_counted": total["frames_counted"],
@@ -369,6 +375,10 @@ def _perception(runs: list[dict]) -> dict:
         "frames_without_arm_point_share": _share(total["frames"] - total["frames_with_arm_point"], total["frames"]),
         "overestimate_p99_worst_m": max(p99, default=None),
         "overestimate_p99_median_m": _percentile(p99, 50),
+        "frames_hidden_share": _share(seen["frames_hidden"], seen["frames_counted"]),
+        "frames_observable": seen["frames_observable"],
+        "observable_within_2cm_share": _share(seen["frames_observable"] - seen["frames_over_2cm_observable"]
+                                              - seen["frames_missed_observable"], seen["frames_observable"]),
     }
 
 
@@ -438,6 +448,9 @@ def _safety_lines(summary: dict) -> list[str]:
     return [f"perception: {_percent2(p['frames_within_2cm_share'])} of {p['frames_counted']} counted frames within "
             f"2 cm ({_percent2(p['frames_missed_share'])} missed), {_percent2(p['frames_without_arm_point_share'])} "
             f"of {p['frames']} frames without an arm point",
+            f"{'':12}what the camera could see: {_percent2(p['observable_within_2cm_share'])} of "
+            f"{p['frames_observable']} frames within 2 cm on the links it could see "
+            f"({_percent2(p['frames_hidden_share'])} of the counted frames had a link hidden from it)",
             f"{'':12}overestimate p99: {_mm(p['overestimate_p99_worst_m'])} (worst trial), "
             f"{_mm(p['overestimate_p99_median_m'])} (median trial)",
             f"protective stops: {stop['trials']} trials, {_seconds(stop['total_s'])} in all, "

@@ -238,6 +238,39 @@ def link_object_clearance(p_a, p_b, radii, obj: Object, k: np.ndarray, box_toler
     raise TypeError(f"unknown object type {type(obj).__name__}")
 
 
+def object_surface_point(points, obj: Object, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The object's surface point nearest each of `points` (..., 3) at oracle time index k, and
+    the points' signed distance to it (...): exact for every shape (a point inside a box goes
+    to its nearest face)."""
+    points = np.asarray(points, dtype=float)
+    if isinstance(obj, BoxObject):
+        R_WB, p_WB = _box_pose(obj, np.array([k]))
+        p_WB = np.reshape(p_WB, 3)
+        local = (points - p_WB) @ R_WB
+        half = 0.5 * np.asarray(obj.size, dtype=float)
+        surface = np.clip(local, -half, half)
+        inside = np.all(np.abs(local) < half, axis=-1)
+        if inside.any():  # to the nearest face
+            gap = half - np.abs(local)
+            axis = np.argmin(gap, axis=-1)
+            face = np.take_along_axis(np.copysign(half, local), axis[..., None], axis=-1)
+            pushed = local.copy()
+            np.put_along_axis(pushed, axis[..., None], face, axis=-1)
+            surface = np.where(inside[..., None], pushed, surface)
+        return surface @ R_WB.T + p_WB, _box_distance(local, half)
+    centre = np.asarray(obj.centres, dtype=float)[k]
+    if isinstance(obj, CapsuleObject):
+        axis = np.asarray(obj.axis, dtype=float) / np.linalg.norm(obj.axis)
+        along = np.clip((points - centre) @ axis, -obj.half_length, obj.half_length)
+        centre = centre + along[..., None] * axis
+    elif not isinstance(obj, SphereObject):
+        raise TypeError(f"unknown object type {type(obj).__name__}")
+    offset = points - centre
+    distance = np.linalg.norm(offset, axis=-1)
+    unit = offset / np.maximum(distance, 1e-12)[..., None]
+    return centre + obj.radius * unit, distance - obj.radius
+
+
 def _link_object_bounds(p_a, p_b, radii, obj: Object, k: np.ndarray):
     """A lower and an upper bound (T, N, L) of link_object_clearance's value: the value itself
     (twice) for spheres and capsules, _segment_box_bounds for boxes."""

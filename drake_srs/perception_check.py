@@ -18,6 +18,12 @@ object, moving or static).
   missed (its overestimate would be infinite: it is counted apart, not in the statistics).
   The target: overestimate ≤ CONSERVATIVE_M in ≥ 99 % of the counted frames, i.e.
   (frames_counted - frames_over_2cm - frames_missed) / frames_counted ≥ 0.99.
+- What the camera could see (drake_srs.line_of_sight): a relevant link is observable when the
+  point of its nearest object nearest it lies in the camera's view and is neither behind the
+  arm nor behind another surface farther than the occlusion depth in front of it. A counted
+  frame with a relevant link that is not is hidden (frames_hidden); the same figures over the
+  observable links alone (frames_observable, frames_over_2cm_observable,
+  frames_missed_observable) tell what the perception misjudged from what no one camera sees.
 - Arm point: a reported point whose ball reaches link k (given clearance ≤ ARM_TOLERANCE_M)
   and that is no true object's: its ball, swept back towards the camera along its ray by the
   perception's occlusion depth (the balls are the seen surface and the space hidden behind it,
@@ -36,6 +42,7 @@ import numpy as np
 
 from drake_srs.ground_truth import Measurements
 from drake_srs.kinematics import LINK_NAMES, PA10, SrsArm, capsules_in_world
+from drake_srs.line_of_sight import CameraView, covered, witnesses
 from drake_srs.oracle import Object, link_object_clearance
 from drake_srs.perception.self_filter import point_capsule_clearance
 from drake_srs.signals import OBSTACLE_REPORT
@@ -77,13 +84,22 @@ def frame_samples(measured: Measurements) -> tuple[np.ndarray, np.ndarray]:
 
 
 class TrueScene(NamedTuple):
-    """What the arm-point test compares the balls with: the true objects at the monitor's
-    times (drake_srs.oracle objects, e.g. trial_oracle.objects_of), the camera's position in W
-    and how far behind a seen surface the perception counts space as occupied (m)."""
+    """What the perception is compared with: the true objects at the monitor's times
+    (drake_srs.oracle objects, e.g. trial_oracle.objects_of), the camera's position in W, how
+    far behind a seen surface the perception counts space as occupied (m), the camera's view
+    (None: everything from camera_W is in view), how near the arm's surface a ray may pass and
+    its pixel still be kept (m; line_of_sight.covered) and what else the camera's rays meet (the
+    room: trial_oracle.room_boxes)."""
 
     objects: Sequence[Object]
     camera_W: np.ndarray
     occlusion_depth_m: float = 0.0
+    view: CameraView | None = None
+    arm_margin_m: float = 0.0
+    occluders: Sequence[Object] = ()
+
+    def camera_view(self) -> CameraView:
+        return CameraView.unbounded(self.camera_W) if self.view is None else self.view
 
 
 def false_balls(p_W: np.ndarray, radii: np.ndarray, scene: TrueScene, k: int) -> np.ndarray:
@@ -101,35 +117,73 @@ def false_balls(p_W: np.ndarray, radii: np.ndarray, scene: TrueScene, k: int) ->
     return nearest > ARM_MARGIN_M
 
 
+def observable_links(q: np.ndarray, relevant: np.ndarray, scene: TrueScene, k: int, arm: SrsArm = PA10) -> np.ndarray:
+    """(len(LINK_NAMES),) bool: which of the `relevant` links the camera could report at sample
+    k, the arm at q: the witness of each (the point of its nearest object nearest it,
+    line_of_sight.witnesses) is covered (line_of_sight.covered); False for the others."""
+    observable = np.zeros(len(LINK_NAMES), dtype=bool)
+    if not relevant.any() or not scene.objects:
+        return observable
+    p_a, p_b, radii = capsules_in_world(arm, q)
+    points, clearance = witnesses(p_a, p_b, radii, scene.objects, k)
+    links = np.array([capsule.link for capsule in arm.capsules])
+    rows = [j for j in np.flatnonzero(relevant) if np.any(links == j)]
+    nearest = [np.flatnonzero(links == j)[np.argmin(clearance[links == j])] for j in rows]
+    if rows:
+        observable[rows] = covered(scene.camera_view(), points[nearest], p_a, p_b, radii,
+                                   [*scene.objects, *scene.occluders], k, scene.occlusion_depth_m, scene.arm_margin_m)
+    return observable
+
+
+class FrameCheck(NamedTuple):
+    """One frame's figures: whether it counts (some link within RELEVANCE_M of an object), its
+    overestimate (m; NaN when not counted or missed), whether it was missed (counted, no point),
+    whether it holds an arm point, whether some relevant link was hidden from the camera,
+    whether some relevant link was observable, and the overestimate over the observable links
+    alone (NaN when none is, or missed)."""
+
+    counted: bool
+    overestimate_m: float
+    missed: bool
+    arm_point: bool
+    hidden: bool
+    observable: bool
+    observable_overestimate_m: float
+
+
 def check_frame(report: np.ndarray, q: np.ndarray, true_clearances: np.ndarray, scene: TrueScene, k: int,
-                arm: SrsArm = PA10) -> tuple[bool, float, bool, bool]:
-    """One frame (its report, the arm's q, the links' true clearances and the true scene at
-    sample k): whether it counts, its overestimate (m; NaN when not counted or missed), whether
-    it was missed and whether it holds an arm point."""
+                arm: SrsArm = PA10) -> FrameCheck:
+    """One frame: its report, the arm's q, the links' true clearances and the true scene at
+    sample k."""
     p_W, radii, _, _ = OBSTACLE_REPORT.points(report)
     given = link_clearances_given(p_W, radii, q, arm)
     relevant = true_clearances < RELEVANCE_M
     counted, missed = bool(relevant.any()), bool(relevant.any() and len(p_W) == 0)
-    overestimate = (float(np.max(given.min(axis=0)[relevant] - true_clearances[relevant]))
-                    if counted and not missed else np.nan)
+    excess = given.min(axis=0, initial=np.inf) - true_clearances
+    observable = observable_links(q, relevant, scene, k, arm)
     reaching = np.any(given <= ARM_TOLERANCE_M, axis=1)
-    arm_point = bool(reaching.any() and np.any(false_balls(p_W[reaching], radii[reaching], scene, k)))
-    return counted, overestimate, missed, arm_point
+    return FrameCheck(
+        counted, float(np.max(excess[relevant])) if counted and not missed else np.nan, missed,
+        bool(reaching.any() and np.any(false_balls(p_W[reaching], radii[reaching], scene, k))),
+        bool(np.any(relevant & ~observable)), bool(observable.any()),
+        float(np.max(excess[observable])) if observable.any() and not missed else np.nan)
 
 
 def perception_check(measured: Measurements, scene: TrueScene, arm: SrsArm = PA10) -> dict:
     """The run's figures: frames received, frames counted (some link within RELEVANCE_M of an
     object), the overestimate's median, 99th percentile and maximum (m, over the counted
     frames with a point; None without one), the counted frames with a point over
-    CONSERVATIVE_M, the frames with an arm point (against the true scene) and the counted
-    frames missed (no point)."""
+    CONSERVATIVE_M, the frames with an arm point (against the true scene), the counted frames
+    missed (no point), and what the camera could see: the counted frames with a hidden relevant
+    link, and the frames with an observable one, of which over CONSERVATIVE_M (on the
+    observable links) and missed."""
     reports = np.asarray(measured.obstacle_reports, dtype=float).reshape(len(measured.times), -1)
     q = np.asarray(measured.q, dtype=float).reshape(-1, 7)
     truth = np.asarray(measured.link_clearances, dtype=float).reshape(-1, len(LINK_NAMES))
     first, nearest = frame_samples(measured)
     checks = np.array([check_frame(reports[f], q[k], truth[k], scene, k, arm) for f, k in zip(first, nearest)],
-                      dtype=float).reshape(-1, 4)
-    counted, overestimate, missed, arm_point = checks.T
+                      dtype=float).reshape(-1, len(FrameCheck._fields))
+    counted, overestimate, missed, arm_point, hidden, observable, observable_overestimate = checks.T
     seen = overestimate[np.isfinite(overestimate)]
     return {
         "frames": len(checks),
@@ -140,6 +194,11 @@ def perception_check(measured: Measurements, scene: TrueScene, arm: SrsArm = PA1
         "frames_over_2cm": int(np.count_nonzero(seen > CONSERVATIVE_M)),
         "frames_with_arm_point": int(arm_point.sum()),
         "frames_missed": int(missed.sum()),
+        "frames_hidden": int(hidden.sum()),
+        "frames_observable": int(observable.sum()),
+        "frames_over_2cm_observable": int(np.count_nonzero(observable_overestimate[np.isfinite(observable_overestimate)]
+                                                           > CONSERVATIVE_M)),
+        "frames_missed_observable": int(np.count_nonzero((observable > 0) & (missed > 0))),
     }
 
 

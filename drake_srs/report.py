@@ -11,9 +11,11 @@ import numpy as np
 from drake_srs.faults import FAULT_KINDS
 from drake_srs.ground_truth import COLUMN, RUN_COLUMNS, Measurements, columns
 from drake_srs.kinematics import PA10
+from drake_srs.line_of_sight import CameraView
+from drake_srs.perception.scenes import look_at
 from drake_srs.perception_check import TrueScene, perception_check
 from drake_srs.system_graph import write_system_graph
-from drake_srs.trial_oracle import objects_of
+from drake_srs.trial_oracle import objects_of, room_boxes
 
 
 def _stats(values: np.ndarray, scale: float) -> dict:
@@ -81,13 +83,25 @@ def metrics(scenario, times: np.ndarray, data: np.ndarray, wall_s: float, peak_m
     }
 
 
+JUMP_EDGE_RING_M = 0.01
+"""m: the ring of pixels the jump-edge filter drops around the arm's silhouette, about a pixel
+at the campaigns' 2-3 m (176×144 over 34.6°: 1 px ≈ 0.44 cm per m)."""
+
+
 def true_scene(scenario, times: np.ndarray) -> TrueScene:
-    """The scenario's true objects at the monitor's times, its camera and its perception's
-    occlusion depth (0 for the paper's law's extraction, which sweeps nothing): what
+    """The scenario's true objects at the monitor's times, its camera, its perception's
+    occlusion depth (0 for the paper's law's extraction, which sweeps nothing) and the margin
+    about the arm within which its self filter and jump-edge filter keep no pixel: what
     perception_check compares the reported balls with."""
-    conservative = scenario.perception_params().conservative
-    return TrueScene(objects_of(scenario, times), np.asarray(scenario.camera.position_m, dtype=float),
-                     0.0 if conservative is None else conservative.occlusion_depth_m)
+    params = scenario.perception_params()
+    camera = scenario.camera
+    view = CameraView.of(look_at(camera.position_m, camera.look_at_m), params.intrinsics.fov_x, params.intrinsics.fov_y,
+                         params.cube_world.range_of_view_m)
+    mask = params.self_filter
+    arm_margin = (mask.margin_m if mask.lateral_margin_m is None else mask.lateral_margin_m) + JUMP_EDGE_RING_M
+    return TrueScene(objects_of(scenario, times), np.asarray(camera.position_m, dtype=float),
+                     0.0 if params.conservative is None else params.conservative.occlusion_depth_m, view, arm_margin,
+                     room_boxes())
 
 
 def _joint_speed_ratio(times: np.ndarray, data: np.ndarray) -> float:

@@ -9,10 +9,13 @@ Imports drake_srs.scenario (and so pydrake): the oracle itself stays pure.
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ElementTree
+from pathlib import Path
 
 import numpy as np
 
 from drake_srs.control import PoseTrajectory, rotation_from_rpy
+from drake_srs.models import ROOM_SDF
 from drake_srs.oracle import BoxObject, CapsuleObject, Object, OracleVerdict, SphereObject, oracle
 from drake_srs.scenario import Obstacle, Scenario
 
@@ -51,6 +54,22 @@ def objects_of(scenario: Scenario, times) -> list[Object]:
         X_WB[:3, :3], X_WB[:3, 3] = rotation_from_rpy(box.rpy_rad), box.position_m
         objects.append(BoxObject(X_WB, tuple(box.size_m), name))
     return objects
+
+
+def room_boxes(path: Path = ROOM_SDF) -> list[BoxObject]:
+    """The room's collision boxes (models/scene/room.sdf: the floor, the walls, the far table's
+    top and legs; its one link at W's origin) as oracle boxes: no obstacles to the arm, but
+    what the camera's rays meet (perception_check's line of sight)."""
+    boxes = []
+    for collision in ElementTree.parse(path).getroot().iter("collision"):
+        size = collision.find("geometry/box/size")
+        if size is None:
+            raise ValueError(f"{path}: collision {collision.get('name')!r} is not a box")
+        pose = [float(v) for v in (collision.findtext("pose") or "0 0 0 0 0 0").split()]
+        X_WB = np.eye(4)
+        X_WB[:3, :3], X_WB[:3, 3] = rotation_from_rpy(pose[3:]), pose[:3]
+        boxes.append(BoxObject(X_WB, tuple(float(v) for v in size.text.split()), collision.get("name")))
+    return boxes
 
 
 def oracle_of(scenario: Scenario, **options) -> OracleVerdict:

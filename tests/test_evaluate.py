@@ -198,16 +198,21 @@ def test_the_summary_counts_the_trials_with_each_fault(local):
     assert "trials with a fault: stale 2" in summary_table(summary)
 
 
-def perception(frames, counted, over, missed, arm, p99):
-    return {"frames": frames, "frames_counted": counted, "overestimate_p50_m": 0.0, "overestimate_p99_m": p99,
-            "overestimate_max_m": p99, "frames_over_2cm": over, "frames_with_arm_point": arm, "frames_missed": missed}
+def perception(frames, counted, over, missed, arm, p99, hidden=None):
+    figures = {"frames": frames, "frames_counted": counted, "overestimate_p50_m": 0.0, "overestimate_p99_m": p99,
+               "overestimate_max_m": p99, "frames_over_2cm": over, "frames_with_arm_point": arm, "frames_missed": missed}
+    if hidden is not None:  # frames hidden, observable, over 2 cm of those, missed of those
+        figures.update(zip(("frames_hidden", "frames_observable", "frames_over_2cm_observable",
+                            "frames_missed_observable"), hidden))
+    return figures
 
 
 def test_the_summary_pools_the_perception_and_the_protective_stops(local):
     from drake_srs.evaluate import summarize
 
     records = list(local["records"].values())
-    figures = [(perception(200, 100, 1, 1, 0, 0.01), 1, 0.5), (perception(300, 100, 0, 0, 1, 0.03), 0, 0.0),
+    figures = [(perception(200, 100, 1, 1, 0, 0.01, hidden=(10, 90, 0, 1)), 1, 0.5),
+               (perception(300, 100, 0, 0, 1, 0.03), 0, 0.0),  # without the line of sight (an older record)
                (None, 2, 1.5)]  # the last run's record has no perception figures (an older record)
     records = [dict(r, avoidance=dict(r["avoidance"], perception=p, protective_stops=stops, protective_stop_s=s))
                for r, (p, stops, s) in zip(records, figures)]

@@ -14,7 +14,7 @@ from drake_srs.kinematics import LINK_NAMES, PA10, capsules_in_world, elbow_posi
 from drake_srs.perception.self_filter import point_capsule_clearance
 from drake_srs.oracle import SphereObject
 from drake_srs.perception_check import (RELEVANCE_M, TrueScene, false_balls, frame_samples, link_clearances_given,
-                                        perception_check)
+                                        observable_links, perception_check)
 from drake_srs.signals import OBSTACLE_REPORT
 
 Q = np.array([0.1, 0.6, -0.2, 1.4, 0.3, 1.0, -0.4])
@@ -174,3 +174,20 @@ def test_a_ball_in_the_shadow_of_an_object_in_front_of_the_arm_is_no_arm_point()
     p_W, radii = OBSTACLE_REPORT.points(shadow)[:2]
     assert false_balls(p_W, radii, scene(in_front, 0.2), 0).tolist() == [False]
     assert false_balls(np.zeros((0, 3)), np.zeros(0), scene(in_front, 0.2), 0).shape == (0,)
+
+
+def test_a_hand_behind_the_forearm_is_hidden_and_counted_apart():
+    """Seen from the camera, a hand 5 cm behind the forearm: its side facing the forearm is
+    hidden by the arm, so the perception's miss of it counts as hidden, not as misjudged; the
+    same hand in front of the forearm is observable through the occlusion sweep."""
+    middle = (P_A[E2] + P_B[E2]) / 2
+    behind = middle - (CAPSULE_RADII[E2] + RADIUS_M + 0.05) * out_of_plane()
+    figures = check(report(behind - 0.3 * out_of_plane(), [RADIUS_M]), behind)
+    assert figures["frames_over_2cm"] == figures["frames_hidden"] == 1
+    relevant = true_clearances(behind) < RELEVANCE_M
+    assert not observable_links(Q, relevant, scene(behind), 0)[E2]
+    assert figures["frames_over_2cm_observable"] <= figures["frames_over_2cm"]
+    in_front = middle + (CAPSULE_RADII[E2] + RADIUS_M + 0.05) * out_of_plane()
+    relevant = true_clearances(in_front) < RELEVANCE_M
+    assert observable_links(Q, relevant, scene(in_front, 0.2), 0)[E2]
+    assert not observable_links(Q, relevant, scene(in_front, 0.0), 0)[E2]  # its far side, no sweep
