@@ -7,6 +7,7 @@ import argparse
 import importlib
 import json
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -151,6 +152,10 @@ def _snapshot(args) -> int:
     return 0
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def _evaluate(args) -> int:
     from drake_srs.campaign import load_campaign
     from drake_srs.evaluate import CampaignFolderError, CampaignRunError, evaluate, summary_table
@@ -163,9 +168,13 @@ def _evaluate(args) -> int:
     except OutputFolderError as error:
         print(f"drake-srs evaluate: --out {error}", file=sys.stderr)
         return 2
+    signal.signal(signal.SIGTERM, _interrupt)  # as Ctrl-C: the workers are stopped, the records kept
     try:
         summary = evaluate(campaign, out, trials=args.trials, workers=args.workers, scheduler=args.scheduler,
                            resume=args.resume, progress=not args.quiet, reuse=args.reuse)
+    except KeyboardInterrupt:
+        print(f"drake-srs evaluate: stopped; the finished trials are in {out}: --resume goes on", file=sys.stderr)
+        return 130
     except CampaignFolderError as error:
         print(f"drake-srs evaluate: {error}", file=sys.stderr)
         return 2

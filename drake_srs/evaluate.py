@@ -10,11 +10,15 @@ minimum clearance of a run with contact is its clearance at that sample (<= 0).
 
 import concurrent.futures
 from concurrent.futures.process import BrokenProcessPool
+import ctypes
 import dataclasses
 import gzip
 import json
 import math
 import multiprocessing
+import os
+import signal
+import sys
 import time
 from pathlib import Path
 
@@ -181,13 +185,28 @@ def prepare_folder(out_dir: Path, campaign: Campaign, resume: bool) -> dict[int,
     return finished
 
 
+PR_SET_PDEATHSIG = 1
+"""Linux's prctl option: the signal a process gets when the one that made it dies."""
+
+
+def _die_with_parent(parent_pid: int) -> None:
+    """A pool worker's initializer: on Linux the worker is sent SIGTERM when the campaign's
+    process dies, however it dies (a SIGKILL runs no cleanup), so no worker is left behind."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != parent_pid:  # it died before the line above took effect
+        os._exit(1)
+
+
 def _local_results(campaign: Campaign, indices: list[int], workers: int, trial=run_trial, reused=None):
     """Records as trials finish, trial(campaign, index, reused[index]) on `workers` local
     processes (reused: earlier records by index, see run_trial). A worker that dies, or no
     trial finishing for SILENCE_S, ends the campaign with CampaignRunError (the records so far
-    are kept: --resume goes on), the workers killed, never left behind."""
+    are kept: --resume goes on), the workers killed, never left behind; and they die with
+    this process (_die_with_parent)."""
     context = multiprocessing.get_context("spawn")  # a clean process: no copy of this one's Drake state
-    pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                                  initializer=_die_with_parent, initargs=(os.getpid(),))
     try:
         pending = {pool.submit(trial, campaign, index, (reused or {}).get(index)) for index in indices}
         while pending:

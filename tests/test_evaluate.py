@@ -186,6 +186,73 @@ def test_workers_that_finish_nothing_end_the_campaign(monkeypatch):
         list(_local_results(tiny(), [0], 1, trial=hangs))
 
 
+HANGING_CAMPAIGN = """
+import os, sys, time
+from pathlib import Path
+from drake_srs.evaluate import _local_results
+from tests.test_evaluate import tiny
+
+def hangs(campaign, index, reused=None):
+    (Path(__file__).parent / f"running_{os.getpid()}").touch()
+    time.sleep(60)
+
+if __name__ == "__main__":
+    list(_local_results(tiny(), [0, 1], 2, trial=hangs))
+"""
+
+
+def children_of(pid: int) -> list[int]:
+    """The processes whose parent is pid (from /proc)."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        if entry.name.isdigit() and int(fields[1]) == pid:
+            out.append(int(entry.name))
+    return out
+
+
+def alive(pid: int) -> bool:
+    try:
+        return (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the processes from /proc (Linux)")
+def test_the_workers_die_with_a_killed_campaign(tmp_path):
+    """SIGKILL runs no cleanup in the campaign's process: its pool workers still go."""
+    import signal
+    import subprocess
+    import sys
+
+    script = tmp_path / "hanging_campaign.py"
+    script.write_text(HANGING_CAMPAIGN)
+    root = Path(__file__).resolve().parent.parent
+    parent = subprocess.Popen([sys.executable, str(script)], cwd=root, env={**os.environ, "PYTHONPATH": str(root)})
+    workers = []
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and len(workers) < 2:  # both in a trial
+            time.sleep(0.2)
+            workers = [int(marker.name.split("_")[1]) for marker in tmp_path.glob("running_*")]
+        assert len(workers) == 2, "the pool's two workers never started a trial"
+        assert set(workers) <= set(children_of(parent.pid))
+        parent.send_signal(signal.SIGKILL)
+        parent.wait(10)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and any(alive(p) for p in workers):
+            time.sleep(0.1)
+        assert not any(alive(p) for p in workers), "a worker outlived its campaign"
+    finally:
+        parent.kill()
+        for p in [*children_of(parent.pid), *workers]:
+            if alive(p):
+                os.kill(p, signal.SIGKILL)
+
+
 def test_the_summary_counts_the_trials_with_each_fault(local):
     from drake_srs.evaluate import summarize
 
@@ -220,9 +287,13 @@ def test_the_summary_pools_the_perception_and_the_protective_stops(local):
     assert summary["perception"] == {
         "trials": 2, "frames": 500, "frames_counted": 200, "frames_within_2cm_share": pytest.approx(198 / 200),
         "frames_missed_share": pytest.approx(1 / 200), "frames_without_arm_point_share": pytest.approx(499 / 500),
-        "overestimate_p99_worst_m": 0.03, "overestimate_p99_median_m": pytest.approx(0.02)}
+        "overestimate_p99_worst_m": 0.03, "overestimate_p99_median_m": pytest.approx(0.02),
+        "frames_hidden_share": pytest.approx(10 / 100), "frames_observable": 90,
+        "observable_within_2cm_share": pytest.approx(89 / 90)}
     assert summary["protective_stop"] == {"trials": 2, "total_s": 2.0, "median_s": 1.0}
     text = summary_table(summary)
     assert "perception: 99.00 % of 200 counted frames within 2 cm (0.50 % missed), 99.80 % of 500 frames" in text
     assert "overestimate p99: 30.0 mm (worst trial), 20.0 mm (median trial)" in text
+    assert ("what the camera could see: 98.89 % of 90 frames within 2 cm on the links it could see "
+            "(10.00 % of the counted frames had a link hidden from it)") in text
     assert "protective stops: 2 trials, 2.00 s in all, median 1.00 s" in text
