@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_srs.evaluate import earlier_records
+from drake_srs.evaluate import earlier_records, run_figures
 
 SEEN_SHARE = 0.5
 """A contact's object counts as unseen (hidden, misjudged) when more than this share of the
@@ -65,19 +65,18 @@ def figures(records: dict[int, dict], indices: list[int]) -> dict:
     in_time = [o["avoidable"] and o["latest_start_s"] is not None
                and o["latest_start_s"] >= _start_s(records[i]) + REACTION_S for i, o in zip(indices, oracle)]
     contact = [bool(r["collision"]) for r in runs]
-    clearance = np.array([r["min_clearance_m"] if r["min_clearance_m"] is not None else np.nan for r in runs])
+    pooled = run_figures(runs, np.array(avoidable, dtype=bool))
     out = {
         "trials": len(indices),
-        "contact_all": int(sum(contact)),
+        "contact_all": pooled["contacts"],
         "avoidable": int(sum(avoidable)), "contact_avoidable": int(sum(c and a for c, a in zip(contact, avoidable))),
         "avoidable_in_time": int(sum(in_time)), "contact_avoidable_in_time": int(sum(c and a for c, a in zip(contact, in_time))),
-        "contact_moving": int(sum(bool(r["moving_at_contact"]) for r in runs)),
-        "min_clearance_median_m": float(np.nanmedian(clearance)), "min_clearance_p5_m": float(np.nanpercentile(clearance, 5)),
-        "flange_error_max_m": max(r["ee_position_error_max_m"] or 0.0 for r in runs),
-        "flange_error_max_rad": max(r["ee_orientation_error_max_rad"] or 0.0 for r in runs),
+        "contact_moving": pooled["contacts_while_moving"],
+        "min_clearance_median_m": pooled["min_clearance_median_m"], "min_clearance_p5_m": pooled["min_clearance_p5_m"],
+        "flange_error_max_m": pooled["ee_position_error_max_m"],
+        "flange_error_max_rad": pooled["ee_orientation_error_max_rad"],
         "protective_stop_trials": sum(1 for r in runs if (r.get("protective_stop_s") or 0) > 0),
-        "joint_speed_ratio_max": max((r["joint_speed_ratio_max"] for r in runs
-                                      if r.get("joint_speed_ratio_max") is not None), default=None),
+        "joint_speed_ratio_max": pooled["joint_speed_ratio_max"],
     }
     causes = {"unseen": 0, "hidden": 0, "misjudged": 0, "seen, late (latest start < set-off + 0.3 s)": 0, "seen, in time": 0}
     for i, r, c, a in zip(indices, runs, contact, avoidable):

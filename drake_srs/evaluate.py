@@ -332,7 +332,10 @@ def _band(speed: float) -> str:
     return f"{low:g}-{high:g} m/s" if math.isfinite(high) else f">= {low:g} m/s"
 
 
-def _run_figures(runs: list[dict], avoidable: np.ndarray) -> dict:
+def run_figures(runs: list[dict], avoidable: np.ndarray) -> dict:
+    """What runs (records' "avoidance" or "blind") add up to: contact rates (all, and among the
+    `avoidable` (bool per run)), contacts while moving and at rest, the minimum clearance's
+    median and 5th percentile, and the worst flange error and fastest joint."""
     contact = np.array([r["collision"] for r in runs])
     moving = np.array([bool(r["moving_at_contact"]) for r in runs])
     everyone = np.ones(len(runs), dtype=bool)
@@ -429,8 +432,8 @@ def summarize(records: list[dict], campaign: Campaign) -> dict:
     summary.update({
         "avoidable": int(avoidable.sum()),
         "avoidable_threshold_m": AVOIDABLE_M,
-        "with_avoidance": _run_figures([r["avoidance"] for r in done], avoidable),
-        "blind": _run_figures([r["blind"] for r in done], avoidable),
+        "with_avoidance": run_figures([r["avoidance"] for r in done], avoidable),
+        "blind": run_figures([r["blind"] for r in done], avoidable),
         "by_link": _breakdown(done, [[o["link"] for o in r["parameters"]["objects"]] for r in done]),
         "by_speed": _breakdown(done, [[_band(max(o["speed_m_s"] for o in r["parameters"]["objects"]))] for r in done]),
         "trials_with_fault": faults,
