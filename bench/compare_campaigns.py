@@ -47,7 +47,8 @@ def _cause(perception: dict | None, record: dict) -> str:
         return "unseen"
     if perception and perception.get("frames_hidden", 0) > SEEN_SHARE * counted:
         return "hidden"
-    if perception and perception.get("frames_over_2cm_observable", perception["frames_over_2cm"]) > SEEN_SHARE * counted:
+    misjudged = perception.get("frames_over_2cm_observable", perception["frames_over_2cm"]) if perception else 0
+    if misjudged > SEEN_SHARE * counted:
         return "misjudged"
     late = record["oracle"]["latest_start_s"] is None or record["oracle"]["latest_start_s"] < _start_s(record) + 0.3
     return "seen, late (latest start < set-off + 0.3 s)" if late else "seen, in time"
@@ -136,7 +137,8 @@ def main(argv=None) -> int:
         print(f"| contact, avoidable: {cause} | " + " | ".join(
             str(table[n]["contact_avoidable_by_cause"][cause]) for n in names) + " |")
     for label, key in (("perception: counted frames within 2 cm", "within_2cm_share"),
-                       ("perception: frames within 2 cm on the links the camera could see", "observable_within_2cm_share"),
+                       ("perception: frames within 2 cm on the links the camera could see",
+                        "observable_within_2cm_share"),
                        ("perception: counted frames with a link hidden from the camera", "hidden_share"),
                        ("perception: frames without a ball on the arm", "without_arm_point_share")):
         print(f"| {label} | " + " | ".join(

@@ -107,7 +107,8 @@ def covered(view: CameraView, witnesses, arm_p_a, arm_p_b, arm_radii, objects: S
     length = np.linalg.norm(ray, axis=1)
     unit = ray / np.maximum(length, 1e-12)[:, None]
     near_end = camera_W + np.maximum(length - BLOCK_END_M, 0.0)[:, None] * unit
-    arm = segment_segment_distance(camera_W, near_end[:, None, :], arm_p_a, arm_p_b) - (np.asarray(arm_radii) + arm_margin_m)
+    grown = np.asarray(arm_radii) + arm_margin_m
+    arm = segment_segment_distance(camera_W, near_end[:, None, :], arm_p_a, arm_p_b) - grown
     seen = view.in_view(witnesses) & np.all(arm > 0.0, axis=1)
     short = camera_W + np.maximum(length - occlusion_depth_m - TOLERANCE_M, 0.0)[:, None] * unit
     start = np.broadcast_to(camera_W, short.shape)

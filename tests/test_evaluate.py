@@ -267,7 +267,8 @@ def test_the_summary_counts_the_trials_with_each_fault(local):
 
 def perception(frames, counted, over, missed, arm, p99, hidden=None):
     figures = {"frames": frames, "frames_counted": counted, "overestimate_p50_m": 0.0, "overestimate_p99_m": p99,
-               "overestimate_max_m": p99, "frames_over_2cm": over, "frames_with_arm_point": arm, "frames_missed": missed}
+               "overestimate_max_m": p99, "frames_over_2cm": over, "frames_with_arm_point": arm,
+               "frames_missed": missed}
     if hidden is not None:  # frames hidden, observable, over 2 cm of those, missed of those
         figures.update(zip(("frames_hidden", "frames_observable", "frames_over_2cm_observable",
                             "frames_missed_observable"), hidden))
