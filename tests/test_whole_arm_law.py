@@ -364,13 +364,38 @@ def test_a_slow_obstacle_is_outrun_not_waited_for():
 
 def test_a_point_already_inside_the_arm_does_not_brake_the_escape():
     """A ball overlapping the elbow by 2 cm and still closing (the occluded space behind a
-    hand, swept into the arm): no brake, ψ goes on getting away."""
+    hand, swept into the arm): ψ can take the elbow out of it, so no brake, ψ goes on getting
+    away."""
     p_a, _, r, e1, _ = capsule_frame("E1")
     closing = ObstaclePoints.of(p_a + (r - 0.02) * e1, v_W=-0.5 * e1)
     plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, closing, LATENCY, PARAMS)
     assert not plan.brake and plan.psi_target_rad != PSI0
     near = ObstaclePoints.of(p_a + (r + 0.01) * e1, v_W=-0.5 * e1)  # 1 cm out, at 0.5 m/s: brakes
     assert plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, near, LATENCY, PARAMS).brake
+
+
+def test_an_arm_caught_within_contact_at_every_arm_angle_brakes_and_stays_braked():
+    """Balls 2 cm inside the elbow at every arm angle ψ can reach, all closing on its circle (a
+    hand pressed on it whichever way ψ goes): no escape takes the elbow out of contact, so ψ
+    brakes rather than sweep the elbow along the hand. A brake holds while a ball within
+    contact gains, even once the target clears; without one a point inside that the target
+    clears does not brake."""
+    radius = capsule_frame("E1")[2]
+    psi = np.linspace(-math.pi, math.pi, 721)
+    radial = CIRCLE.p_elbow - CIRCLE.centre
+    ring = CIRCLE.centre + np.cos(psi)[:, None] * radial + np.sin(psi)[:, None] * CIRCLE.tangent
+    out = (ring - CIRCLE.centre) / np.linalg.norm(ring - CIRCLE.centre, axis=1, keepdims=True)
+    pressed = ObstaclePoints.of(ring + (radius - 0.02) * out, v_W=-0.5 * out)
+    plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, pressed, LATENCY, PARAMS)
+    assert plan.brake and plan.protective_stop and plan.clearance_target_m <= 0.0
+    p_a, _, r, e1, _ = capsule_frame("E1")
+    inside = ObstaclePoints.of(p_a + (r - 0.02) * e1, v_W=-0.5 * e1)
+    free = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, inside, LATENCY, PARAMS)
+    assert not free.brake and free.clearance_target_m > 0.0
+    held = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, inside, LATENCY, PARAMS, previous=plan)
+    assert held.brake and held.protective_stop
+    still = ObstaclePoints.of(inside.p_W)  # no longer gaining: released
+    assert not plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, still, LATENCY, PARAMS, previous=plan).brake
 
 
 def test_the_escape_reserve_sets_psi_off_while_a_fast_obstacle_is_still_far():

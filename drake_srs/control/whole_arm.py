@@ -79,8 +79,12 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    last frame's escape would have gained ψ̇·latency, a centimetre; a point that stops gaining
    releases the brake at the next frame. A slow hand is outrun, never waited for (braking
    on the conservative clearance alone froze the arm before a 0.12 m/s hand it could have
-   left behind), and a point already within d_min does not brake: most are the occluded
-   space behind a hand, swept into the arm (Flacco's shadow), which ψ should leave.
+   left behind). A point already within d_min (most are the occluded space behind a hand,
+   swept into the arm: Flacco's shadow, which ψ should leave) brakes only when the arm is
+   caught: it gains on the link and the target ψ chose leaves the links ψ moves within d_min
+   too, so no escape gets them out; braked so, within d_min, ψ stays at rest while that point
+   gains (a target that clears for a frame as the hand slows to its hold does not set the arm
+   off into it).
 
 Every robot tick (track_step: Python floats, a few µs): ψ follows the target with rate
 |ψ̇| ≤ the cell's joint-speed bound (hard: |Δq_j| ≤ v_max_j·T_r between commands, up to
@@ -375,17 +379,20 @@ def capsule_clearance(p_a, p_b, radii, obstacles: ObstaclePoints):
     return clearance, np.maximum(closing, 0.0, out=closing)
 
 
-def _outrun(clearance, speed, psi, psi_c: float, c: int, rate: float, brake_s: float, d_min: float) -> bool:
+def _outrun(clearance, speed, psi, psi_c: float, c: int, rate: float, brake_s: float,
+            d_min: float) -> tuple[bool, bool]:
     """Whether a point closing on a link ψ moves (clearance, speed (n + 1, k, M): the cells,
     then ψ_c) gains on it faster than ψ's escape can open the gap (at rate, towards the better
-    of the cells c ± 1) and would reach d_min within brake_s from beyond it: the law's step 6."""
+    of the cells c ± 1) and would reach d_min within brake_s from beyond it; and whether one
+    already within d_min gains on it so: the law's step 6."""
     now, closing = clearance[-1], speed[-1]
     opening = np.zeros_like(now)
     for j in (c - 1, c + 1):
         if 0 <= j < len(psi) and psi[j] != psi_c:
             opening = np.maximum(opening, (clearance[j] - now) * (rate / abs(psi[j] - psi_c)))
     gaining = closing - opening
-    return bool(np.any((gaining > 0.0) & (now > d_min) & (now - d_min <= gaining * brake_s)))
+    return (bool(np.any((gaining > 0.0) & (now > d_min) & (now - d_min <= gaining * brake_s))),
+            bool(np.any((gaining > 0.0) & (now <= d_min))))
 
 
 def _cumulative_from(values: np.ndarray, c: int) -> np.ndarray:
@@ -530,7 +537,7 @@ def plan_arm_angle(
     link_clearance = np.full((n + 1, K), math.inf)
     passing = np.full(n + 1, math.inf)
     brake_s = latency_s + cell_rate[c] / params.max_acceleration_rad_s2  # until a next plan could stop ψ
-    brake = False
+    brake = within = False
     if len(obstacles.p_W):
         # The capsules ψ moves (upper arm, elbow, forearm) at every cell and at ψ_c; the others
         # once (their rows broadcast: their clearance and approach speed do not change with ψ).
@@ -559,7 +566,8 @@ def plan_arm_angle(
                 passing = np.minimum(passing, np.min(clearance - params.contact_margin_m - speed * horizon, axis=(1, 2)))
                 least = clearance.min(axis=2)
                 if moves and params.rest_before_contact:
-                    brake = _outrun(clearance, speed, psi, psi_c, c, cell_rate[c], brake_s, params.contact_margin_m)
+                    brake, within = _outrun(clearance, speed, psi, psi_c, c, cell_rate[c], brake_s,
+                                            params.contact_margin_m)
             link_clearance[:, which] = least
     margin = link_margin.min(axis=1)
     cell_margin, cell_passing = margin[:n], passing[:n]
@@ -603,6 +611,12 @@ def plan_arm_angle(
             k = same[np.lexsort((from_current[same], from_nominal[same], -score[same]))[0]]
             if score[k] >= score[best] - params.escape_hysteresis_m:
                 best = k
+    # A point within d_min gaining on a link ψ moves brakes once no reachable cell takes those
+    # links out of contact (caught), and keeps the brake it set on while it gains.
+    caught = np.min(link_clearance[best][moved], initial=math.inf) <= params.contact_margin_m
+    held = previous is not None and previous.brake and previous.clearance_current_m <= params.contact_margin_m
+    if within and not brake and (caught or held):
+        brake = protective_stop = True
     follow_nominal = bool(value[best] >= h and from_nominal[best] <= 0.5 * step + 1e-12
                           and reachable[best] and not protective_stop)
     target = psi_c + _wrap(psi_nominal - psi_c) if follow_nominal else float(psi[best])
