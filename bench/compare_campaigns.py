@@ -23,10 +23,10 @@ import numpy as np
 from drake_srs.evaluate import earlier_records, run_figures
 
 SEEN_SHARE = 0.5
-"""A contact's object counts as unseen (hidden, misjudged) when more than this share of the
-frames in which some link was within 0.5 m of it reached the robot module with nothing (had a
-link whose nearest true point the camera could not see, gave a link it could see a clearance
-over 2 cm above the truth)."""
+"""A contact's object counts as unseen (or misjudged) when more than this share of the frames
+in which some link was within 0.5 m of it reached the robot module with nothing (or with a
+clearance over 2 cm above the truth); misjudged frames count as hidden unless as many are over
+2 cm on the links the camera could see."""
 REACTION_S = 0.15
 """s: the least time a causal controller needs from an object's first motion to its own: two
 camera frames to see it move (2 × 20 ms), the camera's latency (≤ 50 ms) and the time ψ needs
@@ -45,11 +45,9 @@ def _cause(perception: dict | None, record: dict) -> str:
     counted = max(perception["frames_counted"], 1) if perception else 1
     if perception and perception["frames_missed"] > SEEN_SHARE * counted:
         return "unseen"
-    if perception and perception.get("frames_hidden", 0) > SEEN_SHARE * counted:
-        return "hidden"
-    misjudged = perception.get("frames_over_2cm_observable", perception["frames_over_2cm"]) if perception else 0
-    if misjudged > SEEN_SHARE * counted:
-        return "misjudged"
+    if perception and perception["frames_over_2cm"] > SEEN_SHARE * counted:  # hidden, unless over on what it saw
+        seen_over = perception.get("frames_over_2cm_observable", perception["frames_over_2cm"])
+        return "misjudged" if seen_over > SEEN_SHARE * counted else "hidden"
     late = record["oracle"]["latest_start_s"] is None or record["oracle"]["latest_start_s"] < _start_s(record) + 0.3
     return "seen, late (latest start < set-off + 0.3 s)" if late else "seen, in time"
 
