@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_srs.evaluate import earlier_records, run_figures
+from drake_srs.evaluate import earlier_records, perception_figures, run_figures
 
 SEEN_SHARE = 0.5
 """A contact's object counts as unseen (or misjudged) when more than this share of the frames
@@ -84,22 +84,10 @@ def figures(records: dict[int, dict], indices: list[int]) -> dict:
     out["contact_avoidable_by_cause"] = causes
     seen = [r["perception"] for r in runs if r.get("perception")]
     if seen:
-        counted = sum(p["frames_counted"] for p in seen)
-        out["perception"] = {
-            "frames_counted": counted,
-            "within_2cm_share": 1.0 - sum(p["frames_over_2cm"] + p["frames_missed"] for p in seen) / max(counted, 1),
-            "within_2cm_share_of_seen": 1.0 - sum(p["frames_over_2cm"] for p in seen)
-            / max(counted - sum(p["frames_missed"] for p in seen), 1),
-            "missed_share": sum(p["frames_missed"] for p in seen) / max(counted, 1),
-            "without_arm_point_share": 1.0 - sum(p["frames_with_arm_point"] for p in seen) / max(sum(p["frames"] for p in seen), 1),
-        }
-        sighted = [p for p in seen if "frames_observable" in p]
-        if sighted:
-            observable = sum(p["frames_observable"] for p in sighted)
-            out["perception"]["hidden_share"] = (sum(p["frames_hidden"] for p in sighted)
-                                                 / max(sum(p["frames_counted"] for p in sighted), 1))
-            out["perception"]["observable_within_2cm_share"] = 1.0 - sum(
-                p["frames_over_2cm_observable"] + p["frames_missed_observable"] for p in sighted) / max(observable, 1)
+        out["perception"] = perception_figures(runs)
+        with_point = out["perception"]["frames_counted"] - sum(p["frames_missed"] for p in seen)
+        over = sum(p["frames_over_2cm"] for p in seen)
+        out["perception"]["within_2cm_share_of_seen"] = 1.0 - over / max(with_point, 1)
     return out
 
 
@@ -134,14 +122,13 @@ def main(argv=None) -> int:
     for cause in table[names[0]]["contact_avoidable_by_cause"]:
         print(f"| contact, avoidable: {cause} | " + " | ".join(
             str(table[n]["contact_avoidable_by_cause"][cause]) for n in names) + " |")
-    for label, key in (("perception: counted frames within 2 cm", "within_2cm_share"),
+    for label, key in (("perception: counted frames within 2 cm", "frames_within_2cm_share"),
                        ("perception: frames within 2 cm on the links the camera could see",
                         "observable_within_2cm_share"),
-                       ("perception: counted frames with a link hidden from the camera", "hidden_share"),
-                       ("perception: frames without a ball on the arm", "without_arm_point_share")):
-        print(f"| {label} | " + " | ".join(
-            f"{100 * table[n]['perception'][key]:.2f} %" if key in table[n].get("perception", {}) else "-"
-            for n in names) + " |")
+                       ("perception: counted frames with a link hidden from the camera", "frames_hidden_share"),
+                       ("perception: frames without a ball on the arm", "frames_without_arm_point_share")):
+        shares = [table[n].get("perception", {}).get(key) for n in names]
+        print(f"| {label} | " + " | ".join("-" if share is None else f"{100 * share:.2f} %" for share in shares) + " |")
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / f"compare_{'_'.join(names)}.json"
     path.write_text(json.dumps({"folders": [str(f) for f in args.folders], "figures": table}, indent=1) + "\n")

@@ -373,7 +373,7 @@ def _share(part: int, whole: int) -> float | None:
     return part / whole if whole else None
 
 
-def _perception(runs: list[dict]) -> dict:
+def perception_figures(runs: list[dict]) -> dict:
     """The perception's figures pooled over the runs that have them (records made before they
     were measured have none): the share of counted frames given at most 2 cm too much
     clearance (a missed frame is not), of counted frames missed, and of frames without an
@@ -416,7 +416,7 @@ def summarize(records: list[dict], campaign: Campaign) -> dict:
     the avoidable ones, contacts while the arm moves and at rest, the minimum clearance's
     median and 5th percentile, the worst flange error; by approach link and speed band; the
     trials with each injected fault; the failed trials (their errors); with avoidance, how
-    conservative the perception was (_perception) and the protective stops (_protective_stops)."""
+    conservative the perception was (perception_figures) and the protective stops (_protective_stops)."""
     done = [r for r in records if "error" not in r]
     failed = [r for r in records if "error" in r]
     summary = {"campaign": campaign.name, "trials": len(records), "finished": len(done), "failed": len(failed),
@@ -438,7 +438,7 @@ def summarize(records: list[dict], campaign: Campaign) -> dict:
         "by_speed": _breakdown(done, [[_band(max(o["speed_m_s"] for o in r["parameters"]["objects"]))] for r in done]),
         "trials_with_fault": faults,
         "trials_with_watchdog_trip": sum(1 for r in done if r["avoidance"].get("watchdog_trips", 0)),
-        "perception": _perception([r["avoidance"] for r in done]),
+        "perception": perception_figures([r["avoidance"] for r in done]),
         "protective_stop": _protective_stops([r["avoidance"] for r in done]),
     })
     return summary
