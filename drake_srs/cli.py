@@ -168,7 +168,7 @@ def _evaluate(args) -> int:
     except OutputFolderError as error:
         print(f"drake-srs evaluate: --out {error}", file=sys.stderr)
         return 2
-    signal.signal(signal.SIGTERM, _interrupt)  # as Ctrl-C: the workers are stopped, the records kept
+    previous_handler = signal.signal(signal.SIGTERM, _interrupt)  # as Ctrl-C: the workers stop, the records stay
     try:
         summary = evaluate(campaign, out, trials=args.trials, workers=args.workers, scheduler=args.scheduler,
                            resume=args.resume, progress=not args.quiet, reuse=args.reuse)
@@ -181,6 +181,8 @@ def _evaluate(args) -> int:
     except CampaignRunError as error:  # not the user's input: the workers failed
         print(f"drake-srs evaluate: {error}; the finished trials are in {out}: --resume goes on", file=sys.stderr)
         return 1
+    finally:  # main() may be called in-process (tests, scripts): its caller's handler comes back
+        signal.signal(signal.SIGTERM, previous_handler)
     print(summary_table(summary))
     rate = summary["throughput"]["trials_per_minute"]
     print(f"\nwrote {out}/trials.jsonl, summary.json, plots.png" + ("" if rate is None else f" ({rate:.1f} trials/min)"))

@@ -253,6 +253,27 @@ def test_the_workers_die_with_a_killed_campaign(tmp_path):
                 os.kill(p, signal.SIGKILL)
 
 
+def test_evaluate_restores_its_callers_sigterm_handler(monkeypatch, tmp_path):
+    """The CLI turns SIGTERM into Ctrl-C for the campaign only: main() called in-process leaves
+    the caller's handler as it was, whichever way the campaign ends."""
+    import signal
+
+    def stopped(*args, **kwargs):
+        assert signal.getsignal(signal.SIGTERM) is not mine
+        raise KeyboardInterrupt
+
+    def mine(signum, frame):
+        pass
+
+    previous = signal.signal(signal.SIGTERM, mine)
+    try:
+        monkeypatch.setattr(drake_srs.evaluate, "evaluate", stopped)
+        assert main(["evaluate", "--campaign", "elbow_sides", "--trials", "1", "--out", str(tmp_path / "c")]) == 130
+        assert signal.getsignal(signal.SIGTERM) is mine
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def test_the_summary_counts_the_trials_with_each_fault(local):
     from drake_srs.evaluate import summarize
 
