@@ -94,6 +94,10 @@ class Objects:
     """The share of trials with a table under the arm (its top below the arm's lowest point by
     table_gap_m)."""
     table_gap_m: list[float] = field(default_factory=lambda: [0.05, 0.2])
+    table_min_top_m: float = 0.06
+    """m: no table where its top would lie lower: the perception takes everything below its
+    floor band (min_height_m, 5 cm) for the floor, so a table there, within the range noise's
+    centimetre of it, is a truth no pipeline of this kind reports."""
 
 
 @dataclass
@@ -197,6 +201,7 @@ class Campaign:
             (self.objects.radius_m[0] > 0 and self.objects.length_m[0] > 0 and self.objects.box_side_m[0] > 0,
              "objects.radius_m", "and objects.length_m and objects.box_side_m must be > 0"),
             (0 <= self.objects.table_probability <= 1, "objects.table_probability", "must be in [0, 1]"),
+            (self.objects.table_min_top_m >= 0, "objects.table_min_top_m", "must be >= 0"),
             (0 <= self.task.line_probability <= 1, "task.line_probability", "must be in [0, 1]"),
             (len(self.task.position_low_m) == 3 and len(self.task.position_high_m) == 3
              and all(a <= b for a, b in zip(self.task.position_low_m, self.task.position_high_m)),
@@ -289,7 +294,8 @@ def draw_trial(campaign: Campaign, index: int) -> Trial:
     table = None
     if rng.random() < campaign.objects.table_probability:
         table = _draw_table(rng, campaign.objects, trajectory, psi, config, campaign.duration_s)
-        static.append(table)
+        if table is not None:
+            static.append(table)
     camera_azimuth = _uniform_in_ranges(rng, campaign.camera.azimuth_deg)
     if campaign.camera.relative_to_approach:
         camera_azimuth += drawn[0]["azimuth_deg"]
@@ -438,13 +444,17 @@ def _size_of(shape: str, radius: float, length: float, size) -> dict:
 
 
 def _draw_table(rng, objects: Objects, trajectory: PoseTrajectory, psi: float, config: Config,
-                duration_s: float) -> StaticObject:
+                duration_s: float) -> StaticObject | None:
     """A table (1.2 m × 0.8 m, 4 cm thick) in front of the arm, its top table_gap_m below the
-    lowest point of the blind arm's links from the upper arm to the flange over the task."""
+    lowest point of the blind arm's links from the upper arm to the flange over the task; None
+    where that top lies below table_min_top_m (the gap is drawn either way, so that the draws
+    after it stay the same)."""
     lowest = min(float(np.min(np.concatenate([p_a[3:, 2] - radii[3:], p_b[3:, 2] - radii[3:]])))
                  for p_a, p_b, radii in (capsules_in_world(PA10, solve_ik(PA10, trajectory.pose(t), psi, config))
                                          for t in np.linspace(0.0, duration_s, 21)))
     top = lowest - _uniform(rng, objects.table_gap_m)
+    if top < objects.table_min_top_m:
+        return None
     thickness = 0.04
     return StaticObject(name="table", position_m=[0.75, 0.0, top - thickness / 2], size_m=[0.8, 1.2, thickness])
 

@@ -1,6 +1,7 @@
 """Campaigns: loading (errors naming the key and the file) and drawing trials (a function of
 the campaign and the index alone, inside the campaign's distributions, physically sensible)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -146,6 +147,24 @@ def test_the_table_is_below_the_blind_arm():
     assert top == pytest.approx(trial.parameters["table"]["top_z_m"])
     flange_z = min(w.position_m[2] for w in trial.scenario.task.waypoints)
     assert top < flange_z - campaign.objects.table_gap_m[0] + 1e-9
+
+
+def test_no_table_stands_in_the_floor_band_and_the_other_draws_stay():
+    campaign = load_campaign("whole_arm", ["objects.table_probability=1.0"])
+    with_tables = dataclasses.replace(campaign, objects=dataclasses.replace(campaign.objects, table_min_top_m=-math.inf))
+    low = 0
+    for index in range(40):
+        trial, unbounded = draw_trial(campaign, index), draw_trial(with_tables, index)
+        top = unbounded.parameters["table"]["top_z_m"]
+        assert trial.parameters["camera"] == unbounded.parameters["camera"]
+        assert trial.parameters["seed"] == unbounded.parameters["seed"]
+        if top < campaign.objects.table_min_top_m:
+            low += 1
+            assert trial.parameters["table"] is None
+            assert not any(s.name == "table" for s in trial.scenario.static)
+        else:
+            assert trial.parameters["table"]["top_z_m"] == top
+    assert low > 0, "no drawn table fell in the floor band: the test proves nothing"
 
 
 def test_a_faulty_trial_sets_its_faults():
