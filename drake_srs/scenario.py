@@ -147,6 +147,8 @@ class WholeArm:
     memory_s: float = _WHOLE_ARM.memory_s
     escape_reserve_s: float = _WHOLE_ARM.escape_reserve_s
     rest_before_contact: bool = _WHOLE_ARM.rest_before_contact
+    caught_fall_m: float = _WHOLE_ARM.caught_fall_m
+    caught_hold_s: float = _WHOLE_ARM.caught_hold_s
 
 
 CONTROL_LAWS = ("whole_arm", "paper")

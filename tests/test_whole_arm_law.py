@@ -398,6 +398,37 @@ def test_an_arm_caught_within_contact_at_every_arm_angle_brakes_and_stays_braked
     assert not plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, still, LATENCY, PARAMS, previous=plan).brake
 
 
+def test_a_caught_brake_holds_while_the_clearance_falls_and_releases_once_it_stands_still():
+    """The hand pressed on the elbow at every arm angle, its tracked velocity closing: braked at
+    0 s and still at 0.1 s; at 0.3 s, the clearance no lower than at 0 s (a shadow standing over
+    the arm, the velocity the tracker's noise), released, and braked again once it falls by
+    caught_fall_m."""
+    radius = capsule_frame("E1")[2]
+    psi = np.linspace(-math.pi, math.pi, 721)
+    radial = CIRCLE.p_elbow - CIRCLE.centre
+    ring = CIRCLE.centre + np.cos(psi)[:, None] * radial + np.sin(psi)[:, None] * CIRCLE.tangent
+    out = (ring - CIRCLE.centre) / np.linalg.norm(ring - CIRCLE.centre, axis=1, keepdims=True)
+
+    def pressed(depth):
+        return ObstaclePoints.of(ring + (radius - depth) * out, v_W=-0.05 * out)
+
+    def plan(depth, now_s, previous):
+        return plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, pressed(depth), LATENCY, PARAMS,
+                              previous=previous, now_s=now_s)
+
+    first = plan(0.02, 0.0, None)
+    assert first.brake and first.caught_low_at_s == 0.0 and first.caught_low_m == pytest.approx(-0.02, abs=1e-6)
+    held = plan(0.02, 0.1, first)
+    assert held.brake
+    released = plan(0.025, 0.3, held)  # 5 mm deeper: within caught_fall_m, standing still
+    assert PARAMS.caught_hold_s < 0.3 and not released.brake and released.caught_low_at_s == 0.0
+    again = plan(0.02 + PARAMS.caught_fall_m + 0.005, 0.35, released)
+    assert again.brake and again.caught_low_at_s == 0.35
+    clear = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.none(), LATENCY, PARAMS,
+                           previous=again, now_s=0.4)
+    assert clear.caught_low_m == math.inf
+
+
 def test_the_escape_reserve_sets_psi_off_while_a_fast_obstacle_is_still_far():
     """A point 0.45 m from the elbow coming at it at 1 m/s: the nominal keeps its stand-off for
     the latency and T_stop (0.45 - 0.15 - 1·0.14 m), but not with ψ's escape reserve too, so ψ

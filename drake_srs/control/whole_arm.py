@@ -84,7 +84,12 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    caught: it gains on the link and the target ψ chose leaves the links ψ moves within d_min
    too, so no escape gets them out; braked so, within d_min, ψ stays at rest while that point
    gains (a target that clears for a frame as the hand slows to its hold does not set the arm
-   off into it).
+   off into it). Both hold only while the clearance at ψ_c keeps falling: once it has not
+   fallen by caught_fall_m for caught_hold_s (now_s, the plan's time), what overlaps the arm
+   is standing still — a shadow cast over it from the start, or a hand at its hold — and the
+   "gain" is the tracker's noise, so ψ escapes as it would without step 6 until the clearance
+   falls again (a box's shadow on the wrist from the first frame held an arm at rest for a
+   second, until the box itself came).
 
 Every robot tick (track_step: Python floats, a few µs): ψ follows the target with rate
 |ψ̇| ≤ the cell's joint-speed bound (hard: |Δq_j| ≤ v_max_j·T_r between commands, up to
@@ -175,6 +180,11 @@ class WholeArmParams:
     rest_before_contact: bool = True
     """Brake ψ to rest and stop the task where a closing point would reach the arm before the
     next plan can act (the module docstring's step 6)."""
+    caught_fall_m: float = 0.01
+    """m: how much the clearance at ψ_c must fall, within caught_hold_s, for step 6 to keep
+    braking an arm already within d_min (the cube-world's points move in steps of a sub-cube)."""
+    caught_hold_s: float = 0.2
+    """s: ...and that time (a point coming at 0.1 m/s closes 2 cm in it)."""
 
     def __post_init__(self):
         for name in ("d_st", "grid_step_rad", "window_rad", "rate_fraction", "max_rate_rad_s",
@@ -183,7 +193,7 @@ class WholeArmParams:
                 raise ValueError(f"WholeArmParams.{name} must be > 0, got {getattr(self, name)}")
         for name in ("contact_margin_m", "stopping_time_s", "stop_distance_m", "min_approach_speed_m_s",
                      "comfort_margin_m", "hysteresis_m", "hysteresis_rad", "futile_margin_m", "escape_hysteresis_m",
-                     "interval_margin_rad", "memory_s", "escape_reserve_s"):
+                     "interval_margin_rad", "memory_s", "escape_reserve_s", "caught_fall_m", "caught_hold_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"WholeArmParams.{name} must be >= 0, got {getattr(self, name)}")
         if self.rate_fraction > 1.0:
@@ -230,7 +240,9 @@ class WholeArmPlan(NamedTuple):
     (arm.capsules order), at the target. The rate table: cell i0 + j is at (i0 + j)·δψ and
     allows |ψ̇| ≤ cell_rate_rad_s[j] (a list of floats for the tick); range_lo_rad,
     range_hi_rad: the reachable range (unwrapped, as the target). brake: a point would reach
-    the arm before the next plan: ψ comes to rest (protective_stop is raised with it)."""
+    the arm before the next plan: ψ comes to rest (protective_stop is raised with it).
+    caught_low_m, caught_low_at_s: while the clearance at ψ_frame is within d_min, its lowest
+    value (stepping by caught_fall_m) and the plan time it was reached (step 6's hold)."""
 
     psi_frame_rad: float
     psi_target_rad: float
@@ -248,6 +260,8 @@ class WholeArmPlan(NamedTuple):
     range_lo_rad: float
     range_hi_rad: float
     brake: bool = False
+    caught_low_m: float = math.inf
+    caught_low_at_s: float = 0.0
 
     @property
     def threatened_role(self) -> str:
@@ -436,11 +450,11 @@ def task_joint_rates(arm: SrsArm, config, X_WE_before, X_WE_now, psi: float, dt:
     unmoved); None when dt ≤ 0 or ψ is out of reach at either pose."""
     if not dt > 0.0:
         return None
-    poses = np.stack([np.asarray(X_WE_before, dtype=float), np.asarray(X_WE_now, dtype=float)])
-    q, ok = solve_ik_batch(arm, poses, np.array([psi, psi]), config)  # (2, 7)
-    if not ok.all():
+    q_before, ok_before = solve_ik_batch(arm, X_WE_before, psi, config)  # one pose each: remembered
+    q_now, ok_now = solve_ik_batch(arm, X_WE_now, psi, config)
+    if not (ok_before and ok_now):
         return None
-    return (np.remainder(q[1] - q[0] + math.pi, TWO_PI) - math.pi) / dt
+    return (np.remainder(q_now - q_before + math.pi, TWO_PI) - math.pi) / dt
 
 
 @functools.lru_cache(maxsize=16)
@@ -460,7 +474,7 @@ def _grid_kinematics(arm: SrsArm, pose: bytes, config: Config, g_lo: int, g_hi: 
 def plan_arm_angle(
     arm: SrsArm, config, X_WE, psi_current: float, psi_nominal: float, intervals, obstacles: ObstaclePoints,
     latency_s: float, params: WholeArmParams = WholeArmParams(), previous: WholeArmPlan | None = None,
-    task_rates=None,
+    task_rates=None, now_s: float = 0.0,
 ) -> WholeArmPlan:
     """One camera frame's plan (see the module docstring): the target ψ, the protective-stop
     flag, the threatened link and the rate table track_step follows.
@@ -470,7 +484,8 @@ def plan_arm_angle(
     latency_s: how old the frame is plus how long until the next can take effect (s);
     previous: the last frame's plan (its target is kept with hysteresis); task_rates (7,): how
     fast the flange's own motion moves each joint (task_joint_rates; None: at rest), taken
-    from ψ's share of the joints' speed limits (speed_budget)."""
+    from ψ's share of the joints' speed limits (speed_budget); now_s: the plan's time (s), for
+    step 6's hold."""
     X_WE = np.asarray(X_WE, dtype=float)
     psi_c = _wrap(float(psi_current))
     interval, distance = nearest_interval(intervals, psi_c)
@@ -612,10 +627,19 @@ def plan_arm_angle(
             if score[k] >= score[best] - params.escape_hysteresis_m:
                 best = k
     # A point within d_min gaining on a link ψ moves brakes once no reachable cell takes those
-    # links out of contact (caught), and keeps the brake it set on while it gains.
+    # links out of contact (caught), and keeps the brake it set on while it gains; both while
+    # the clearance at ψ_c keeps falling.
+    clearance_now = float(link_clearance[n].min())
+    low, low_at = math.inf, now_s
+    if clearance_now <= params.contact_margin_m:
+        if previous is not None:
+            low, low_at = previous.caught_low_m, previous.caught_low_at_s
+        if clearance_now < low - params.caught_fall_m:
+            low, low_at = clearance_now, now_s
     caught = np.min(link_clearance[best][moved], initial=math.inf) <= params.contact_margin_m
     held = previous is not None and previous.brake and previous.clearance_current_m <= params.contact_margin_m
-    if within and not brake and (caught or held):
+    falling = now_s - low_at < params.caught_hold_s
+    if within and not brake and (caught or held) and falling:
         brake = protective_stop = True
     follow_nominal = bool(value[best] >= h and from_nominal[best] <= 0.5 * step + 1e-12
                           and reachable[best] and not protective_stop)
@@ -629,8 +653,8 @@ def plan_arm_angle(
         threatened = LINK_NAMES[arm.capsules[int(np.argmin(target_margin))].link]
     return WholeArmPlan(
         psi_c, float(target), follow_nominal, protective_stop, threatened, float(margin[n]), float(cell_margin[best]),
-        float(link_clearance[n].min()), float(link_clearance[best].min()), target_margin, step, int(i_lo),
-        cell_rate.tolist(), lo_range, hi_range, brake,
+        clearance_now, float(link_clearance[best].min()), target_margin, step, int(i_lo),
+        cell_rate.tolist(), lo_range, hi_range, brake, low, low_at,
     )
 
 

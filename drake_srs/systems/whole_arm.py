@@ -142,7 +142,7 @@ class ArmAnglePlanner(LeafSystem):
         plan = plan_arm_angle(
             self._arm, self._config, X_WE, psi, float(self._psi_nominal_port.Eval(context)[0]), intervals,
             joined(seen, recalled), now - seen_at + self._camera_period, self._params, previous=last.plan,
-            task_rates=task_rates)
+            task_rates=task_rates, now_s=now)
         if self._params.memory_s > 0.0:
             memory = remember(memory, self._arm, self._config, X_WE, psi, seen, recalled, seen_at)
         state.get_mutable_abstract_state(self._state).set_value(
