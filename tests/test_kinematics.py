@@ -29,7 +29,7 @@ from drake_srs.kinematics import (
 from drake_srs.kinematics.fk import link_poses
 from drake_srs.kinematics.ik import SINGULAR_SIN, _joint_values
 from drake_srs.kinematics.intervals import INTERVAL_TOLERANCE
-from drake_srs.kinematics.pose import LIMIT_TOLERANCE
+from drake_srs.kinematics.pose import LIMIT_TOLERANCE, one_pose_coefficients
 
 GRID = np.linspace(-np.pi, np.pi, 3600, endpoint=False)
 STEP = GRID[1] - GRID[0]
@@ -215,6 +215,24 @@ def test_batch_broadcasts_one_pose_over_many_angles():
             np.testing.assert_allclose(qi, single, atol=1e-12)
         else:
             assert np.isnan(qi).all()
+
+
+def test_one_pose_is_solved_from_remembered_coefficients_as_a_batch_of_one():
+    """solve_ik_batch of one pose (4, 4) takes its coefficients from a cache; they are the batch's
+    own, read-only, so that no caller can change what the next one gets; a NaN pose still raises."""
+    X = forward_kinematics(PA10, np.array([0.3, 0.7, -0.4, 1.2, 0.5, -0.8, 0.2]))
+    one, ok_one = solve_ik_batch(PA10, X, GRID[::50])
+    batch, ok_batch = solve_ik_batch(PA10, X[None], GRID[::50][None])
+    np.testing.assert_array_equal(ok_one, ok_batch[0])
+    np.testing.assert_allclose(one, batch[0], atol=1e-14, rtol=0)
+    coeffs = one_pose_coefficients(PA10, np.ascontiguousarray(X).tobytes(), 1)
+    assert coeffs is one_pose_coefficients(PA10, np.ascontiguousarray(X).tobytes(), 1)
+    with pytest.raises(ValueError):
+        coeffs.entries[0, 0] = 1.0
+    bad = X.copy()
+    bad[0, 3] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        solve_ik_batch(PA10, bad, 0.0)
 
 
 @pytest.mark.parametrize("config", ALL_CONFIGS)

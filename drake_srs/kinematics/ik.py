@@ -32,6 +32,7 @@ from drake_srs.kinematics.pose import (
     _one_pose,
     _pose_bytes,
     _ScalarMath,
+    one_pose_coefficients,
     pose_coefficients,
 )
 
@@ -144,7 +145,11 @@ def solve_ik_batch(arm: SrsArm, X_WE, psi, config=Config(), q_near=None) -> tupl
     q_near (..., 7) when it is given, else the value in (-π, π] where that is within limits.
     """
     config = _as_config(config)
-    coeffs = pose_coefficients(arm, X_WE, config.elbow)
+    X_WE = np.asarray(X_WE, dtype=float)
+    if X_WE.shape == (4, 4):
+        coeffs = one_pose_coefficients(arm, X_WE.tobytes(), config.elbow)
+    else:
+        coeffs = pose_coefficients(arm, X_WE, config.elbow)
     return _solve_batch(arm, coeffs, _as_angles(psi), config, q_near)
 
 

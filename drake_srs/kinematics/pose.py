@@ -317,3 +317,15 @@ def pose_coefficients(arm: SrsArm, X_WE, elbow_sign=1) -> PoseCoefficients:
     dimensions), shared by every arm angle solve_ik_batch evaluates."""
     return _coefficients(_geometry(arm, _pose(X_WE, _ArrayMath), elbow_sign, _ArrayMath), _ArrayMath)
 
+
+@functools.lru_cache(maxsize=64)
+def one_pose_coefficients(arm: SrsArm, pose: bytes, elbow_sign: int) -> PoseCoefficients:
+    """pose_coefficients of one pose (its 16 float64s as bytes), computed once and remembered
+    (read-only): the whole-arm planner solves each camera frame's pose at its grid of arm
+    angles and, a frame later, at the arm angle the flange's own motion is measured at."""
+    coeffs = pose_coefficients(arm, np.frombuffer(pose, dtype=float).reshape(4, 4), elbow_sign)
+    for array in (coeffs.entries, coeffs.theta4, coeffs.reachable):
+        if isinstance(array, np.ndarray):
+            array.flags.writeable = False
+    return coeffs
+
