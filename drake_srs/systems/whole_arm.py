@@ -69,6 +69,12 @@ class _PlannerState(NamedTuple):
     memory: ObstacleMemory
     velocity: HeldVelocity
 
+    def __deepcopy__(self, memo):
+        """Itself: nothing in it is changed in place (each update sets a new one), and Drake
+        copies an abstract state at every robot tick's update event, most of which plan nothing
+        (copying the plan's lists and the memory's arrays cost more than the plan itself)."""
+        return self
+
 
 class ArmAnglePlanner(LeafSystem):
     """The whole-arm law's per-frame plan (control.plan_arm_angle), made at the robot tick at
