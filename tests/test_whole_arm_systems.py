@@ -105,6 +105,23 @@ def test_the_planner_plans_once_per_frame_and_again_after_a_camera_period():
     assert planned_at(T_C + 0.0005) == pytest.approx(T_C)  # then again (the pose may have moved)
 
 
+def test_a_cloned_context_keeps_its_plan_while_the_original_plans_on():
+    """Drake's copies of the planner's state share it (it is never changed in place): a clone
+    taken after the first plan keeps that plan while the original, shown a new frame, plans
+    another; and a clone simulated on its own plans as the original did."""
+    planner, context = planned(report(BESIDE_ELBOW, frame_time=0.0))
+    clone = context.Clone()
+    first = clone.get_abstract_state(0).get_value()
+    planner.GetInputPort("obstacle_W").FixValue(context, report(AT_HAND, frame_time=T_C))
+    Simulator(planner, context).AdvanceTo(T_C + 0.0005)
+    assert context.get_abstract_state(0).get_value().plan.protective_stop
+    assert clone.get_abstract_state(0).get_value() is first and not first.plan.protective_stop
+    planner.GetInputPort("obstacle_W").FixValue(clone, report(AT_HAND, frame_time=T_C))
+    Simulator(planner, clone).AdvanceTo(T_C + 0.0005)
+    mine, theirs = clone.get_abstract_state(0).get_value().plan, context.get_abstract_state(0).get_value().plan
+    assert mine is not theirs and (mine.psi_target_rad, mine.protective_stop) == (theirs.psi_target_rad, True)
+
+
 def controller_context(plan, hold=0.0, ik_status=IkStatus.OK):
     controller = WholeArmController(PARAMS, T_R, psi_initial_rad=PSI0)
     context = controller.CreateDefaultContext()
