@@ -26,7 +26,7 @@ from drake_srs.perception import CameraIntrinsics, ConservativeParams, Perceptio
 from drake_srs.perception.cubeworld import CubeWorldParams
 from drake_srs.perception.obstacle import ObstacleParams
 from drake_srs.perception.self_filter import SelfFilterParams
-from drake_srs.signals import MAX_OBSTACLE_POINTS
+from drake_srs.signals import MAX_OBSTACLE_POINTS, MAX_TRACKED_OBJECTS
 
 SCENARIOS_DIR = MODELS_DIR.parent / "diagrams"
 DEFAULT_FILE = SCENARIOS_DIR / "paper.scenarios.yaml"
@@ -199,6 +199,9 @@ class Perception:
     """... how far behind a seen surface space counts as occupied, ..."""
     max_object_extent_m: float = _CONSERVATIVE.max_object_extent_m
     """... the largest connected obstacle whose velocity is tracked (larger: static structure), ..."""
+    tracked_objects: int = _CONSERVATIVE.tracked_objects
+    """... how many such obstacles, nearest the arm first, get a velocity each (at most
+    signals.MAX_TRACKED_OBJECTS), ..."""
     conservative_min_points: int = 8
     """... the NP of its cube-world (min_points is the paper's law's: its 20 loses a hand
     2.5 m from the camera, whose ~35 pixels lose their rim to the jump-edge filter and leave
@@ -289,7 +292,8 @@ class Scenario:
             obstacle=ObstacleParams(search_distance_m=knobs.search_distance_m),
             conservative=None if paper else ConservativeParams(
                 max_points=knobs.max_obstacle_points, occlusion_depth_m=knobs.occlusion_depth_m,
-                search_distance_m=knobs.search_distance_m, max_object_extent_m=knobs.max_object_extent_m),
+                search_distance_m=knobs.search_distance_m, max_object_extent_m=knobs.max_object_extent_m,
+                tracked_objects=knobs.tracked_objects),
         )
 
     def avoidance_params(self) -> AvoidanceParams:
@@ -318,6 +322,9 @@ class Scenario:
         if not self.perception.max_obstacle_points <= MAX_OBSTACLE_POINTS:
             raise ScenarioError(f"{where}: 'perception.max_obstacle_points' must be at most {MAX_OBSTACLE_POINTS} "
                                 f"(the report's capacity), got {self.perception.max_obstacle_points}")
+        if not self.perception.tracked_objects <= MAX_TRACKED_OBJECTS:
+            raise ScenarioError(f"{where}: 'perception.tracked_objects' must be at most {MAX_TRACKED_OBJECTS} "
+                                f"(the report's capacity), got {self.perception.tracked_objects}")
         for section, make in (("camera/perception", self.perception_params), ("controller", self.avoidance_params),
                               ("controller.whole_arm", self.whole_arm_params),
                               ("task.waypoints", lambda: PoseTrajectory(self.task.waypoints))):

@@ -3,9 +3,10 @@ as a pydrake namedview (the `manipulation` course's idiom): the producer, every 
 monitor and the tests name the entries through these, never by index.
 
 - ObstacleReport: `obstacle_W`, what the camera module sends the robot module — the frame
-  time, how many obstacle points were found, the tracked obstacle's centroid and velocity,
-  then up to `max_points` points (x, y, z in W, the radius around each that may be occupied,
-  their distance from the arm, nearest first, and whether each is the tracked obstacle's).
+  time, how many obstacle points were found, the tracked obstacles' centroids and velocities
+  (up to MAX_TRACKED_OBJECTS, nearest the arm first), then up to `max_points` points (x, y, z
+  in W, the radius around each that may be occupied, their distance from the arm, nearest
+  first, and which tracked obstacle each belongs to).
 - StateCommand: a joint-space desired state [q, v] (`state_command`, the servo's
   `desired_state`).
 - PendingFrame: the camera frame in process, [frame_time, q].
@@ -41,16 +42,20 @@ def fields_slice(view_class, first: str, count: int = 1) -> slice:
     return slice(start, start + count)
 
 
-ObstacleHeader = namedview("ObstacleHeader", ["frame_time", "count", "cx", "cy", "cz", "vx", "vy", "vz"])
+MAX_TRACKED_OBJECTS = 3
+"""The most obstacles one report carries a centroid and a velocity for (a campaign trial has
+up to two moving objects; a table or a wall is static structure, never tracked)."""
+ObstacleHeader = namedview("ObstacleHeader", ["frame_time", "count", *(
+    f"{field}_{j}" for j in range(MAX_TRACKED_OBJECTS) for field in ("cx", "cy", "cz", "vx", "vy", "vz"))])
 """frame_time: when the frame was taken (s; NaN before the first frame); count: the number of
-obstacle points found in it (0: none seen); cx, cy, cz: the centroid in W (m) of the tracked
-obstacle, the one nearest the arm (NaN: none); vx, vy, vz: its velocity in W (m/s), estimated
-across frames by the robot module's tracker (NaN: not yet known)."""
-ObstaclePoint = namedview("ObstaclePoint", ["x", "y", "z", "radius", "distance", "tracked"])
+obstacle points found in it (0: none seen); for each tracked obstacle j, nearest the arm
+first: cx_j, cy_j, cz_j, its centroid in W (m; NaN: none), and vx_j, vy_j, vz_j, its velocity
+in W (m/s), estimated across frames by the robot module's tracker (NaN: not yet known)."""
+ObstaclePoint = namedview("ObstaclePoint", ["x", "y", "z", "radius", "distance", "object"])
 """An obstacle point in W (m), the radius of the ball around it that may be occupied (m; 0 for
 a bare point), its distance (m) from the arm (the paper's extractor: from the elbow centre;
-the conservative one: the clearance to the nearest link) and whether it belongs to the tracked
-obstacle (1.0), whose velocity the header carries."""
+the conservative one: the clearance to the nearest link) and the index j of the tracked
+obstacle it belongs to, whose velocity the header carries (-1: none, static structure)."""
 
 MAX_OBSTACLE_POINTS = 16
 """The most obstacle points one report carries (the layout's capacity; perception's
@@ -70,32 +75,41 @@ class ObstacleReport:
         self.fields = (*ObstacleHeader.get_fields(), *(
             f"{field}_{i}" for i in range(self.max_points) for field in ObstaclePoint.get_fields()))
         self.count_index = self.fields.index("count")
-        self.centroid_slice = slice(self.fields.index("cx"), self.fields.index("cx") + 3)
-        self.velocity_slice = slice(self.fields.index("vx"), self.fields.index("vx") + 3)
+        self.objects = MAX_TRACKED_OBJECTS
+        self.centroid_index = np.array([[self.fields.index(f"{axis}_{j}") for axis in ("cx", "cy", "cz")]
+                                        for j in range(self.objects)])
+        self.velocity_index = np.array([[self.fields.index(f"{axis}_{j}") for axis in ("vx", "vy", "vz")]
+                                        for j in range(self.objects)])
+        """Where each tracked obstacle's centroid and velocity lie: vector[index] is (objects, 3)."""
         self._empty = self.of(np.nan, np.zeros((0, 3)), np.zeros(0))
 
     def empty(self) -> np.ndarray:
         """No frame yet: frame_time NaN, no points."""
         return self._empty.copy()
 
-    def of(self, frame_time: float, points_W, distances, radii=None, tracked=None, centroid_W=None) -> np.ndarray:
+    def of(self, frame_time: float, points_W, distances, radii=None, objects=None, centroids_W=None) -> np.ndarray:
         """The report of a frame taken at frame_time with obstacle points (k, 3) in W and their
-        distances (k,), nearest first, their radii (k,) (default 0) and tracked flags (k,)
-        (default 0), and the tracked obstacle's centroid (3,) (default NaN); the first
-        max_points are kept. The velocity is left NaN (the tracker fills it)."""
+        distances (k,), nearest first, their radii (k,) (default 0) and the tracked obstacle
+        each belongs to (k,) (an index into centroids_W; default -1, none), and the tracked
+        obstacles' centroids (n, 3) (default none); the first max_points points and the first
+        `objects` obstacles are kept (a point of an obstacle beyond them belongs to none). The
+        velocities are left NaN (the tracker fills them)."""
         points_W = np.asarray(points_W, dtype=float).reshape(-1, 3)[: self.max_points]
         k = len(points_W)
         distances = np.asarray(distances, dtype=float).reshape(-1)[: self.max_points]
         vector = np.full(self.size, np.nan)
         header = self.header(vector)
         header.frame_time, header.count = frame_time, k
-        if centroid_W is not None:
-            vector[self.centroid_slice] = centroid_W
+        if centroids_W is not None:
+            centroids = np.asarray(centroids_W, dtype=float).reshape(-1, 3)[: self.objects]
+            vector[self.centroid_index[: len(centroids)]] = centroids
         rows = self._rows(vector)
-        rows[:] = (np.nan, np.nan, np.nan, np.nan, np.inf, 0.0)
+        rows[:] = (np.nan, np.nan, np.nan, np.nan, np.inf, -1.0)
         rows[:k, :3], rows[:k, 4] = points_W, distances
         rows[:k, 3] = 0.0 if radii is None else np.asarray(radii, dtype=float).reshape(-1)[:k]
-        rows[:k, 5] = 0.0 if tracked is None else np.asarray(tracked, dtype=float).reshape(-1)[:k]
+        if objects is not None:
+            index = np.asarray(objects, dtype=float).reshape(-1)[:k]
+            rows[:k, 5] = np.where(index < self.objects, index, -1.0)
         return vector
 
     def _rows(self, vector) -> np.ndarray:
@@ -105,10 +119,18 @@ class ObstacleReport:
         return ObstacleHeader(vector[: self._header_size])
 
     def points(self, vector):
-        """The report's points as arrays: p_W (k, 3), radius (k,), distance (k,), tracked (k,)
-        bool (copies; k = count)."""
+        """The report's points as arrays: p_W (k, 3), radius (k,), distance (k,) and the tracked
+        obstacle each belongs to (k,) int (-1: none) (copies; k = count)."""
         rows = self._rows(np.asarray(vector))[: int(vector[self.count_index])]
-        return rows[:, :3].copy(), rows[:, 3].copy(), rows[:, 4].copy(), rows[:, 5] > 0.5
+        return rows[:, :3].copy(), rows[:, 3].copy(), rows[:, 4].copy(), rows[:, 5].astype(int)
+
+    def centroids(self, vector) -> np.ndarray:
+        """The tracked obstacles' centroids (objects, 3) in W (a copy; NaN rows: none)."""
+        return np.asarray(vector)[self.centroid_index]
+
+    def velocities(self, vector) -> np.ndarray:
+        """The tracked obstacles' velocities (objects, 3) in W (a copy; NaN rows: unknown)."""
+        return np.asarray(vector)[self.velocity_index]
 
     def position_slice(self, i: int) -> slice:
         """Where x, y, z of point i lie in the vector."""

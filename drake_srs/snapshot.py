@@ -58,7 +58,7 @@ CAPSULE_COLOUR = "0.15"
 REPORT_COLOUR, TRUE_COLOUR = "magenta", "lime"
 ARM_PIXELS_LABEL, JUMP_EDGE_LABEL = "arm (self filter)", "dropped (jump edge / sparse / amplitude)"
 TRUE_LABEL, NEAREST_LABEL, BALLS_LABEL = "true obstacle centre", "reported nearest point", "reported balls"
-CENTROID_LABEL = "reported tracked centroid"
+CENTROID_LABEL = "reported tracked centroids"
 VIEW_MARGIN_M = 0.2
 """The 3D panels show this much around the arm and the objects' paths."""
 SIMULATION_MARGIN_S = 1e-3
@@ -112,7 +112,7 @@ class Snapshot:
         return np.isfinite(self.depth_m) & ~self.jump_edge_keep
 
     def report_points(self):
-        """The report's points: p_W (k, 3), radius (k,), distance (k,), tracked (k,) bool, nearest first."""
+        """The report's points: p_W (k, 3), radius (k,), distance (k,), tracked obstacle (k,) int (-1: none), nearest first."""
         return OBSTACLE_REPORT.points(self.report)
 
     def project(self, p_W) -> tuple[np.ndarray, np.ndarray]:
@@ -318,9 +318,10 @@ def _draw_obstacles_3d(axis, snap: Snapshot):
     if len(p_W):
         axis.scatter(*p_W[0], color=REPORT_COLOUR, edgecolor="black", marker="X", s=120, depthshade=False,
                      label=NEAREST_LABEL, zorder=10)
-    centroid = snap.report[OBSTACLE_REPORT.centroid_slice]
-    if np.isfinite(centroid).all():
-        axis.scatter(*centroid, color=REPORT_COLOUR, edgecolor="black", marker="P", s=90, depthshade=False,
+    centroids = OBSTACLE_REPORT.centroids(snap.report)
+    centroids = centroids[np.isfinite(centroids).all(axis=1)]
+    if len(centroids):
+        axis.scatter(*centroids.T, color=REPORT_COLOUR, edgecolor="black", marker="P", s=90, depthshade=False,
                      label=CENTROID_LABEL, zorder=10)
     for name, centre in snap.objects_W.items():
         axis.plot_wireframe(*_sphere(centre, snap.object_radii[name]), color="green", lw=0.4, alpha=0.5, zorder=4)

@@ -177,9 +177,9 @@ def test_camera_scene_finds_the_hand_where_it_is_at_the_frame_time(scenario, in_
     assert header.frame_time == t and header.count >= 1 and frame.compute_s > 0
     # The tracked obstacle's centroid is on the hand's visible side, within a cube of its centre,
     # and the ball nearest the arm is the hand's.
-    assert abs(header.cy - hand_at(scenario, t)) < scenario.obstacles[0].radius_m + scenario.perception.cube_size_m
-    _, _, distances, tracked = OBSTACLE_REPORT.points(frame.obstacle_W)
-    assert tracked[0] and nearest.distance == distances.min()
+    assert abs(header.cy_0 - hand_at(scenario, t)) < scenario.obstacles[0].radius_m + scenario.perception.cube_size_m
+    _, _, distances, objects = OBSTACLE_REPORT.points(frame.obstacle_W)
+    assert objects[0] == 0 and nearest.distance == distances.min()
     again = in_process.result(t, q)  # the same frame again, through the FrameSource
     assert isinstance(again, CameraFrame)
     np.testing.assert_array_equal(again.obstacle_W, frame.obstacle_W)

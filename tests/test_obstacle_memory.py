@@ -154,7 +154,7 @@ def planner_targets(memory_s, frames_s=(0.0, 0.02), empty_until_s=0.6):
     for t in np.arange(0.0, empty_until_s, 0.02):
         points = [ball] if any(abs(t - f) < 1e-9 for f in frames_s) else np.zeros((0, 3))
         vector = OBSTACLE_REPORT.of(t, points, [0.0] * len(points), radii=[0.03] * len(points),
-                                    tracked=[1.0] * len(points))
+                                    objects=[0] * len(points))
         targets.append((round(t, 3), frame(t, vector).follow_nominal))
     return targets
 
@@ -177,8 +177,8 @@ def test_the_planner_plans_a_frame_of_unknown_velocity_with_the_last_known_one()
     def margin_after_restart(memory_s):
         frame = held_pose_planner(memory_s)
         for t, gap, velocity in ((0.0, 0.30, coming), (0.02, 0.28, np.full(3, np.nan))):
-            vector = OBSTACLE_REPORT.of(t, [at_elbow(gap)], [0.0], radii=[0.03], tracked=[1.0])
-            vector[OBSTACLE_REPORT.velocity_slice] = velocity
+            vector = OBSTACLE_REPORT.of(t, [at_elbow(gap)], [0.0], radii=[0.03], objects=[0])
+            vector[OBSTACLE_REPORT.velocity_index[0]] = velocity
             plan = frame(t, vector)
         return plan.margin_current_m
 

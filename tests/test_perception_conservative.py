@@ -1,7 +1,7 @@
 """The conservative obstacle balls (perception.conservative) on emulated SR4000 frames: a hand
 on the side the camera cannot see is reported no farther than it is, where the paper's
 centroid is several centimetres too far; the arm and the floor never become obstacles; every
-link gets its nearest ball; the tracked obstacle's centroid and balls are its own."""
+link gets its nearest ball; each tracked obstacle's centroid and balls are its own."""
 
 import numpy as np
 import pytest
@@ -82,7 +82,7 @@ def test_the_floor_is_no_obstacle():
     assert len(balls.p_W) == 0
 
 
-def test_every_link_gets_its_nearest_ball_and_the_tracked_obstacle_is_the_nearest():
+def test_every_link_gets_its_nearest_ball_and_each_object_is_tracked_nearest_first():
     p_a, p_b, _ = capsules_in_world(PA10, Q)
     near_elbow = (ELBOW + [0.0, 0.25, 0.0], 0.08)
     near_hand = (p_b[7] + [0.0, -0.3, 0.0], 0.06)
@@ -94,14 +94,20 @@ def test_every_link_gets_its_nearest_ball_and_the_tracked_obstacle_is_the_neares
     by_object = np.linalg.norm(balls.p_W[:, None] - np.array([near_elbow[0], near_hand[0]])[None], axis=2).argmin(1)
     assert set(by_object.tolist()) == {0, 1}  # the hand's nearest is kept though the elbow's ball has more
     nearest = by_object[0]
-    assert np.array_equal(balls.tracked, by_object == nearest)
-    assert np.linalg.norm(balls.centroid_W - [near_elbow, near_hand][nearest][0]) < 0.1
+    assert np.array_equal(balls.objects, np.where(by_object == nearest, 0, 1))  # the nearest object is the first
+    assert balls.centroids_W.shape == (2, 3)
+    for j, which in enumerate((nearest, 1 - nearest)):
+        assert np.linalg.norm(balls.centroids_W[j] - [near_elbow, near_hand][which][0]) < 0.1
+    one = PerceptionParams(conservative=ConservativeParams(max_points=links, tracked_objects=1))
+    only_nearest = frame([near_elbow, near_hand], params=one).conservative
+    assert np.array_equal(only_nearest.objects, np.where(by_object == nearest, 0, -1))
+    np.testing.assert_array_equal(only_nearest.centroids_W, balls.centroids_W[:1])
 
 
 def test_no_cube_no_ball():
     balls = conservative_obstacles(np.full((144, 176, 3), np.nan), np.zeros((144, 176), bool), CubeWorld.empty(0.1),
                                    X_WC, Q)
-    assert len(balls.p_W) == 0 and np.isnan(balls.centroid_W).all()
+    assert len(balls.p_W) == 0 and balls.centroids_W.shape == (0, 3)
 
 
 @pytest.mark.parametrize("field, value", [("max_points", 0), ("max_points", 1.5), ("occlusion_depth_m", -0.1),

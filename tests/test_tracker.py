@@ -14,7 +14,11 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_srs.perception.tracking import (
     TrackerParams,
+    initial_objects,
     initial_track,
+    objects_size,
+    objects_update,
+    objects_velocities,
     track_samples,
     track_size,
     track_update,
@@ -144,22 +148,89 @@ def test_params_accept_their_limits():
     assert TrackerParams(window_frames=np.int64(8)).window_frames == 8
 
 
+# --- several obstacles ---------------------------------------------------------------------------------
+
+def two_hands(frames, swap_at):
+    """Two obstacles 0.5 m apart moving at V and -V, the report ranking A first until frame
+    swap_at and B first after (B came nearer the arm)."""
+    out = []
+    for k in range(frames):
+        t = k * DT
+        a, b = P0 + V * t, P0 + [0.5, 0.0, 0.0] - V * t
+        out.append((t, np.array([a, b, np.full(3, np.nan)]) if k < swap_at else np.array([b, a, np.full(3, np.nan)])))
+    return out
+
+
+def test_each_obstacle_keeps_its_own_track_when_the_ranking_swaps():
+    """Ranked A, B for 10 frames, then B, A: each centroid continues its own track, so both
+    velocities are known at once and stay right through the swap (one track would restart on
+    the jump and know neither for two frames)."""
+    state = initial_objects(PARAMS, 3)
+    for frame_time, centroids in two_hands(16, swap_at=10):
+        state = objects_update(state, frame_time, centroids, PARAMS)
+        velocities = objects_velocities(state, PARAMS, 3)
+        if frame_time > 0:
+            first, second = (V, -V) if frame_time < 10 * DT else (-V, V)
+            np.testing.assert_allclose(velocities[0], first, atol=1e-9)
+            np.testing.assert_allclose(velocities[1], second, atol=1e-9)
+        assert np.isnan(velocities[2]).all()
+    tracks = state[: 3 * track_size(PARAMS)].reshape(3, -1)
+    assert len(track_samples(tracks[0], PARAMS)[0]) == 16 == len(track_samples(tracks[1], PARAMS)[0])
+
+
+def test_a_new_obstacle_takes_a_free_track_and_a_vanished_one_restarts_its_own():
+    """A alone for 5 frames; then A and a new C far from it: C starts a track of its own (no
+    velocity yet) and A's goes on; then C alone: A's track restarts empty, C's goes on."""
+    c0 = P0 + [0.0, 0.8, 0.0]
+    state = initial_objects(PARAMS, 2)
+    for k in range(5):
+        state = objects_update(state, k * DT, [P0 + V * k * DT, [np.nan] * 3], PARAMS)
+    state = objects_update(state, 5 * DT, [P0 + V * 5 * DT, c0], PARAMS)
+    velocities = objects_velocities(state, PARAMS, 2)
+    np.testing.assert_allclose(velocities[0], V, atol=1e-9)
+    assert np.isnan(velocities[1]).all()
+    state = objects_update(state, 6 * DT, [c0 - V * DT, [np.nan] * 3], PARAMS)
+    np.testing.assert_allclose(objects_velocities(state, PARAMS, 2)[0], -V, atol=1e-9)
+    tracks = state[: 2 * track_size(PARAMS)].reshape(2, -1)
+    assert len(track_samples(tracks[0], PARAMS)[0]) == 0 and len(track_samples(tracks[1], PARAMS)[0]) == 2
+    assert objects_update(state, 6 * DT, [c0, [np.nan] * 3], PARAMS) is state  # the same frame: nothing new
+    with pytest.raises(ValueError, match="2 obstacles"):
+        objects_update(state[:-1], 7 * DT, [c0, [np.nan] * 3], PARAMS)
+
+
+def test_one_obstacle_is_tracked_as_by_one_track():
+    """A lone obstacle, seen, lost for a frame and seen elsewhere: the first track is exactly
+    the one track_update makes, the others stay empty."""
+    path = moving(6) + [(6 * DT, np.full(3, np.nan))] + moving(4, start=7 * DT, velocity=-V, p0=P0 + 0.4)
+    state, expected = initial_objects(PARAMS, 3), run(path)
+    for (frame_time, centroid), track in zip(path, expected):
+        state = objects_update(state, frame_time, [centroid, [np.nan] * 3, [np.nan] * 3], PARAMS)
+        np.testing.assert_array_equal(state[:track_size(PARAMS)], track)
+        assert np.isnan(objects_velocities(state, PARAMS, 3)[1:]).all()
+
+
 # --- the LeafSystem -------------------------------------------------------------------------------------
 
 def report(frame_time, centroid):
     """The camera's report of one obstacle point at the tracked obstacle's centroid."""
     if centroid is None or np.isnan(centroid).any():
-        return OBSTACLE_REPORT.of(frame_time, np.zeros((0, 3)), np.zeros(0), centroid_W=centroid)
-    return OBSTACLE_REPORT.of(frame_time, [centroid], [0.3], tracked=[1.0], centroid_W=centroid)
+        return OBSTACLE_REPORT.of(frame_time, np.zeros((0, 3)), np.zeros(0))
+    return OBSTACLE_REPORT.of(frame_time, [centroid], [0.3], objects=[0], centroids_W=[centroid])
 
 
 def velocity_of(vector):
-    return vector[OBSTACLE_REPORT.velocity_slice]
+    """The nearest tracked obstacle's velocity in a report."""
+    return OBSTACLE_REPORT.velocities(vector)[0]
+
+
+def first_track(context):
+    """The tracker's first track (the one a lone obstacle takes)."""
+    return context.get_discrete_state(0).value()[:track_size(PARAMS)]
 
 
 def assert_same_but_velocity(output, given):
     mask = np.ones(OBSTACLE_REPORT.size, dtype=bool)
-    mask[OBSTACLE_REPORT.velocity_slice] = False
+    mask[OBSTACLE_REPORT.velocity_index.ravel()] = False
     np.testing.assert_array_equal(output[mask], given[mask])
 
 
@@ -169,7 +240,7 @@ def test_the_system_has_its_ports_and_its_track():
     assert tracker.get_input_port().get_name() == tracker.get_output_port().get_name() == "obstacle_W"
     assert tracker.get_input_port().size() == tracker.get_output_port().size() == OBSTACLE_REPORT.size
     context = tracker.CreateDefaultContext()
-    assert context.get_discrete_state(0).size() == track_size(PARAMS)
+    assert context.get_discrete_state(0).size() == objects_size(PARAMS, OBSTACLE_REPORT.objects)
     assert tracker.HasDirectFeedthrough(0, 0)
 
 
@@ -190,9 +261,21 @@ def test_the_output_shows_the_velocity_of_the_frame_it_shows_between_ticks_too()
         assert_same_but_velocity(before_tick, given)
         np.testing.assert_array_equal(velocity_of(before_tick), track_velocity(expected[k], PARAMS))
         simulator.AdvanceTo(frame_time + 0.0205)  # ticks, the frame taken in at the first
-        np.testing.assert_array_equal(context.get_discrete_state(0).value(), expected[k])
+        np.testing.assert_array_equal(first_track(context), expected[k])
         np.testing.assert_array_equal(output.Eval(context), before_tick)
     np.testing.assert_allclose(velocity_of(output.Eval(context)), V, atol=1e-9)
+
+
+def test_the_system_shows_each_reported_obstacle_its_own_velocity():
+    tracker = ObstacleTracker(period_s=1e-3)
+    context = tracker.CreateDefaultContext()
+    simulator = Simulator(tracker, context)
+    for frame_time, centroids in two_hands(14, swap_at=8):
+        given = OBSTACLE_REPORT.of(frame_time, centroids[:2], [0.2, 0.3], objects=[0, 1], centroids_W=centroids[:2])
+        tracker.get_input_port().FixValue(context, given)
+        simulator.AdvanceTo(frame_time + 0.0105)
+    velocities = OBSTACLE_REPORT.velocities(tracker.get_output_port().Eval(context))
+    np.testing.assert_allclose(velocities[:2], [-V, V], atol=1e-9)
 
 
 def test_a_report_of_no_frame_leaves_the_track_and_shows_its_velocity():

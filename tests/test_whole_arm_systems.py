@@ -32,9 +32,9 @@ PARAMS = WholeArmParams()
 
 
 def report(p_W, frame_time=0.0, radius=0.03, velocity=None):
-    vector = OBSTACLE_REPORT.of(frame_time, [p_W], [0.0], radii=[radius], tracked=[1.0], centroid_W=p_W)
+    vector = OBSTACLE_REPORT.of(frame_time, [p_W], [0.0], radii=[radius], objects=[0], centroids_W=[p_W])
     if velocity is not None:
-        vector[OBSTACLE_REPORT.velocity_slice] = velocity
+        vector[OBSTACLE_REPORT.velocity_index[0]] = velocity
     return vector
 
 
@@ -52,12 +52,18 @@ def planned(obstacle_W, psi_current=PSI0, until_s=1e-4):
 
 
 def test_the_report_becomes_the_laws_balls_with_the_tracked_velocity_on_its_own():
-    vector = OBSTACLE_REPORT.of(0.0, [[1.0, 0, 0], [2.0, 0, 0]], [0.1, 0.2], radii=[0.04, 0.05], tracked=[1, 0])
+    vector = OBSTACLE_REPORT.of(0.0, [[1.0, 0, 0], [2.0, 0, 0], [3.0, 0, 0]], [0.1, 0.2, 0.3],
+                                radii=[0.04, 0.05, 0.06], objects=[0, -1, 1])
     unknown = obstacle_points(OBSTACLE_REPORT, vector)
-    assert unknown.radius.tolist() == [0.04, 0.05] and not unknown.v_W.any()  # NaN velocity: none assumed
-    vector[OBSTACLE_REPORT.velocity_slice] = [0.0, 1.0, 0.0]
-    known = obstacle_points(OBSTACLE_REPORT, vector)
-    assert known.v_W.tolist() == [[0.0, 1.0, 0.0], [0.0, 0.0, 0.0]]
+    assert unknown.radius.tolist() == [0.04, 0.05, 0.06] and not unknown.v_W.any()  # NaN velocity: none assumed
+    vector[OBSTACLE_REPORT.velocity_index[0]] = [0.0, 1.0, 0.0]
+    one_known = obstacle_points(OBSTACLE_REPORT, vector)
+    assert one_known.v_W.tolist() == [[0.0, 1.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+    vector[OBSTACLE_REPORT.velocity_index[1]] = [-1.0, 0.0, 0.0]  # the second obstacle's, on its own ball
+    both = obstacle_points(OBSTACLE_REPORT, vector)
+    assert both.v_W.tolist() == [[0.0, 1.0, 0.0], [0.0, 0.0, 0.0], [-1.0, 0.0, 0.0]]
+    held = obstacle_points(OBSTACLE_REPORT, vector, velocity=[0.0, 0.0, 2.0])  # the nearest's held velocity
+    assert held.v_W.tolist() == [[0.0, 0.0, 2.0], [0.0, 0.0, 0.0], [-1.0, 0.0, 0.0]]
 
 
 def test_nothing_seen_plans_the_nominal_and_the_task_runs():

@@ -114,11 +114,12 @@ def joined(seen: ObstaclePoints, recalled: Recalled) -> ObstaclePoints:
 
 
 def remember(memory: ObstacleMemory, arm: SrsArm, config, X_WE, psi: float, seen: ObstaclePoints,
-             recalled: Recalled, time_s: float) -> ObstacleMemory:
+             recalled: Recalled, time_s: float, tracked=None) -> ObstacleMemory:
     """The memory after a frame seen at time_s: per capsule (the arm at pose X_WE and arm angle
-    ψ), the nearest of the frame's balls `seen` (those with a velocity are the tracked
-    obstacle's) and the `recalled` ones (which keep their row, as seen). Unchanged with no
-    ball at all, or where ψ has no elbow (the pose out of reach)."""
+    ψ), the nearest of the frame's balls `seen` (tracked (M,) bool: those of the tracked
+    obstacle, whose velocity recall may renew; None: those with a velocity) and the
+    `recalled` ones (which keep their row, as seen). Unchanged with no ball at all, or where ψ
+    has no elbow (the pose out of reach)."""
     X_WE = np.asarray(X_WE, dtype=float)
     points = recalled.points
     both = joined(seen, recalled)
@@ -134,7 +135,7 @@ def remember(memory: ObstacleMemory, arm: SrsArm, config, X_WE, psi: float, seen
     frame_ball = np.where(from_frame, nearest, 0)
     row = recalled.rows[np.maximum(nearest - len(seen.p_W), 0)] if len(points.p_W) else np.zeros_like(nearest)
     pick, any_seen = from_frame[:, None], len(seen.p_W) > 0
-    seen_tracked = np.any(seen.v_W != 0.0, axis=1)
+    seen_tracked = np.any(seen.v_W != 0.0, axis=1) if tracked is None else np.asarray(tracked, dtype=bool)
     return ObstacleMemory(
         np.where(pick, seen.p_W[frame_ball] if any_seen else 0.0, memory.p_W[row]),
         np.where(from_frame, seen.radius[frame_ball] if any_seen else 0.0, memory.radius[row]),

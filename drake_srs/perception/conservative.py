@@ -19,10 +19,11 @@ other links. Here, from the same kept points (the arm's own pixels already out):
    the frame's q, and to the circle the elbow can move on (ψ moves it there). The nearest
    ball to each capsule and to the circle is kept, then the nearest others, up to max_points
    (with fewer points than capsules + 1, the nearest of the links' own).
-4. The tracked obstacle: the connected set of cubes nearest the arm that is no larger than
-   an object that moves (max_object_extent_m; a table is larger); its centroid (by point
-   count) goes in the report for the robot module's velocity tracker, and the kept balls of
-   its cubes are flagged as its own (the tracked velocity applies to them).
+4. The tracked obstacles: the connected sets of cubes no larger than an object that moves
+   (max_object_extent_m; a table is larger), up to tracked_objects of them, nearest the arm
+   first; each one's centroid (by point count) goes in the report for the robot module's
+   velocity tracker, and the kept balls of its cubes are marked as its own (its velocity
+   applies to them: a second hand coming while the first holds is no static thing).
 
 Floor cubes (below min_height_m in W, as for the paper's search) are no obstacles.
 """
@@ -54,12 +55,16 @@ class ConservativeParams:
     min_height_m: float = 0.05
     """Cubes whose centroid is lower than this in W are the floor, not obstacles."""
     max_object_extent_m: float = 0.6
-    """The tracked obstacle is the connected set of cubes nearest the arm no larger than this
-    (a hand, a forearm, a box; larger sets — a table, a wall — are static structure)."""
+    """A tracked obstacle is a connected set of cubes no larger than this (a hand, a forearm,
+    a box; larger sets — a table, a wall — are static structure)."""
+    tracked_objects: int = 3
+    """How many of those, nearest the arm first, are tracked (the report carries at most
+    signals.MAX_TRACKED_OBJECTS)."""
 
     def __post_init__(self):
-        if not (int(self.max_points) == self.max_points >= 1):
-            raise ValueError(f"ConservativeParams.max_points must be an integer >= 1, got {self.max_points}")
+        for name in ("max_points", "tracked_objects"):
+            if not (int(getattr(self, name)) == getattr(self, name) >= 1):
+                raise ValueError(f"ConservativeParams.{name} must be an integer >= 1, got {getattr(self, name)}")
         for name in ("search_distance_m", "max_object_extent_m"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"ConservativeParams.{name} must be > 0, got {getattr(self, name)}")
@@ -70,18 +75,19 @@ class ConservativeParams:
 @dataclass(frozen=True, eq=False)
 class ConservativeObstacles:
     """The balls to report, nearest the arm first: centres p_W (k, 3), radii (k,), clearance
-    (k,) to the nearest link (or the elbow's circle) at the frame's q, tracked (k,) bool; and
-    the tracked obstacle's centroid (3,) in W (NaN with none)."""
+    (k,) to the nearest link (or the elbow's circle) at the frame's q, the tracked obstacle
+    each belongs to (k,) int (-1: none); and the tracked obstacles' centroids (n, 3) in W,
+    nearest the arm first (n ≤ tracked_objects)."""
 
     p_W: np.ndarray
     radius: np.ndarray
     clearance: np.ndarray
-    tracked: np.ndarray
-    centroid_W: np.ndarray
+    objects: np.ndarray
+    centroids_W: np.ndarray
 
     @classmethod
     def none(cls) -> "ConservativeObstacles":
-        return cls(np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0, bool), np.full(3, np.nan))
+        return cls(np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0, int), np.zeros((0, 3)))
 
 
 def _occupied_subcubes(points_C, keep, cubes: CubeWorld, params: CubeWorldParams):
@@ -192,16 +198,18 @@ def conservative_obstacles(
     chosen = np.concatenate(by_distance)[: params.max_points]  # each link's nearest first, then the nearest others
     chosen = chosen[np.argsort(nearest[chosen], kind="stable")]
 
-    tracked, centroid = _tracked_object(cubes, X_WC, owner[candidates[np.argsort(nearest[candidates])]], params)
-    return ConservativeObstacles(p_W[chosen], np.full(len(chosen), radius), nearest[chosen], tracked[owner[chosen]],
-                                 centroid)
+    objects, centroids = _tracked_objects(cubes, X_WC, owner[candidates[np.argsort(nearest[candidates])]], params)
+    return ConservativeObstacles(p_W[chosen], np.full(len(chosen), radius), nearest[chosen], objects[owner[chosen]],
+                                 centroids)
 
 
-def _tracked_object(cubes: CubeWorld, X_WC, owners_by_distance: np.ndarray, params: ConservativeParams):
-    """Which cubes (M,) bool are the tracked obstacle's, and its centroid in W (NaN: none): the
-    connected set of cubes (26-neighbours on the lattice) nearest the arm that spans at most
+def _tracked_objects(cubes: CubeWorld, X_WC, owners_by_distance: np.ndarray, params: ConservativeParams):
+    """Which tracked obstacle each cube (M,) belongs to (-1: none), and their centroids (n, 3)
+    in W: the connected sets of cubes (26-neighbours on the lattice) that span at most
     max_object_extent_m — a hand, a forearm, a box; a table or a wall is larger, static
-    structure whose velocity is not tracked."""
+    structure whose velocity is not tracked — in the order their nearest balls come in
+    owners_by_distance (the cube of each candidate ball, nearest the arm first), up to
+    tracked_objects of them."""
     from scipy import ndimage  # here: importing drake_srs.perception stays numpy alone
 
     grid_index = cubes.indices - cubes.indices.min(axis=0)
@@ -213,12 +221,18 @@ def _tracked_object(cubes: CubeWorld, X_WC, owners_by_distance: np.ndarray, para
     np.maximum.at(high, labels, grid_index)
     np.minimum.at(low, labels, grid_index)
     extent = (high - low + 1).max(axis=1) * cubes.cube_size  # per label
-    small = extent[labels[owners_by_distance]] <= params.max_object_extent_m
-    if not small.any():
-        return np.zeros(len(cubes), dtype=bool), np.full(3, np.nan)
-    mine = labels == labels[owners_by_distance[np.argmax(small)]]
-    cube_W = transform_points(X_WC, cubes.centroids[mine])
-    return mine, (cube_W * cubes.counts[mine, None]).sum(axis=0) / cubes.counts[mine].sum()
+    by_distance = labels[owners_by_distance]
+    small = by_distance[extent[by_distance] <= params.max_object_extent_m]
+    _, first = np.unique(small, return_index=True)
+    tracked = small[np.sort(first)][: params.tracked_objects]  # labels, nearest the arm first
+    objects = np.full(len(cubes), -1)
+    centroids = np.zeros((len(tracked), 3))
+    for j, label in enumerate(tracked):
+        mine = labels == label
+        objects[mine] = j
+        cube_W = transform_points(X_WC, cubes.centroids[mine])
+        centroids[j] = (cube_W * cubes.counts[mine, None]).sum(axis=0) / cubes.counts[mine].sum()
+    return objects, centroids
 
 
 def _elbow_capsule(arm: SrsArm) -> int:

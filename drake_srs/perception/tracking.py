@@ -1,7 +1,9 @@
-"""The tracked obstacle's velocity in W, estimated across the camera's reports, in pure numpy.
+"""The tracked obstacles' velocities in W, estimated across the camera's reports, in pure numpy.
 
-The camera module reports, per frame, the centroid in W of the obstacle nearest the arm
-(signals.ObstacleHeader cx, cy, cz); the robot module keeps the last window_frames
+The camera module reports, per frame, the centroids in W of the obstacles nearest the arm
+(signals.ObstacleHeader cx_j, cy_j, cz_j); objects_update keeps one track per obstacle,
+matching each frame's centroids to the tracks they continue (the ranking by distance to the
+arm changes as the obstacles move). For each track the robot module keeps the last window_frames
 (frame_time, centroid) samples and estimates the velocity as the least-squares slope of the
 centroid over time in that window (the best linear unbiased estimate for white centroid
 noise on a constant-velocity segment, which the scenes' piecewise-linear obstacles move
@@ -140,3 +142,74 @@ def track_update(track: np.ndarray, frame_time: float, centroid_W, params: Track
     k = n - int(np.count_nonzero(np.isnan(new_times)))
     new[TRACK_VELOCITY] = _slope(new_times[n - k:], new_centroids[n - k:], params.max_speed_m_s)
     return new
+
+
+def objects_size(params: TrackerParams, objects: int) -> int:
+    """The number of floats in the tracks of `objects` obstacles (objects_update's layout)."""
+    return objects * (track_size(params) + 1)
+
+
+def initial_objects(params: TrackerParams, objects: int) -> np.ndarray:
+    """The tracks of `objects` obstacles before any frame: all NaN."""
+    return np.full(objects_size(params, objects), np.nan)
+
+
+def objects_update(state: np.ndarray, frame_time: float, centroids_W, params: TrackerParams) -> np.ndarray:
+    """The tracks of n obstacles after the frame taken at frame_time that reports centroids_W
+    (n, 3), nearest the arm first (NaN rows: none), as a new array (the same one when the frame
+    is not new).
+
+    Layout: n tracks (track_size each), then for each reported obstacle the index of the track
+    it continues (NaN: none). The report ranks obstacles by their distance to the arm, which
+    changes from frame to frame; a track follows one obstacle: a centroid continues the track
+    whose newest sample it could have come from (within max_speed_m_s × dt + jump_margin_m,
+    at most max_gap_s later), the nearest pairs first; one that continues none starts afresh
+    in a track no centroid continues (the one whose newest sample is oldest); a track that no
+    centroid continues restarts empty, as one track does when its obstacle is not seen."""
+    state = np.asarray(state, dtype=float)
+    centroids = np.asarray(centroids_W, dtype=float).reshape(-1, 3)
+    n, size = len(centroids), track_size(params)
+    if state.shape != (objects_size(params, n),):
+        raise ValueError(f"the tracks of {n} obstacles have {objects_size(params, n)} floats, got {state.shape}")
+    tracks = state[: n * size].reshape(n, size)
+    frame_time = float(frame_time)
+    if math.isnan(frame_time) or frame_time == tracks[0, TRACK_FRAME_TIME]:
+        return state
+    w = params.window_frames
+    last_time = tracks[:, _WINDOW_START + w - 1]
+    last_centroid = tracks[:, _WINDOW_START + w + 3 * (w - 1):_WINDOW_START + 4 * w]  # the newest sample's
+    seen = np.isfinite(centroids).all(axis=1)
+    pairs = []
+    for j in np.flatnonzero(seen):
+        for i in np.flatnonzero(np.isfinite(last_time)):
+            dt = frame_time - float(last_time[i])
+            distance = float(np.linalg.norm(centroids[j] - last_centroid[i]))
+            if 0.0 < dt <= params.max_gap_s and distance <= params.max_speed_m_s * dt + params.jump_margin_m:
+                pairs.append((distance, int(j), int(i)))
+    track_of = np.full(n, -1)
+    for _, j, i in sorted(pairs):
+        if track_of[j] < 0 and i not in track_of:
+            track_of[j] = i
+    for j in np.flatnonzero(seen & (track_of < 0)):
+        free = [i for i in range(n) if i not in track_of]
+        track_of[j] = min(free, key=lambda i: last_time[i] if np.isfinite(last_time[i]) else -math.inf)
+    new = np.empty_like(state)
+    for i in range(n):
+        continued = np.flatnonzero(track_of == i)
+        centroid = centroids[continued[0]] if len(continued) else np.full(3, np.nan)
+        new[i * size:(i + 1) * size] = track_update(tracks[i], frame_time, centroid, params)
+    new[n * size:] = np.where(track_of >= 0, track_of, np.nan)
+    return new
+
+
+def objects_velocities(state: np.ndarray, params: TrackerParams, objects: int) -> np.ndarray:
+    """Each reported obstacle's velocity estimate (objects, 3) in W (m/s; NaN: unknown), from
+    the tracks objects_update left."""
+    state = np.asarray(state, dtype=float)
+    size = track_size(params)
+    velocities = np.full((objects, 3), np.nan)
+    for j, i in enumerate(state[objects * size:]):
+        if np.isfinite(i):
+            start = int(i) * size
+            velocities[j] = state[start:start + size][TRACK_VELOCITY]
+    return velocities

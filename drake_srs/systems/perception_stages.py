@@ -108,8 +108,8 @@ class ObstacleExtractor(LeafSystem):
     the paper's (conservative None): the free cube nearest the elbow
     (perception.nearest_obstacle), one point; the conservative one (conservative a
     perception.ConservativeParams): balls of the seen space and the space behind it, the
-    nearest to every link (perception.conservative_obstacles), with the tracked obstacle's
-    centroid.
+    nearest to every link (perception.conservative_obstacles), with the tracked obstacles'
+    centroids.
 
     X_WC: the camera pose in W (RigidTransform or 4x4). arm: the S-R-S arm. params:
     ObstacleParams (the paper's search). cube_world: the CubeWorldParams the free cubes were
@@ -151,7 +151,7 @@ class ObstacleExtractor(LeafSystem):
                 self._points_port.Eval(context), self._keep_port.Eval(context), cubes, self._X_WC, q, arm=self._arm,
                 cube_world=self._cube_world, params=self._conservative)
             output.SetFromVector(self._report.of(
-                context.get_time(), seen.p_W, seen.clearance, seen.radius, seen.tracked, seen.centroid_W))
+                context.get_time(), seen.p_W, seen.clearance, seen.radius, seen.objects, seen.centroids_W))
             return
         obstacle = nearest_obstacle(cubes, self._X_WC, q, arm=self._arm, params=self._params)
         points, distances = ([obstacle.p_WO], [obstacle.distance_m]) if obstacle.found else (np.zeros((0, 3)), [])

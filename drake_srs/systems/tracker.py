@@ -7,64 +7,65 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_srs.perception.tracking import (
     TRACK_FRAME_TIME,
-    TRACK_VELOCITY,
     TrackerParams,
-    initial_track,
-    track_update,
+    initial_objects,
+    objects_update,
+    objects_velocities,
 )
 from drake_srs.signals import OBSTACLE_REPORT, ObstacleReport
 
 
 class ObstacleTracker(LeafSystem):
-    """Fills the obstacle report's velocity (header vx, vy, vz) with the tracked obstacle's
-    velocity in W, estimated across frames (perception.tracking), one tick every period_s.
+    """Fills the obstacle report's velocities (header vx_j, vy_j, vz_j) with each tracked
+    obstacle's velocity in W, estimated across frames (perception.tracking: one track per
+    obstacle, matched frame to frame), one tick every period_s.
 
     params: the TrackerParams. period_s, offset_s: the robot tick T_r (s) and its phase.
     report: the layout of obstacle_W.
     Input: obstacle_W (report.size), the camera module's report.
-    Output: obstacle_W (report.size): the input with its velocity set to the estimate after
-    the frame it shows (NaN: unknown). When that frame is newer than the track's (its first
-    tick), the output applies it to the track itself, so the report and its velocity always
-    belong to the same frame, between ticks too; the tick then stores the same track.
-    Discrete state: the track (perception.tracking's layout).
+    Output: obstacle_W (report.size): the input with its velocities set to the estimates after
+    the frame it shows (NaN: unknown). When that frame is newer than the tracks' (its first
+    tick), the output applies it to the tracks itself, so the report and its velocities always
+    belong to the same frame, between ticks too; the tick then stores the same tracks.
+    Discrete state: the tracks (perception.tracking.objects_update's layout).
 
-    Per tick only a new frame costs numpy work (track_update, once for the output and once
+    Per tick only a new frame costs numpy work (objects_update, once for the output and once
     for the update); otherwise the update does nothing and the output copies the input and the
-    stored velocity.
+    stored velocities.
     """
 
     def __init__(self, params: TrackerParams = TrackerParams(), period_s: float = 1e-3, *,
                  offset_s: float = 0.0, report: ObstacleReport = OBSTACLE_REPORT):
         super().__init__()
         self.set_name("obstacle_tracker")
-        self._params = params
+        self._params, self._report = params, report
         self._frame_time = report.fields.index("frame_time")
-        self._centroid, self._velocity = report.centroid_slice, report.velocity_slice
         self._obstacle_port = self.DeclareVectorInputPort("obstacle_W", report.size)
-        self._state = int(self.DeclareDiscreteState(initial_track(params)))  # (an int indexes faster)
+        self._state = int(self.DeclareDiscreteState(initial_objects(params, report.objects)))  # (an int indexes faster)
         self.DeclareVectorOutputPort("obstacle_W", report.size, self._calc_report,
                                      {self.all_input_ports_ticket(), self.xd_ticket()})
         self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), offset_s, self._tick)
 
-    def _new_track(self, report, track):
-        """The track after the report's frame, or None when the frame is not new (a NaN
+    def _new_tracks(self, report, tracks):
+        """The tracks after the report's frame, or None when the frame is not new (a NaN
         frame_time is no frame): the frame_time is compared as a Python float first, so a tick
         with no new frame costs no numpy call."""
         frame_time = float(report[self._frame_time])
-        if frame_time != frame_time or frame_time == float(track[TRACK_FRAME_TIME]):  # NaN, or the same frame
+        if frame_time != frame_time or frame_time == float(tracks[TRACK_FRAME_TIME]):  # NaN, or the same frame
             return None
-        return track_update(track, frame_time, report[self._centroid], self._params)
+        return objects_update(tracks, frame_time, self._report.centroids(report), self._params)
 
     def _tick(self, context, discrete_state):
-        track = discrete_state.get_mutable_value(self._state)  # starts as the current state
-        new = self._new_track(self._obstacle_port.Eval(context), track)
+        tracks = discrete_state.get_mutable_value(self._state)  # starts as the current state
+        new = self._new_tracks(self._obstacle_port.Eval(context), tracks)
         if new is not None:
-            track[:] = new
+            tracks[:] = new
         return EventStatus.Succeeded()
 
     def _calc_report(self, context, output):
         report = self._obstacle_port.Eval(context)  # a copy
-        track = context.get_discrete_state(self._state).value()
-        new = self._new_track(report, track)
-        report[self._velocity] = (track if new is None else new)[TRACK_VELOCITY]
+        tracks = context.get_discrete_state(self._state).value()
+        new = self._new_tracks(report, tracks)
+        report[self._report.velocity_index] = objects_velocities(tracks if new is None else new, self._params,
+                                                                 self._report.objects)
         output.SetFromVector(report)

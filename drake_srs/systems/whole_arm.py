@@ -45,14 +45,15 @@ from drake_srs.signals import OBSTACLE_REPORT, ObstacleReport, SafetyStatus, Who
 
 
 def obstacle_points(report: ObstacleReport, obstacle_W, velocity=None) -> ObstaclePoints:
-    """The report's balls as the law's ObstaclePoints: the tracked obstacle's velocity (the
-    report's, or `velocity` (3,) where given) applies to its own balls (0 to the others, and to
-    all while it is unknown)."""
-    p_W, radius, _, tracked = report.points(obstacle_W)
-    velocity = np.asarray(obstacle_W[report.velocity_slice] if velocity is None else velocity, dtype=float)
-    if not np.all(np.isfinite(velocity)):
-        velocity = np.zeros(3)
-    return ObstaclePoints.of(p_W, radius, np.where(tracked[:, None], velocity, 0.0))
+    """The report's balls as the law's ObstaclePoints: each tracked obstacle's velocity (the
+    report's; for the nearest, `velocity` (3,) where given) applies to its own balls (0 to the
+    balls of none, and to an obstacle's while its velocity is unknown)."""
+    p_W, radius, _, objects = report.points(obstacle_W)
+    velocities = report.velocities(obstacle_W)
+    if velocity is not None:
+        velocities[0] = velocity
+    velocities[~np.isfinite(velocities).all(axis=1)] = 0.0
+    return ObstaclePoints.of(p_W, radius, np.where((objects >= 0)[:, None], velocities[np.maximum(objects, 0)], 0.0))
 
 
 class _PlannerState(NamedTuple):
@@ -135,8 +136,8 @@ class ArmAnglePlanner(LeafSystem):
             pose, intervals = X_WE.tobytes(), feasible_arm_angles(self._arm, X_WE, self._config)
         seen_at = now if math.isnan(frame_time) else frame_time
         psi = float(self._psi_port.Eval(context)[0])
-        velocity, held = held_velocity(last.velocity, obstacle[self._report.velocity_slice], seen_at,
-                                       self._params.memory_s)
+        velocity, held = held_velocity(last.velocity, self._report.velocities(obstacle)[0], seen_at,
+                                       self._params.memory_s)  # the nearest tracked obstacle's
         seen = obstacle_points(self._report, obstacle, velocity)
         memory, recalled = last.memory, Recalled(ObstaclePoints.none(), np.zeros(0, dtype=int))
         if self._params.memory_s > 0.0:
@@ -150,7 +151,8 @@ class ArmAnglePlanner(LeafSystem):
             joined(seen, recalled), now - seen_at + self._camera_period, self._params, previous=last.plan,
             task_rates=task_rates, now_s=now)
         if self._params.memory_s > 0.0:
-            memory = remember(memory, self._arm, self._config, X_WE, psi, seen, recalled, seen_at)
+            memory = remember(memory, self._arm, self._config, X_WE, psi, seen, recalled, seen_at,
+                              tracked=self._report.points(obstacle)[3] == 0)
         state.get_mutable_abstract_state(self._state).set_value(
             _PlannerState(plan, frame_time, now, pose, intervals, time.thread_time() - start, memory, held))
         return EventStatus.Succeeded()
