@@ -8,8 +8,8 @@ left (a ToF camera sees surfaces, not free space, and the arm's own shadow is ne
 
 The memory holds one ball per capsule (arm.capsules order): of the frame's balls and the
 remembered ones, the nearest to that capsule with the arm where it is now. A remembered ball is
-recalled moved on for the time since it was seen, at the tracked obstacle's velocity now where
-it was the tracked obstacle's and that velocity is known (a hand that turns back takes what is
+recalled moved on for the time since it was seen, at the nearest tracked obstacle's velocity
+now where it was that obstacle's and that velocity is known (a hand that turns back takes what is
 remembered of it along), else at the velocity it had, but never closer to the arm than
 touching it where it was seen: a hand that vanishes beside the elbow has stopped there or
 touched, it has not flown on through the arm (extrapolated on, the remembered hand crossed the
@@ -35,10 +35,10 @@ from drake_srs.kinematics import Config, SrsArm, redundancy_circle
 
 class ObstacleMemory(NamedTuple):
     """One ball per capsule (K of them): centre p_W (K, 3) in W, radius (K,), velocity v_W
-    (K, 3) as seen, whether it was the tracked obstacle's (K,) bool (it had its velocity), the
-    frame time it was seen (K,) s (NaN where a capsule has none), and its least clearance to
-    the arm then (K,) m along the unit normal away from the arm's nearest point (K, 3): how far
-    it may be moved on towards the arm."""
+    (K, 3) as seen, whether it was the nearest tracked obstacle's (K,) bool (recall renews its
+    velocity), the frame time it was seen (K,) s (NaN where a capsule has none), and its least
+    clearance to the arm then (K,) m along the unit normal away from the arm's nearest point
+    (K, 3): how far it may be moved on towards the arm."""
 
     p_W: np.ndarray
     radius: np.ndarray
