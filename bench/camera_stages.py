@@ -1,7 +1,9 @@
 """Benchmark of the camera module's stages: each perception stage (and the SR4000 error model that
 makes its frames) and the whole module per frame, at the SR4000's 176×144 and at 640×480 (same
 fov_y), side by side with the paper-faithful reference cube-world (kd-tree over the viewing
-pyramid) in the same run, and how each stage's cost grows with the pixels.
+pyramid) in the same run, and how each stage's cost grows with the pixels; and the stages the
+default whole-arm law adds or changes (its self filter, its cube-world, the conservative balls),
+whose module is what its camera worker runs per frame.
 
 The frames are lab.py's scene. Every stage is called as the public function of
 drake_srs.perception it is; everything runs pinned to one core.
@@ -10,6 +12,8 @@ drake_srs.perception it is; everything runs pinned to one core.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
@@ -26,7 +30,15 @@ from drake_srs.perception import (
     nearest_obstacle,
     process_frame,
 )
+from drake_srs.perception.conservative import conservative_obstacles
 from drake_srs.perception.reference import reference_cube_world
+
+
+def whole_arm_perception() -> PerceptionParams:
+    """The default law's perception, as the default scenario builds it."""
+    from drake_srs.scenario import load_scenario
+
+    return load_scenario("fig7_from_right").perception_params()
 
 NAME = "camera_stages"
 REPEATS = {"176x144": 20, "640x480": 10}
@@ -34,9 +46,12 @@ REPEATS = {"176x144": 20, "640x480": 10}
 REFERENCE_REPEATS = 3
 """Passes over the frames for the reference: 30 runs per figure."""
 STAGES = ("sr4000_errors", "depth_to_points", "jump_edge_filter", "self_filter", "cube_world", "nearest_obstacle",
-          "module", "reference_cube_world", "reference_module")
+          "module", "whole_arm_self_filter", "whole_arm_cube_world", "conservative_obstacles", "whole_arm_module",
+          "reference_cube_world", "reference_module")
 """sr4000_errors is the camera emulator's stage (ideal depth -> measured depth and amplitude), not
-part of the module: module is process_frame on the measured frame."""
+part of the module: module is process_frame on the measured frame. The whole_arm_ stages are the
+default law's (the default scenario's perception: the self filter's ray-wise margins, its
+cube-world's NP, the conservative balls), its module process_frame with them."""
 TARGETS = {"module_176_ms": 2.0, "speedup": 100.0, "module_640_ms": 20.0}
 PAPER_MODULE_MS = 1200
 
@@ -68,10 +83,14 @@ def time_resolution(name: str, intrinsics: CameraIntrinsics, rng) -> dict:
     ideal = lab.ideal(intrinsics)
     frames = lab.frames(ideal, intrinsics, rng)
     params = PerceptionParams(intrinsics=intrinsics, jump_edge=lab.JUMP_EDGE, cube_world=lab.CUBE_WORLD)
+    whole_arm = dataclasses.replace(whole_arm_perception(), intrinsics=intrinsics, jump_edge=lab.JUMP_EDGE)
     points = [depth_to_points(depth, intrinsics) for depth, _ in frames]
     jump_edge_keeps = [jump_edge_filter(p, lab.JUMP_EDGE, amplitude) for p, (_, amplitude) in zip(points, frames)]
     keeps = [k & ~arm_mask(p, lab.X_WC, lab.Q, intrinsics=intrinsics) for p, k in zip(points, jump_edge_keeps)]
     free = [build_cube_world(p, k, lab.CUBE_WORLD) for p, k in zip(points, keeps)]
+    whole_arm_keeps = [k & ~arm_mask(p, lab.X_WC, lab.Q, intrinsics=intrinsics, params=whole_arm.self_filter)
+                       for p, k in zip(points, jump_edge_keeps)]
+    whole_arm_free = [build_cube_world(p, k, whole_arm.cube_world) for p, k in zip(points, whole_arm_keeps)]
     generators = [(np.random.default_rng([lab.SEED, k]),) for k in range(lab.N_FRAMES)]  # not rng: keep the frames
     stages = {
         "sr4000_errors": (lambda g: apply_sr4000_errors(ideal, intrinsics, lab.SR4000_ERRORS, g, lab.REFLECTIVITY),
@@ -83,6 +102,15 @@ def time_resolution(name: str, intrinsics: CameraIntrinsics, rng) -> dict:
         "cube_world": (lambda p, k: build_cube_world(p, k, lab.CUBE_WORLD), list(zip(points, keeps))),
         "nearest_obstacle": (lambda c: nearest_obstacle(c, lab.X_WC, lab.Q), [(c,) for c in free]),
         "module": (lambda d, a: process_frame(d, lab.X_WC, lab.Q, params=params, amplitude=a), frames),
+        "whole_arm_self_filter": (lambda p: arm_mask(p, lab.X_WC, lab.Q, intrinsics=intrinsics,
+                                                     params=whole_arm.self_filter), [(p,) for p in points]),
+        "whole_arm_cube_world": (lambda p, k: build_cube_world(p, k, whole_arm.cube_world),
+                                 list(zip(points, whole_arm_keeps))),
+        "conservative_obstacles": (
+            lambda p, k, c: conservative_obstacles(p, k, c, lab.X_WC, lab.Q, cube_world=whole_arm.cube_world,
+                                                   params=whole_arm.conservative),
+            list(zip(points, whole_arm_keeps, whole_arm_free))),
+        "whole_arm_module": (lambda d, a: process_frame(d, lab.X_WC, lab.Q, params=whole_arm, amplitude=a), frames),
         "reference_cube_world": (
             lambda p, k: reference_cube_world(p, k, lab.CUBE_WORLD, intrinsics, lab.CHILDREN_SEARCHED),
             list(zip(points, keeps)),
