@@ -32,13 +32,7 @@ from drake_srs.perception import (
 )
 from drake_srs.perception.conservative import conservative_obstacles
 from drake_srs.perception.reference import reference_cube_world
-
-
-def whole_arm_perception() -> PerceptionParams:
-    """The default law's perception, as the default scenario builds it."""
-    from drake_srs.scenario import load_scenario
-
-    return load_scenario("fig7_from_right").perception_params()
+from drake_srs.scenario import load_scenario
 
 NAME = "camera_stages"
 REPEATS = {"176x144": 20, "640x480": 10}
@@ -54,6 +48,11 @@ default law's (the default scenario's perception: the self filter's ray-wise mar
 cube-world's NP, the conservative balls), its module process_frame with them."""
 TARGETS = {"module_176_ms": 2.0, "speedup": 100.0, "module_640_ms": 20.0}
 PAPER_MODULE_MS = 1200
+
+
+def whole_arm_perception() -> PerceptionParams:
+    """The default law's perception, as the default scenario builds it."""
+    return load_scenario("fig7_from_right").perception_params()
 
 
 def frame_summary(frames, intrinsics, params) -> dict:
