@@ -45,7 +45,7 @@ STAGES = ("sr4000_errors", "depth_to_points", "jump_edge_filter", "self_filter",
 """sr4000_errors is the camera emulator's stage (ideal depth -> measured depth and amplitude), not
 part of the module: module is process_frame on the measured frame. The whole_arm_ stages are the
 default law's (the default scenario's perception: the self filter's ray-wise margins, its
-cube-world's NP, the conservative balls), its module process_frame with them."""
+cube-world's NP and octants, the conservative balls), its module process_frame with them."""
 TARGETS = {"module_176_ms": 2.0, "speedup": 100.0, "module_640_ms": 20.0}
 PAPER_MODULE_MS = 1200
 
@@ -89,7 +89,8 @@ def time_resolution(name: str, intrinsics: CameraIntrinsics, rng) -> dict:
     free = [build_cube_world(p, k, lab.CUBE_WORLD) for p, k in zip(points, keeps)]
     whole_arm_keeps = [k & ~arm_mask(p, lab.X_WC, lab.Q, intrinsics=intrinsics, params=whole_arm.self_filter)
                        for p, k in zip(points, jump_edge_keeps)]
-    whole_arm_free = [build_cube_world(p, k, whole_arm.cube_world) for p, k in zip(points, whole_arm_keeps)]
+    whole_arm_free = [build_cube_world(p, k, whole_arm.cube_world, octants=True)
+                      for p, k in zip(points, whole_arm_keeps)]
     generators = [(np.random.default_rng([lab.SEED, k]),) for k in range(lab.N_FRAMES)]  # not rng: keep the frames
     stages = {
         "sr4000_errors": (lambda g: apply_sr4000_errors(ideal, intrinsics, lab.SR4000_ERRORS, g, lab.REFLECTIVITY),
@@ -103,12 +104,11 @@ def time_resolution(name: str, intrinsics: CameraIntrinsics, rng) -> dict:
         "module": (lambda d, a: process_frame(d, lab.X_WC, lab.Q, params=params, amplitude=a), frames),
         "whole_arm_self_filter": (lambda p: arm_mask(p, lab.X_WC, lab.Q, intrinsics=intrinsics,
                                                      params=whole_arm.self_filter), [(p,) for p in points]),
-        "whole_arm_cube_world": (lambda p, k: build_cube_world(p, k, whole_arm.cube_world),
+        "whole_arm_cube_world": (lambda p, k: build_cube_world(p, k, whole_arm.cube_world, octants=True),
                                  list(zip(points, whole_arm_keeps))),
         "conservative_obstacles": (
-            lambda p, k, c: conservative_obstacles(p, k, c, lab.X_WC, lab.Q, cube_world=whole_arm.cube_world,
-                                                   params=whole_arm.conservative),
-            list(zip(points, whole_arm_keeps, whole_arm_free))),
+            lambda c: conservative_obstacles(c, lab.X_WC, lab.Q, params=whole_arm.conservative),
+            [(c,) for c in whole_arm_free]),
         "whole_arm_module": (lambda d, a: process_frame(d, lab.X_WC, lab.Q, params=whole_arm, amplitude=a), frames),
         "reference_cube_world": (
             lambda p, k: reference_cube_world(p, k, lab.CUBE_WORLD, intrinsics, lab.CHILDREN_SEARCHED),

@@ -77,10 +77,9 @@ def add_camera_chain(
     ))
     jump_edge = builder.AddSystem(JumpEdgeFilter(params.jump_edge))
     self_filter = builder.AddSystem(SelfFilter(X_WC, arm=arm, intrinsics=params.intrinsics, params=params.self_filter))
-    cube_world = builder.AddSystem(CubeWorldBuilder(params.cube_world))
+    cube_world = builder.AddSystem(CubeWorldBuilder(params.cube_world, octants=params.conservative is not None))
     extractor = builder.AddSystem(ObstacleExtractor(
-        X_WC, arm=arm, params=params.obstacle, conservative=params.conservative, cube_world=params.cube_world,
-        report=report))
+        X_WC, arm=arm, params=params.obstacle, conservative=params.conservative, report=report))
     builder.Connect(scene_graph.get_query_output_port(), camera.GetInputPort("query_object"))
     builder.Connect(camera.GetOutputPort("points_C"), jump_edge.GetInputPort("points_C"))
     builder.Connect(camera.GetOutputPort("amplitude_image"), jump_edge.GetInputPort("amplitude_image"))
@@ -89,8 +88,6 @@ def add_camera_chain(
     builder.Connect(camera.GetOutputPort("points_C"), cube_world.GetInputPort("points_C"))
     builder.Connect(self_filter.GetOutputPort("keep_mask"), cube_world.GetInputPort("keep_mask"))
     builder.Connect(cube_world.GetOutputPort("cubes"), extractor.GetInputPort("free_cubes"))
-    builder.Connect(camera.GetOutputPort("points_C"), extractor.GetInputPort("points_C"))
-    builder.Connect(self_filter.GetOutputPort("keep_mask"), extractor.GetInputPort("keep_mask"))
     builder.Connect(camera.GetOutputPort("frame_valid"), extractor.GetInputPort("frame_valid"))
     q_inputs = (self_filter.GetInputPort("q"), extractor.GetInputPort("q"))
     if q_source is not None:

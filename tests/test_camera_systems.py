@@ -21,6 +21,7 @@ from drake_srs.faults import FaultPlan, FrameFaults
 from drake_srs.kinematics import PA10, capsules_in_world, elbow_position
 from drake_srs.perception import (
     CameraIntrinsics,
+    ConservativeParams,
     CubeWorldParams,
     JumpEdgeParams,
     ObstacleParams,
@@ -30,6 +31,7 @@ from drake_srs.perception import (
     arm_mask,
     build_cube_world,
     capsule_clearance,
+    conservative_obstacles,
     depth_to_points,
     jump_edge_filter,
     nearest_obstacle,
@@ -202,6 +204,24 @@ def test_obstacle_extractor_reports_the_nearest_obstacle_of_the_frame_taken_now(
     assert nearest.distance == pytest.approx(np.linalg.norm(expected.p_WO - ELBOW))
     context.SetTime(0.5)  # a later frame in the same context: the report is of the new time
     assert header(extractor.GetOutputPort("obstacle_W").Eval(context)).frame_time == 0.5
+
+
+def test_the_conservative_extractor_reports_the_balls_of_the_octants_the_builder_counts():
+    points, keep = frame_masks()
+    keep &= ~arm_mask(points, X_WC, Q)
+    builder = CubeWorldBuilder(octants=True)
+    cubes = builder.GetOutputPort("cubes").Eval(context_with(builder, points_C=points, keep_mask=keep))
+    assert cubes.octants is not None and len(cubes) > 0
+    params = ConservativeParams(max_points=8)
+    extractor = ObstacleExtractor(X_WC, conservative=params)
+    report = extractor.GetOutputPort("obstacle_W").Eval(context_with(extractor, 0.02, free_cubes=cubes, q=Q))
+    expected = conservative_obstacles(cubes, X_WC, Q, params=params)
+    assert 0 < len(expected.p_W) <= 8
+    np.testing.assert_array_equal(report, OBSTACLE_REPORT.of(
+        0.02, expected.p_W, expected.clearance, expected.radius, expected.objects, expected.centroids_W))
+    without = build_cube_world(points, keep)
+    with pytest.raises(ValueError, match="octants"):  # the paper's cube-world is not enough
+        extractor.GetOutputPort("obstacle_W").Eval(context_with(extractor, 0.02, free_cubes=without, q=Q))
 
 
 def test_obstacle_extractor_reports_a_frame_with_no_point_beyond_the_search_distance():

@@ -105,8 +105,7 @@ def test_every_link_gets_its_nearest_ball_and_each_object_is_tracked_nearest_fir
 
 
 def test_no_cube_no_ball():
-    balls = conservative_obstacles(np.full((144, 176, 3), np.nan), np.zeros((144, 176), bool), CubeWorld.empty(0.1),
-                                   X_WC, Q)
+    balls = conservative_obstacles(CubeWorld.empty(0.1, octants=True), X_WC, Q)
     assert len(balls.p_W) == 0 and balls.centroids_W.shape == (0, 3)
 
 
@@ -117,21 +116,26 @@ def test_bad_params_name_the_field(field, value):
         ConservativeParams(**{field: value})
 
 
-def test_the_points_left_out_early_are_all_beyond_the_search_distance():
-    """The box around the arm that the sub-cubes are looked for in keeps every point within
-    the search distance of a link or of the elbow's circle (so the balls are as without it)."""
-    from drake_srs.perception.conservative import _elbow_circle, _near_the_arm, _circle_distance
+def test_the_octants_left_unswept_give_no_ball_within_the_search_distance():
+    """Only octants within the search distance + the occlusion depth of the arm are swept: the
+    balls are those of sweeping every octant."""
+    from drake_srs.perception.conservative import _clearances, _elbow_circle
 
-    result = frame([(ELBOW + [0.0, 0.25, 0.0], 0.08)], planes=[([-0.6, 0, 0], [1, 0, 0]), ([0, 0, 0], [0, 0, 1])])
-    capsules, circle = capsules_in_world(PA10, Q), _elbow_circle(PA10, Q)
-    search = ConservativeParams().search_distance_m
-    near = _near_the_arm(result.points_C, result.keep, X_WC, capsules, circle, search)
-    assert near.sum() < result.keep.sum()  # it does leave points out
-    left_out = result.points_C[result.keep & ~near].astype(float)
-    points_W = left_out @ X_WC[:3, :3].T + X_WC[:3, 3]
-    p_a, p_b, radii = capsules
-    to_links = point_capsule_clearance(points_W[:, None, :], p_a[None], p_b[None], 0.0).min(axis=1)
-    assert to_links.min() > search and _circle_distance(points_W, circle).min() > search
+    walls = [([-0.6, 0, 0], [1, 0, 0]), ([0, 0, 0], [0, 0, 1])]
+    params = ConservativeParams(max_points=10**6, search_distance_m=0.4)
+    result = frame([(ELBOW + [0.0, 0.25, 0.0], 0.08)], planes=walls,
+                   params=PerceptionParams(conservative=params))
+    balls = result.conservative
+    cubes = result.free_cubes
+    cubes = cubes.select(cubes.centroids @ X_WC[2, :3] + X_WC[2, 3] >= params.min_height_m)
+    centres_C, _ = cubes.octant_centres()
+    rays = centres_C / np.linalg.norm(centres_C, axis=1, keepdims=True)
+    swept_C = (centres_C[:, None] + np.linspace(0.0, 0.2, 11)[None, :, None] * rays[:, None]).reshape(-1, 3)
+    swept_W = swept_C @ X_WC[:3, :3].T + X_WC[:3, 3]
+    nearest = _clearances(swept_W, PA10, capsules_in_world(PA10, Q), _elbow_circle(PA10, Q), balls.radius[0]).min(1)
+    assert (nearest > params.search_distance_m + params.occlusion_depth_m).sum() > len(nearest) / 2  # some left out
+    within = np.sort(nearest[nearest <= params.search_distance_m])
+    np.testing.assert_allclose(np.sort(balls.clearance), within, atol=1e-12)
 
 
 @pytest.mark.parametrize("seed", range(3))

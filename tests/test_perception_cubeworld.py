@@ -206,3 +206,38 @@ def test_same_cubes_as_brute_force_whatever_the_extent(spread_m):
     for index, count, centroid in zip(cubes.indices.tolist(), cubes.counts, cubes.centroids):
         assert expected[tuple(index)][0] == count
         np.testing.assert_allclose(expected[tuple(index)][1], centroid, rtol=1e-12)
+
+
+@pytest.mark.parametrize("spread_m", [0.2, 1.0, 3000.0])
+def test_octants_are_the_occupied_cubes_of_half_the_edge_inside_each_cube(spread_m):
+    """Also on points exactly on the half-edge lattice's faces, where a floor could go either way."""
+    rng = np.random.default_rng(5)
+    clusters = rng.uniform(-spread_m, spread_m, (40, 3))
+    clusters[:, 2] = rng.uniform(0.5, 7.5, 40)
+    points = np.repeat(clusters, 30, axis=0) + rng.normal(scale=0.03, size=(1200, 3))
+    points[::7] = np.round(points[::7] / 0.05) * 0.05
+    params = CubeWorldParams(min_points=5)
+    cubes = build_cube_world(points, params=params, octants=True)
+    fine = {}
+    for p in grid_points(points, params=params):
+        index = np.floor(p / (params.cube_size_m / 2)).astype(int)
+        fine.setdefault(tuple(index // 2), set()).add(tuple(index))
+    assert cubes.octants.shape == (len(cubes), 8) and cubes.octants.any(axis=1).all()
+    centres, owner = cubes.octant_centres()
+    assert len(centres) == cubes.octants.sum() > len(cubes)
+    for m, index in enumerate(cubes.indices.tolist()):
+        expected = sorted(fine[tuple(index)])
+        np.testing.assert_allclose(centres[owner == m], (np.array(expected) + 0.5) * params.cube_size_m / 2, atol=1e-12)
+    same = build_cube_world(points, params=params)
+    np.testing.assert_array_equal(same.counts, cubes.counts)  # the octants change nothing else
+    assert same.octants is None
+
+
+def test_octants_go_with_select_and_are_asked_for():
+    points, keep = lab_frame()
+    cubes = build_cube_world(points, keep, octants=True)
+    near = cubes.centroids[:, 2] < 3.0
+    np.testing.assert_array_equal(cubes.select(near).octants, cubes.octants[near])
+    assert build_cube_world(points[:1], octants=True).octants.shape == (0, 8)  # too few points: empty, with octants
+    with pytest.raises(ValueError, match="octants=True"):
+        build_cube_world(points, keep).octant_centres()

@@ -23,7 +23,12 @@ from drake_srs.perception import (
 )
 from drake_srs.perception.frames import inverse_pose
 from drake_srs.perception.scenes import look_at, render_depth
-from drake_srs.perception.self_filter import capsule_clearances, point_capsule_clearance
+from drake_srs.perception.self_filter import (
+    _ray_stretch,
+    capsule_clearances,
+    point_capsule_clearance,
+    segment_segment_distance,
+)
 
 CAMERA = CameraIntrinsics()
 
@@ -91,12 +96,28 @@ def test_every_arm_point_is_removed_at_random_configurations(seed):
     assert len(build_cube_world(points, ~on_arm, params)) == 0
 
 
+def brute_force_arm_mask(points, X_WC, q, params):
+    """arm_mask's definition on every point against every capsule, no box and no depth test."""
+    flat = points.reshape(-1, 3).astype(float)
+    p_a, p_b, radii = arm_capsules_in_camera(X_WC, q)
+    clearance = capsule_clearances(flat, p_a, p_b, radii)  # (N, K)
+    margin = params.margin_m + params.range_margin_m_per_m2 * np.square(flat[:, 2])
+    if params.lateral_margin_m is None:
+        return (clearance <= margin[:, None]).any(axis=1).reshape(points.shape[:2])
+    ray_a, ray_b = _ray_stretch(flat, margin)
+    gap = segment_segment_distance(ray_a[:, None], ray_b[:, None], p_a[None], p_b[None])
+    between = (clearance <= margin[:, None] + params.lateral_margin_m) & (gap <= radii + params.lateral_margin_m)
+    return ((clearance <= params.lateral_margin_m) | between).any(axis=1).reshape(points.shape[:2])
+
+
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), near=st.booleans(), margin_m=st.sampled_from([0.0, 0.05, 0.2]))
-def test_the_pixel_boxes_are_exact_against_testing_every_point(seed, near, margin_m):
+@given(seed=st.integers(0, 2**32 - 1), near=st.booleans(), margin_m=st.sampled_from([0.0, 0.05, 0.2]),
+       range_margin=st.sampled_from([0.0, 0.007]), lateral_margin_m=st.sampled_from([None, 0.0, 0.03]))
+def test_the_pixel_boxes_are_exact_against_testing_every_point(seed, near, margin_m, range_margin, lateral_margin_m):
     """Random points (most about the arm's surface, the others anywhere, NaN here and there),
     random intrinsics and configurations, the camera far from the arm or among its links (some
-    boxes reach behind the camera plane: the whole image)."""
+    boxes reach behind the camera plane: the whole image), with and without the range and the
+    lateral margins."""
     rng = np.random.default_rng(seed)
     q = random_configuration(rng)
     camera = CameraIntrinsics(int(rng.integers(80, 200)), int(rng.integers(60, 150)), rng.uniform(0.5, 1.5))
@@ -116,10 +137,9 @@ def test_the_pixel_boxes_are_exact_against_testing_every_point(seed, near, margi
     ).astype(np.float32)
     depth[rng.uniform(size=camera.shape) < 0.05] = np.nan
     points = depth_to_points(depth, camera)
-    params = SelfFilterParams(margin_m=margin_m)
+    params = SelfFilterParams(margin_m=margin_m, range_margin_m_per_m2=range_margin, lateral_margin_m=lateral_margin_m)
     mask = arm_mask(points, X_WCamera, q, intrinsics=camera, params=params)
-    clearance = capsule_clearance(points.reshape(-1, 3).astype(float), *arm_capsules_in_camera(X_WCamera, q))
-    brute = (clearance <= margin_m).reshape(camera.shape)
+    brute = brute_force_arm_mask(points, X_WCamera, q, params)
     assert brute.sum() > 0
     np.testing.assert_array_equal(mask, brute)
 

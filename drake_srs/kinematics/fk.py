@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -39,7 +40,7 @@ def link_poses(arm: SrsArm, q) -> np.ndarray:
     flange E."""
     q = as_joint_array(q)
     if q.shape == (7,):
-        return np.array(_chain_on_floats(arm, q.tolist()))
+        return _one_link_poses(arm, q.tobytes())
     joint = _axis_rotations(q)
     X = np.zeros(q.shape[:-1] + (9, 4, 4))
     X[..., :, 3, 3] = 1.0
@@ -58,6 +59,16 @@ def link_poses(arm: SrsArm, q) -> np.ndarray:
     X[..., 8, :3, :3] = R
     X[..., 8, :3, 3] = p + arm.d_wf * R[..., :, 2]
     return X
+
+
+@functools.lru_cache(maxsize=16)
+def _one_link_poses(arm: SrsArm, q: bytes) -> np.ndarray:
+    """link_poses of one configuration (its 7 float64s as bytes), computed once and remembered
+    (read-only): the camera module asks for the same q's capsules, elbow and wrist several
+    times a frame."""
+    poses = np.array(_chain_on_floats(arm, np.frombuffer(q).tolist()))
+    poses.flags.writeable = False
+    return poses
 
 
 def forward_kinematics(arm: SrsArm, q) -> np.ndarray:
@@ -111,16 +122,39 @@ def wrist_position(arm: SrsArm, q) -> np.ndarray:
 
 
 def capsules_in_world(arm: SrsArm, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The arm's collision capsules at q: segment ends p_a, p_b (..., K, 3) in W and radii (K,).
-    Each end is the link's origin plus its offset along the link's three axes, written as three
-    scaled columns (numpy's general einsum is slower at these sizes)."""
-    X = link_poses(arm, q)[..., [c.link for c in arm.capsules], :, :]
+    """The arm's collision capsules at q: segment ends p_a, p_b (..., K, 3) in W and radii (K,)
+    (read-only for one configuration, which is remembered as link_poses is). Each end is the
+    link's origin plus its offset along the link's three axes, written as three scaled columns
+    (numpy's general einsum is slower at these sizes)."""
+    q = as_joint_array(q)
+    if q.shape == (7,):
+        return _one_capsules(arm, q.tobytes())
+    return _capsules(arm, link_poses(arm, q))
+
+
+@functools.lru_cache(maxsize=16)
+def _one_capsules(arm: SrsArm, q: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    capsules = _capsules(arm, _one_link_poses(arm, q))
+    for array in capsules:
+        array.flags.writeable = False
+    return capsules
+
+
+def _capsules(arm: SrsArm, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """capsules_in_world from the link poses X (..., 9, 4, 4)."""
+    links, p_a, p_b, radii = _capsule_layout(arm)
+    X = X[..., links, :, :]
     R, p = X[..., :3, :3], X[..., :3, 3]
-    ends = []
-    for name in ("p_a", "p_b"):
-        offset = np.array([getattr(c, name) for c in arm.capsules])  # (K, 3)
-        ends.append(p + R[..., 0] * offset[:, 0:1] + R[..., 1] * offset[:, 1:2] + R[..., 2] * offset[:, 2:3])
-    return ends[0], ends[1], np.array([c.radius for c in arm.capsules])
+    ends = [p + R[..., 0] * offset[:, 0:1] + R[..., 1] * offset[:, 1:2] + R[..., 2] * offset[:, 2:3]
+            for offset in (p_a, p_b)]
+    return ends[0], ends[1], radii.copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _capsule_layout(arm: SrsArm) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray]:
+    """Each capsule's link, its ends' offsets p_a, p_b (K, 3) in the link's frame, its radius (K,)."""
+    return ([c.link for c in arm.capsules], np.array([c.p_a for c in arm.capsules]),
+            np.array([c.p_b for c in arm.capsules]), np.array([c.radius for c in arm.capsules]))
 
 
 def rotation_error(R_desired: np.ndarray, R: np.ndarray) -> float:

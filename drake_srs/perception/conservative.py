@@ -7,13 +7,13 @@ other links. Here, from the same kept points (the arm's own pixels already out):
 
 1. Occupied space, finely. The cube-world of edge SC (NP points a cube; the whole-arm law's
    scenarios use fewer than the paper's: scenario.Perception.conservative_min_points) says
-   where objects are; each of its cubes is split
-   into 2×2×2 sub-cubes, and each sub-cube holding a point is a ball at its centre of radius
-   ρ = (SC/2)·√3/2, which holds every point of it.
+   where objects are; each of its cubes is split into 2×2×2 octants (the cube-world's own,
+   found in the same pass over the points), and each octant holding a point is a ball at its
+   centre of radius ρ = (SC/2)·√3/2, which holds every point of it.
 2. What lies behind (Flacco et al. 2012, depth-space distances): the space behind an obstacle
    pixel, up to occlusion_depth_m along the ray from the camera, counts as occupied — the
    camera sees the near face of a hand, and its far face may be next to the arm. Each ball is
-   swept along its ray: balls every ρ/2 of radius 1.25·ρ cover the swept sub-cube. The arm's
+   swept along its ray: balls every ρ/2 of radius 1.25·ρ cover the swept octant. The arm's
    own pixels are out before this, so the arm and what it hides never become obstacles.
 3. What matters to every link. Each candidate ball's clearance to every capsule of the arm at
    the frame's q, and to the circle the elbow can move on (ψ moves it there). The nearest
@@ -36,8 +36,8 @@ import numpy as np
 
 from drake_srs.kinematics.arm import LINK_NAMES, PA10, SrsArm
 from drake_srs.kinematics.fk import capsules_in_world, elbow_position, shoulder_position, wrist_position
-from drake_srs.perception.cubeworld import CubeWorld, CubeWorldParams, build_cube_world
-from drake_srs.perception.frames import as_configuration, as_pose, inverse_pose, transform_points
+from drake_srs.perception.cubeworld import CubeWorld
+from drake_srs.perception.frames import as_configuration, as_pose, transform_points
 from drake_srs.perception.self_filter import point_capsule_clearance
 
 
@@ -90,33 +90,6 @@ class ConservativeObstacles:
         return cls(np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0, int), np.zeros((0, 3)))
 
 
-def _occupied_subcubes(points_C, keep, cubes: CubeWorld, params: CubeWorldParams):
-    """Centres (S, 3) in C of the sub-cubes (edge SC/2) holding a kept point inside an occupied
-    cube of `cubes`, and each one's cube (index into cubes)."""
-    half = cubes.cube_size / 2.0
-    fine = build_cube_world(points_C, keep, CubeWorldParams(
-        cube_size_m=half, min_points=1, range_of_view_m=params.range_of_view_m, pixel_stride=params.pixel_stride,
-        stride_flat=params.stride_flat))
-    if len(fine) == 0:
-        return np.zeros((0, 3)), np.zeros(0, np.int64)
-    parent = np.floor_divide(fine.indices, 2)
-    # Both index lists are sorted rows; match them on one linear key.
-    low = np.minimum(parent.min(axis=0), cubes.indices.min(axis=0))
-    span = np.maximum(parent.max(axis=0), cubes.indices.max(axis=0)) - low + 1
-
-    def key(indices):
-        shifted = indices - low
-        return (shifted[:, 0] * span[1] + shifted[:, 1]) * span[2] + shifted[:, 2]
-
-    cube_keys = key(cubes.indices)
-    order = np.argsort(cube_keys)
-    position = np.searchsorted(cube_keys[order], key(parent))
-    position = np.minimum(position, len(cube_keys) - 1)
-    owner = order[position]
-    inside = cube_keys[owner] == key(parent)
-    return fine.centres[inside], owner[inside]
-
-
 def _elbow_circle(arm: SrsArm, q: np.ndarray):
     """The circle the elbow moves on when the flange holds its pose at q (about the
     shoulder-wrist axis u, through the elbow): its centre (3,), u (3,) and radius."""
@@ -136,31 +109,12 @@ def _circle_distance(p_W: np.ndarray, circle) -> np.ndarray:
     return np.hypot(across - radius, along)
 
 
-def _near_the_arm(points_C, keep, X_WC, capsules, circle, reach: float) -> np.ndarray:
-    """keep, and within `reach` (per axis, in C) of the box around the arm's capsule ends and
-    the elbow's circle: a point outside it cannot give a ball within the search distance, so
-    the sub-cubes are found among fewer points."""
-    X_CW = inverse_pose(X_WC)
-    p_a, p_b, _ = capsules
-    centre, _, radius = circle
-    ends_C = transform_points(X_CW, np.concatenate([p_a, p_b]))
-    centre_C = transform_points(X_CW, centre)
-    low = np.minimum(ends_C.min(axis=0), centre_C - radius) - reach
-    high = np.maximum(ends_C.max(axis=0), centre_C + radius) + reach
-    near = keep.copy()
-    with np.errstate(invalid="ignore"):  # NaN points fail the tests
-        for axis in range(3):
-            near &= (points_C[..., axis] >= low[axis]) & (points_C[..., axis] <= high[axis])
-    return near
-
-
 def conservative_obstacles(
-    points_C, keep, cubes: CubeWorld, X_WC, q, *, arm: SrsArm = PA10,
-    cube_world: CubeWorldParams = CubeWorldParams(), params: ConservativeParams = ConservativeParams(),
+    cubes: CubeWorld, X_WC, q, *, arm: SrsArm = PA10, params: ConservativeParams = ConservativeParams(),
 ) -> ConservativeObstacles:
-    """The balls of the obstacles seen in one frame (see the module docstring): organised
-    points (H, W, 3) in C, keep (H, W) the pixels off the arm that passed the filters, cubes
-    the cube-world of those pixels (built with cube_world), camera at X_WC, the arm at q."""
+    """The balls of the obstacles seen in one frame (see the module docstring): cubes the
+    cube-world of the pixels off the arm that passed the filters, built with octants
+    (build_cube_world(..., octants=True)), camera at X_WC, the arm at q."""
     X_WC, q = as_pose(X_WC), as_configuration(q)
     if len(cubes) == 0:
         return ConservativeObstacles.none()
@@ -172,35 +126,43 @@ def conservative_obstacles(
     steps = 0 if params.occlusion_depth_m == 0 else int(np.ceil(params.occlusion_depth_m / (0.5 * rho)))
     radius = rho if steps == 0 else 1.25 * rho
     capsules, circle = capsules_in_world(arm, q), _elbow_circle(arm, q)
-    reach = params.search_distance_m + params.occlusion_depth_m + radius + max(capsules[2])
-    keep = _near_the_arm(np.asarray(points_C), np.asarray(keep, dtype=bool), X_WC, capsules, circle, reach)
-    centres_C, owner = _occupied_subcubes(points_C, keep, cubes, cube_world)
-    if len(centres_C) == 0:
-        return ConservativeObstacles.none()
+    centres_C, owner = cubes.octant_centres()
+    # A swept ball is no nearer the arm than its octant's centre less the occlusion depth:
+    # octants beyond the search distance by that much are not swept.
+    unswept = _clearances(transform_points(X_WC, centres_C), arm, capsules, circle, radius).min(axis=1)
+    reachable = unswept <= params.search_distance_m + params.occlusion_depth_m
+    centres_C, owner = centres_C[reachable], owner[reachable]
     rays = centres_C / np.linalg.norm(centres_C, axis=1, keepdims=True)
     depth = np.linspace(0.0, params.occlusion_depth_m, steps + 1)
     swept_C = (centres_C[:, None, :] + depth[None, :, None] * rays[:, None, :]).reshape(-1, 3)
     owner = np.repeat(owner, steps + 1)
     p_W = transform_points(X_WC, swept_C)
 
-    p_a, p_b, radii = capsules
-    to_links = point_capsule_clearance(p_W[:, None, :], p_a[None], p_b[None], radii[None]) - radius  # (N, K)
-    to_circle = _circle_distance(p_W, circle) - arm.capsules[_elbow_capsule(arm)].radius - radius
-    distance = np.column_stack([to_links, to_circle])
+    distance = _clearances(p_W, arm, capsules, circle, radius)
     nearest = distance.min(axis=1)
     near = nearest <= params.search_distance_m
     if not near.any():
         return ConservativeObstacles.none()
     candidates = np.flatnonzero(near)
-    each_links = np.unique(candidates[np.argmin(distance[candidates], axis=0)])
-    others = np.setdiff1d(candidates, each_links)
-    by_distance = [group[np.argsort(nearest[group], kind="stable")] for group in (each_links, others)]
+    is_links = np.zeros(len(near), bool)
+    is_links[candidates[np.argmin(distance[candidates], axis=0)]] = True
+    by_distance = [group[np.argsort(nearest[group], kind="stable")]
+                   for group in (np.flatnonzero(is_links), np.flatnonzero(near & ~is_links))]
     chosen = np.concatenate(by_distance)[: params.max_points]  # each link's nearest first, then the nearest others
     chosen = chosen[np.argsort(nearest[chosen], kind="stable")]
 
     objects, centroids = _tracked_objects(cubes, X_WC, owner[candidates[np.argsort(nearest[candidates])]], params)
     return ConservativeObstacles(p_W[chosen], np.full(len(chosen), radius), nearest[chosen], objects[owner[chosen]],
                                  centroids)
+
+
+def _clearances(p_W: np.ndarray, arm: SrsArm, capsules, circle, radius: float) -> np.ndarray:
+    """(N, K + 1): the clearance of balls of `radius` at p_W (N, 3) to each capsule and to the
+    elbow's circle (with the elbow's radius)."""
+    p_a, p_b, radii = capsules
+    to_links = point_capsule_clearance(p_W[:, None, :], p_a[None], p_b[None], radii[None]) - radius
+    to_circle = _circle_distance(p_W, circle) - arm.capsules[_elbow_capsule(arm)].radius - radius
+    return np.column_stack([to_links, to_circle])
 
 
 def _tracked_objects(cubes: CubeWorld, X_WC, owners_by_distance: np.ndarray, params: ConservativeParams):

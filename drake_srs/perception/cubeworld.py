@@ -6,6 +6,8 @@ object when it holds at least NP points. The paper searched a kd-tree of all cub
 viewing pyramid for each point (reference.py does that); on a regular lattice the nearest centre
 is the cube that contains the point, so here each point's cube is one floor, and the points are
 counted per cube with an integer linear index and np.bincount: no search, no sort of floats.
+On request the same pass also says which of each cube's eight half-edge octants hold a point:
+the conservative extraction's finer occupancy, without a second pass over the points.
 """
 
 from __future__ import annotations
@@ -51,17 +53,22 @@ class CubeWorldParams:
 @dataclass(frozen=True, eq=False)
 class CubeWorld:
     """Occupied cubes in C, sorted by lattice index: `indices` (M, 3) int, `centres` (M, 3),
-    `centroids` (M, 3) of the points in each cube, `counts` (M,) and the edge `cube_size`."""
+    `centroids` (M, 3) of the points in each cube, `counts` (M,) and the edge `cube_size`; and,
+    when built with octants, `octants` (M, 8) bool: which half-edge sub-cubes of each cube hold
+    a point, octant o having index 2·indices + (o >> 2, o >> 1 & 1, o & 1) on the lattice of
+    edge cube_size / 2 (None otherwise)."""
 
     indices: np.ndarray
     centres: np.ndarray
     centroids: np.ndarray
     counts: np.ndarray
     cube_size: float
+    octants: np.ndarray | None = None
 
     @classmethod
-    def empty(cls, cube_size: float) -> "CubeWorld":
-        return cls(np.empty((0, 3), np.int64), np.empty((0, 3)), np.empty((0, 3)), np.empty(0, np.int64), cube_size)
+    def empty(cls, cube_size: float, octants: bool = False) -> "CubeWorld":
+        return cls(np.empty((0, 3), np.int64), np.empty((0, 3)), np.empty((0, 3)), np.empty(0, np.int64), cube_size,
+                   np.empty((0, 8), bool) if octants else None)
 
     def __len__(self) -> int:
         return len(self.counts)
@@ -70,7 +77,16 @@ class CubeWorld:
         """The cubes where `mask` (M,) is True."""
         mask = np.asarray(mask, dtype=bool)
         return CubeWorld(self.indices[mask], self.centres[mask], self.centroids[mask], self.counts[mask],
-                         self.cube_size)
+                         self.cube_size, None if self.octants is None else self.octants[mask])
+
+    def octant_centres(self) -> tuple[np.ndarray, np.ndarray]:
+        """The centres (S, 3) in C of the occupied octants (edge cube_size / 2), and each one's
+        cube (S,) (index into the cubes), cube by cube. Needs a world built with octants."""
+        if self.octants is None:
+            raise ValueError("this cube-world has no octants: build it with build_cube_world(..., octants=True)")
+        owner, octant = np.nonzero(self.octants)
+        index = 2 * self.indices[owner] + (octant[:, None] >> np.array([2, 1, 0])) % 2
+        return (index + 0.5) * (self.cube_size / 2.0), owner
 
 
 def _grid_coordinates(points_C, keep, params: CubeWorldParams) -> np.ndarray:
@@ -107,13 +123,18 @@ def grid_points(points_C, keep=None, params: CubeWorldParams = CubeWorldParams()
     return np.ascontiguousarray(_grid_coordinates(points_C, keep, params).T, dtype=np.float64)
 
 
-def build_cube_world(points_C, keep=None, params: CubeWorldParams = CubeWorldParams()) -> CubeWorld:
-    """The occupied cubes (>= NP points) of the points that pass `keep` (see grid_points)."""
+def build_cube_world(
+    points_C, keep=None, params: CubeWorldParams = CubeWorldParams(), *, octants: bool = False,
+) -> CubeWorld:
+    """The occupied cubes (>= NP points) of the points that pass `keep` (see grid_points); with
+    octants, which octants of each cube hold one of those points (CubeWorld.octants)."""
     coordinates = _grid_coordinates(points_C, keep, params).astype(np.float64, copy=False)
     size = float(params.cube_size_m)
     if coordinates.shape[1] < params.min_points:
-        return CubeWorld.empty(size)
-    index = np.floor(coordinates / size).astype(np.int64)  # floor(p / SC), in float64
+        return CubeWorld.empty(size, octants)
+    scaled = coordinates / size
+    floored = np.floor(scaled)  # floor(p / SC), in float64
+    index = floored.astype(np.int64)
     low = index.min(axis=1)
     extent = index.max(axis=1) - low + 1
     index -= low[:, None]
@@ -132,11 +153,25 @@ def build_cube_world(points_C, keep=None, params: CubeWorldParams = CubeWorldPar
         dense = np.flatnonzero(counts >= params.min_points)
         occupied = cells_seen[dense]
     if len(occupied) == 0:
-        return CubeWorld.empty(size)
+        return CubeWorld.empty(size, octants)
     counts = counts[dense]
     indices = np.stack(
         [occupied // (extent[1] * extent[2]), (occupied // extent[2]) % extent[1], occupied % extent[2]], axis=1
     ) + low
     # Summed per bin (cell) in point order: each cube's sum is the same as with a bin per cube.
     sums = np.stack([np.bincount(bins, weights=c, minlength=bin_count)[dense] for c in coordinates], axis=1)
-    return CubeWorld(indices, (indices + 0.5) * size, sums / counts[:, None], counts, size)
+    return CubeWorld(indices, (indices + 0.5) * size, sums / counts[:, None], counts, size,
+                     _octants(scaled, floored, bins, bin_count, dense) if octants else None)
+
+
+def _octants(scaled, floored, bins, bin_count, dense) -> np.ndarray:
+    """(M, 8) bool: the octants holding a point, for the M cubes whose bins are `dense`, from
+    each point's p / SC (scaled, (3, N)) and its floor. A point is in the upper half of its cube
+    on an axis when p / SC - floor(p / SC) >= 1/2 (the subtraction is exact): exactly when
+    floor(p / (SC/2)) is odd, as p / (SC/2) is exactly twice p / SC in floating point, so the
+    octants are the cubes of edge SC/2 that a grid of that edge would find."""
+    cube_of_bin = np.full(bin_count, len(dense))  # len(dense): not an occupied cube
+    cube_of_bin[dense] = np.arange(len(dense))
+    upper = (scaled - floored) >= 0.5
+    key = cube_of_bin[bins] * 8 + (4 * upper[0] + 2 * upper[1] + upper[2])
+    return np.bincount(key, minlength=8 * len(dense) + 8)[: 8 * len(dense)].reshape(-1, 8) > 0

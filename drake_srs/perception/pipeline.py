@@ -77,10 +77,10 @@ def process_points(
     jump_edge_keep = jump_edge_filter(points, params.jump_edge, amplitude)
     on_arm = arm_mask(points, X_WC, q, arm=arm, intrinsics=params.intrinsics, params=params.self_filter)
     keep = jump_edge_keep & ~on_arm
-    free = build_cube_world(points, keep, params.cube_world)
+    free = build_cube_world(points, keep, params.cube_world, octants=params.conservative is not None)
     obstacle = nearest_to(free, p_CElbow, X_WC, params.obstacle)
     conservative = None if params.conservative is None else conservative_obstacles(
-        points, keep, free, X_WC, q, arm=arm, cube_world=params.cube_world, params=params.conservative)
+        free, X_WC, q, arm=arm, params=params.conservative)
     return FrameResult(obstacle.found, obstacle.p_WO, obstacle.distance_m, points, jump_edge_keep, on_arm, keep, free,
                        params.cube_world, conservative)
 

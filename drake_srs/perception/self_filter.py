@@ -4,6 +4,7 @@ before the cube-world, so the grid only ever counts points off the arm."""
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -179,6 +180,33 @@ def capsule_pixel_boxes(p_a, p_b, reach, intrinsics: CameraIntrinsics) -> np.nda
     return np.clip(boxes, 0, [height, height, width, width]).astype(np.int64)
 
 
+def _box_candidates(depth, boxes, z_low, z_high):
+    """The flat pixel index (into depth's H·W) of each pixel in a capsule's box (K, 4) whose
+    depth (H, W) is within [z_low, z_high] (K,) of it (NaN never is), capsule by capsule, and
+    how many each capsule has (K,): most of a
+    box is the background behind the arm, and the per-point math then runs once on every
+    capsule's candidates together. The bounds are rounded outwards to depth's dtype, so the
+    test is done in it and can only keep more."""
+    dtype = depth.dtype if np.issubdtype(depth.dtype, np.floating) else np.dtype(float)
+    low = np.nextafter(z_low.astype(dtype), -np.inf, dtype=dtype).tolist()
+    high = np.nextafter(z_high.astype(dtype), np.inf, dtype=dtype).tolist()
+    index = _pixel_index(depth.shape)
+    pixels = []
+    with np.errstate(invalid="ignore"):
+        for k, (row_start, row_stop, col_start, col_stop) in enumerate(boxes.tolist()):
+            box = (slice(row_start, row_stop), slice(col_start, col_stop))
+            pixels.append(index[box][(depth[box] >= low[k]) & (depth[box] <= high[k])])
+    return np.concatenate(pixels), np.array([len(p) for p in pixels])
+
+
+@functools.lru_cache(maxsize=4)
+def _pixel_index(shape: tuple[int, int]) -> np.ndarray:
+    """(H, W): each pixel's flat index (read-only)."""
+    index = np.arange(shape[0] * shape[1]).reshape(shape)
+    index.flags.writeable = False
+    return index
+
+
 def arm_mask(
     points_C, X_WC, q, *, arm: SrsArm = PA10, intrinsics: CameraIntrinsics = CameraIntrinsics(),
     params: SelfFilterParams = SelfFilterParams(),
@@ -186,10 +214,11 @@ def arm_mask(
     """(H, W) bool: the pixels whose point (organised points (H, W, 3) in C, camera at X_WC) is
     within radius + margin of a capsule of the arm at q (with params.lateral_margin_m: whose
     ray's stretch within the margin of the point passes within radius + lateral margin of the
-    capsule's axis); NaN points never are. Each capsule is
-    tested only on the pixels of its projected box (capsule_pixel_boxes), which is exact for
-    points of a pinhole camera with these intrinsics; points of another shape are all tested
-    against every capsule. All False when the filter is disabled. Validates X_WC and q."""
+    capsule's axis); NaN points never are. Each capsule is tested only on the pixels of its
+    projected box (capsule_pixel_boxes), which is exact for points of a pinhole camera with
+    these intrinsics (points of another shape are all tested against every capsule), and of
+    those only on the points whose depth is within reach of its segment's. All False when the
+    filter is disabled. Validates X_WC and q."""
     points = np.asarray(points_C)
     if points.ndim != 3 or points.shape[2] != 3:
         raise ValueError(f"points_C must be (H, W, 3), got shape {points.shape}")
@@ -204,34 +233,45 @@ def arm_mask(
         boxes = capsule_pixel_boxes(p_a, p_b, reach, intrinsics)
     else:
         boxes = np.tile([0, points.shape[0], 0, points.shape[1]], (len(radii), 1))
+    pixel, counts = _box_candidates(points[..., 2], boxes, np.minimum(p_a[:, 2], p_b[:, 2]) - reach,
+                                    np.maximum(p_a[:, 2], p_b[:, 2]) + reach)
+    planes = [np.ravel(points[..., j]) for j in range(3)]  # views for depth_to_points' points
+    x, y, z = (np.take(plane, pixel).astype(float) for plane in planes)  # float64, as capsule_clearances
     axis = p_b - p_a
-    inverse_length2 = _inverse_length2(axis)
-    pending = []  # (rows, columns, capsule) of the points the ray test decides
-    for k, (row_start, row_stop, col_start, col_stop) in enumerate(boxes.tolist()):
-        if row_start >= row_stop or col_start >= col_stop:
-            continue  # the capsule is out of view
-        box = (slice(row_start, row_stop), slice(col_start, col_stop))
-        window = points[box]
-        margin = params.margin_m
-        if params.range_margin_m_per_m2:
-            margin = margin + params.range_margin_m_per_m2 * np.square(window[..., 2])
-        clearance = _segment_clearance(window[..., 0], window[..., 1], window[..., 2], p_a[k], axis[k],
-                                       inverse_length2[k], radii[k])
-        if params.lateral_margin_m is None:
-            mask[box] |= clearance <= margin
-            continue
-        # A point within the lateral margin is the arm's (its stretch holds it); one beyond
-        # margin + lateral cannot be (the stretch lies within margin of it): the ray test is
-        # needed only in between, once for every capsule's such points after the loop.
-        mask[box] |= clearance <= params.lateral_margin_m
-        rows, columns = np.nonzero((clearance > params.lateral_margin_m) & (clearance <= margin + params.lateral_margin_m))
-        pending.append((rows + row_start, columns + col_start, np.full(len(rows), k)))
-    if pending:
-        rows, columns, k = (np.concatenate(part) for part in zip(*pending))
-        undecided = ~mask[rows, columns]  # another capsule may have taken the point already
-        rows, columns, k = rows[undecided], columns[undecided], k[undecided]
-        near = points[rows, columns]
-        ray_a, ray_b = _ray_stretch(near, params.margin_m + params.range_margin_m_per_m2 * np.square(near[:, 2]))
-        hit = segment_segment_distance(ray_a, ray_b, p_a[k], p_b[k]) <= radii[k] + params.lateral_margin_m
-        mask[rows[hit], columns[hit]] = True
+    # Each candidate's capsule, one row per quantity: p_a (3), axis (3), 1/|axis|², radius, p_b (3).
+    capsule = np.repeat(np.vstack([p_a.T, axis.T, _inverse_length2(axis), radii, p_b.T]), counts, axis=1)
+    clearance = _segment_clearance(x, y, z, capsule[0:3], capsule[3:6], capsule[6], capsule[7])
+    margin = params.margin_m
+    if params.range_margin_m_per_m2:
+        margin = margin + params.range_margin_m_per_m2 * np.square(z)
+    flat_mask = mask.reshape(-1)  # a view: setting it sets mask
+    if params.lateral_margin_m is None:
+        flat_mask[pixel[clearance <= margin]] = True
+        return mask
+    # A point within the lateral margin is the arm's (its stretch holds it); one beyond margin
+    # + lateral cannot be (the stretch lies within margin of it): the ray test is needed only in
+    # between, and only where no other capsule has taken the point already.
+    on_arm = clearance <= params.lateral_margin_m
+    flat_mask[pixel[on_arm]] = True
+    between = np.flatnonzero(~on_arm & (clearance <= margin + params.lateral_margin_m))
+    between = between[~flat_mask[pixel[between]]]
+    pixel, capsule = pixel[between], capsule[:, between]
+    near = np.column_stack([x[between], y[between], z[between]])
+    ray_a, ray_b = _ray_stretch(near, params.margin_m + params.range_margin_m_per_m2 * np.square(near[:, 2]))
+    gap = segment_segment_distance(ray_a, ray_b, capsule[0:3].T, capsule[8:11].T)
+    hit = gap <= capsule[7] + params.lateral_margin_m
+    flat_mask[pixel[hit]] = True
+    return mask
+    # A point within the lateral margin is the arm's (its stretch holds it); one beyond margin
+    # + lateral cannot be (the stretch lies within margin of it): the ray test is needed only in
+    # between, and only where no other capsule has taken the point already.
+    on_arm = clearance <= params.lateral_margin_m
+    mask[rows[on_arm], columns[on_arm]] = True
+    between = np.flatnonzero(~on_arm & (clearance <= margin + params.lateral_margin_m))
+    between = between[~mask[rows[between], columns[between]]]
+    rows, columns, k = rows[between], columns[between], k[between]
+    near = points[rows, columns]
+    ray_a, ray_b = _ray_stretch(near, params.margin_m + params.range_margin_m_per_m2 * np.square(near[:, 2]))
+    hit = segment_segment_distance(ray_a, ray_b, p_a[k], p_b[k]) <= radii[k] + params.lateral_margin_m
+    mask[rows[hit], columns[hit]] = True
     return mask

@@ -85,22 +85,24 @@ class SelfFilter(LeafSystem):
 class CubeWorldBuilder(LeafSystem):
     """The cube-world of the kept points (perception.build_cube_world); no state.
 
-    params: CubeWorldParams. Inputs: points_C ((H, W, 3) in C), keep_mask ((H, W) bool; in the
+    params: CubeWorldParams. octants: whether the cubes say which of their octants hold a
+    point (the conservative extraction's input). Inputs: points_C ((H, W, 3) in C), keep_mask ((H, W) bool; in the
     module, the self filter's: the arm is already out). Output: cubes (CubeWorld in C).
     """
 
-    def __init__(self, params: CubeWorldParams = CubeWorldParams()):
+    def __init__(self, params: CubeWorldParams = CubeWorldParams(), *, octants: bool = False):
         super().__init__()
         self.set_name("cube_world_builder")
-        self._params = params
+        self._params, self._octants = params, octants
         self._points_port = self.DeclareAbstractInputPort("points_C", object_value(np.empty((0, 0, 3))))
         self._keep_port = self.DeclareAbstractInputPort("keep_mask", object_value(np.empty((0, 0), bool)))
         self.DeclareAbstractOutputPort(
-            "cubes", lambda: object_value(CubeWorld.empty(params.cube_size_m)), self._calc_cubes,
+            "cubes", lambda: object_value(CubeWorld.empty(params.cube_size_m, octants)), self._calc_cubes,
             {self.all_input_ports_ticket()})
 
     def _calc_cubes(self, context, value):
-        value.set_value(build_cube_world(self._points_port.Eval(context), self._keep_port.Eval(context), self._params))
+        value.set_value(build_cube_world(self._points_port.Eval(context), self._keep_port.Eval(context), self._params,
+                                         octants=self._octants))
 
 
 class ObstacleExtractor(LeafSystem):
@@ -112,12 +114,10 @@ class ObstacleExtractor(LeafSystem):
     centroids.
 
     X_WC: the camera pose in W (RigidTransform or 4x4). arm: the S-R-S arm. params:
-    ObstacleParams (the paper's search). cube_world: the CubeWorldParams the free cubes were
-    built with. report: the layout of obstacle_W.
-    Inputs: free_cubes (CubeWorld in C, already without the arm), q (7,) rad, frame_valid (1,)
-    (optional, the camera's: 0.0 for a frame rejected as bad; unconnected: every frame is
-    good), points_C ((H, W, 3) in C) and keep_mask ((H, W) bool, the self filter's): read by
-    the conservative method only.
+    ObstacleParams (the paper's search). report: the layout of obstacle_W.
+    Inputs: free_cubes (CubeWorld in C, already without the arm; for the conservative method,
+    with its octants: CubeWorldBuilder(octants=True)), q (7,) rad, frame_valid (1,) (optional,
+    the camera's: 0.0 for a frame rejected as bad; unconnected: every frame is good).
     Output: obstacle_W (report.size): the frame taken now (frame_time = the context's time)
     with its points (count 0 when none within the search distance); for a rejected frame the
     report of no frame (frame_time NaN, report.empty()), which the camera module's boundary
@@ -126,18 +126,15 @@ class ObstacleExtractor(LeafSystem):
 
     def __init__(
         self, X_WC, *, arm: SrsArm = PA10, params: ObstacleParams = ObstacleParams(),
-        conservative: ConservativeParams | None = None, cube_world: CubeWorldParams = CubeWorldParams(),
-        report: ObstacleReport = OBSTACLE_REPORT,
+        conservative: ConservativeParams | None = None, report: ObstacleReport = OBSTACLE_REPORT,
     ):
         super().__init__()
         self.set_name("obstacle_extractor")
         self._X_WC, self._arm, self._params, self._report = pose_matrix(X_WC), arm, params, report
-        self._conservative, self._cube_world = conservative, cube_world
+        self._conservative = conservative
         self._cubes_port = self.DeclareAbstractInputPort("free_cubes", object_value(CubeWorld.empty(0.1)))
         self._q_port = self.DeclareVectorInputPort("q", 7)
         self._valid_port = self.DeclareVectorInputPort("frame_valid", 1)
-        self._points_port = self.DeclareAbstractInputPort("points_C", object_value(np.empty((0, 0, 3))))
-        self._keep_port = self.DeclareAbstractInputPort("keep_mask", object_value(np.empty((0, 0), bool)))
         self.DeclareVectorOutputPort(
             "obstacle_W", report.size, self._calc_obstacle, {self.time_ticket(), self.all_input_ports_ticket()})
 
@@ -147,9 +144,7 @@ class ObstacleExtractor(LeafSystem):
             return
         cubes, q = self._cubes_port.Eval(context), self._q_port.Eval(context)
         if self._conservative is not None:
-            seen = conservative_obstacles(
-                self._points_port.Eval(context), self._keep_port.Eval(context), cubes, self._X_WC, q, arm=self._arm,
-                cube_world=self._cube_world, params=self._conservative)
+            seen = conservative_obstacles(cubes, self._X_WC, q, arm=self._arm, params=self._conservative)
             output.SetFromVector(self._report.of(
                 context.get_time(), seen.p_W, seen.clearance, seen.radius, seen.objects, seen.centroids_W))
             return
