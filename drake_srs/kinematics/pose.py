@@ -322,10 +322,11 @@ def pose_coefficients(arm: SrsArm, X_WE, elbow_sign=1) -> PoseCoefficients:
 def one_pose_coefficients(arm: SrsArm, pose: bytes, elbow_sign: int) -> PoseCoefficients:
     """pose_coefficients of one pose (its 16 float64s as bytes), computed once and remembered
     (read-only): the whole-arm planner solves each camera frame's pose at its grid of arm
-    angles and, a frame later, at the arm angle the flange's own motion is measured at."""
-    coeffs = pose_coefficients(arm, np.frombuffer(pose, dtype=float).reshape(4, 4), elbow_sign)
-    for array in (coeffs.entries, coeffs.theta4, coeffs.reachable):
-        if isinstance(array, np.ndarray):
-            array.flags.writeable = False
-    return coeffs
+    angles and, a frame later, at the arm angle the flange's own motion is measured at. From
+    the pose's geometry on Python floats (_one_pose, which solve_ik and feasible_arm_angles
+    share): numpy's per-call cost is most of the work on one pose."""
+    coeffs = _coefficients(_one_pose(arm, pose, elbow_sign), _ScalarMath)
+    entries = np.array(coeffs.entries, dtype=float)
+    entries.flags.writeable = False
+    return PoseCoefficients(entries, coeffs.theta4, coeffs.reachable)
 
