@@ -118,7 +118,7 @@ import numpy as np
 
 from drake_srs.control.arm_angle import TWO_PI
 from drake_srs.control.robot_cycle import nearest_interval
-from drake_srs.kinematics import LINK_NAMES, Config, SrsArm, redundancy_circle, solve_ik_batch
+from drake_srs.kinematics import LINK_NAMES, Config, SrsArm, redundancy_circle, solve_ik, solve_ik_batch
 
 
 LINK_ROLES = {"base": "base", "S1": "shoulder", "S2": "shoulder", "S3": "upper arm", "E1": "elbow",
@@ -450,9 +450,9 @@ def task_joint_rates(arm: SrsArm, config, X_WE_before, X_WE_now, psi: float, dt:
     unmoved); None when dt ≤ 0 or ψ is out of reach at either pose."""
     if not dt > 0.0:
         return None
-    q_before, ok_before = solve_ik_batch(arm, X_WE_before, psi, config)  # one pose each: remembered
-    q_now, ok_now = solve_ik_batch(arm, X_WE_now, psi, config)
-    if not (ok_before and ok_now):
+    q_before = solve_ik(arm, X_WE_before, psi, config)  # one pose, one ψ: on Python floats
+    q_now = solve_ik(arm, X_WE_now, psi, config)
+    if q_before is None or q_now is None:
         return None
     return (np.remainder(q_now - q_before + math.pi, TWO_PI) - math.pi) / dt
 
