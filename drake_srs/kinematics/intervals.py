@@ -32,7 +32,7 @@ import math
 import numpy as np
 
 from drake_srs.kinematics.arm import SrsArm
-from drake_srs.kinematics.ik import _into_limits, _joint_values
+from drake_srs.kinematics.ik import _into_limits, _joint_values, _joints
 from drake_srs.kinematics.pose import (
     LIMIT_TOLERANCE,
     TWO_PI,
@@ -117,6 +117,57 @@ def _critical_angles(arm: SrsArm, entries: np.ndarray, config: Config):
     return angles.transpose(axes), singular.transpose(axes)
 
 
+@functools.lru_cache(maxsize=64)
+def _limit_rows(arm: SrsArm, config: Config):
+    """_limit_equations as Python floats, for one pose: the tangent-type rows (numerator entry,
+    denominator entry, cos L, sign·sin L) and the cosine-type ones (entry, bound)."""
+    numerators, denominators, cos_limit, sin_limit, cosine_entries, bounds = _limit_equations(arm, config)
+    return (list(zip(numerators.tolist(), denominators.tolist(), cos_limit.tolist(), sin_limit.tolist())),
+            list(zip(cosine_entries.tolist(), bounds.tolist())))
+
+
+def _wrapped(angle: float) -> float:
+    return (angle + math.pi) % TWO_PI - math.pi
+
+
+def _critical_angles_one(arm: SrsArm, entries, config: Config) -> list[tuple[float, bool]]:
+    """_critical_angles of one pose, its fourteen entries (a, b, c) as Python floats, in the same
+    arithmetic: each root as (angle in [-π, π), singular), unsorted."""
+    tangent, cosine = _limit_rows(arm, config)
+    rows = [tuple(n * cos_limit - d * sin_limit for n, d in zip(entries[num], entries[den]))
+            for num, den, cos_limit, sin_limit in tangent]
+    rows += [(entries[entry][0], entries[entry][1], entries[entry][2] - bound) for entry, bound in cosine]
+    rows += entries[4:6]  # cos θ2, cos θ6 = r·cos(ψ - φ) + c: ±1 (singular) only at φ and φ + π
+    a, b, c = np.array(rows).T
+    # numpy's hypot, arctan2 and arccos, not math's (they round otherwise): the batch's angles.
+    r, phi = np.hypot(a, b), np.arctan2(a, b)
+    m = -c[:-2] / np.maximum(r[:-2], 1e-300)
+    half = np.arccos(np.minimum(np.maximum(m, -1.0), 1.0))
+    cuts = []
+    for phi_k, half_k, m_k in zip(phi[:-2].tolist(), half.tolist(), m.tolist()):
+        if abs(m_k) <= 1.0 + 1e-12:  # a limit just touched is a (double) root; r = 0 has none
+            cuts += [(_wrapped(phi_k - half_k), False), (_wrapped(phi_k + half_k), False)]
+    for phi_k, c_k, r_k in zip(phi[-2:].tolist(), c[-2:].tolist(), r[-2:].tolist()):
+        if c_k + r_k >= 1.0 - SINGULAR_TOLERANCE:
+            cuts.append((_wrapped(phi_k), True))
+        if c_k - r_k <= -1.0 + SINGULAR_TOLERANCE:
+            cuts.append((_wrapped(phi_k + math.pi), True))
+    return cuts
+
+
+def _feasible_arcs_one(arm: SrsArm, geometry, config: Config):
+    """_feasible_arcs of one reachable pose (its _Geometry) on Python floats: the cuts sorted,
+    whether each is singular, and whether the arc from each to the next is feasible (without a
+    cut, the one arc: the circle tested at 0), each arc tested at its midpoint with solve_ik's
+    joint values. For one pose numpy's per-call cost would be most of the work."""
+    cuts = sorted(_critical_angles_one(arm, _coefficients(geometry, _ScalarMath).entries, config))
+    angles = [angle for angle, _ in cuts]
+    middles = [0.5 * (a + b) for a, b in zip(angles, angles[1:] + [angles[0] + TWO_PI])] if cuts else [0.0]
+    limits = _limits(arm, INTERVAL_TOLERANCE)
+    return angles, [singular for _, singular in cuts], [_into_limits(_joints(geometry, m, config), limits)[1]
+                                                       for m in middles]
+
+
 def _intervals_on_circle(cuts: np.ndarray, singular: np.ndarray, feasible: np.ndarray) -> list[tuple[float, float]]:
     """Joins the arcs between sorted cut angles into maximal feasible intervals.
 
@@ -125,7 +176,7 @@ def _intervals_on_circle(cuts: np.ndarray, singular: np.ndarray, feasible: np.nd
     between them is a singular arm angle. Intervals come out as (lo, hi) with lo in [-π, π)
     and lo < hi <= lo + 2π; the whole circle is (-π, π).
     """
-    cuts, singular, feasible = cuts.tolist(), singular.tolist(), feasible.tolist()  # (floats: a short loop)
+    cuts, singular, feasible = (np.asarray(x).tolist() for x in (cuts, singular, feasible))  # floats: a short loop
     n = len(cuts)
     boundaries = [j for j in range(n) if singular[j] or feasible[j] != feasible[j - 1]]
     if not boundaries:
@@ -200,9 +251,7 @@ def feasible_arm_angles(arm: SrsArm, X_WE, config=Config()) -> list[tuple[float,
     geometry = _one_pose(arm, pose, config.elbow)
     if not geometry.reachable:
         return []
-    angles, singular, feasible, count = _feasible_arcs(arm, _coefficients(geometry, _ScalarMath), config)
-    n = int(count)
-    return _intervals_on_circle(angles[:n], singular[:n], feasible[: max(n, 1)])
+    return _intervals_on_circle(*_feasible_arcs_one(arm, geometry, config))
 
 
 def in_intervals(intervals, psi: float, tolerance: float = 0.0) -> bool:
