@@ -207,6 +207,12 @@ class Perception:
     2.5 m from the camera, whose ~35 pixels lose their rim to the jump-edge filter and leave
     ~13 in one or two cubes; a missed hand costs the whole-arm law more than a speck of
     noise), ..."""
+    conservative_count_blocks: bool = False
+    """... whether a cube holding a point also counts when a 2×2×2 block of cubes holding it
+    holds that NP and none of its cubes does (CubeWorldParams.count_blocks: a ball smaller than
+    a cube, which a corner of the lattice splits into cubes of a few points each, is not lost;
+    off by default: it also takes in the sparse far walls and floor, five times the cubes in
+    bench/lab.py's frame, twice the conservative balls' cost), ..."""
     conservative_range_margin_m_per_m2: float = 0.007
     """... how the self filter's margin grows with depth z, × z² (m; the ToF noise's
     growth: see SelfFilterParams.range_margin_m_per_m2; the paper's law keeps the fixed one), ..."""
@@ -284,7 +290,8 @@ class Scenario:
             intrinsics=CameraIntrinsics(camera.width, camera.height, math.radians(camera.fov_y_deg)),
             cube_world=CubeWorldParams(cube_size_m=knobs.cube_size_m,
                                        min_points=knobs.min_points if paper else knobs.conservative_min_points,
-                                       range_of_view_m=knobs.range_of_view_m, pixel_stride=knobs.pixel_stride),
+                                       range_of_view_m=knobs.range_of_view_m, pixel_stride=knobs.pixel_stride,
+                                       count_blocks=not paper and knobs.conservative_count_blocks),
             self_filter=SelfFilterParams(
                 margin_m=knobs.self_filter_margin_m,
                 range_margin_m_per_m2=0.0 if paper else knobs.conservative_range_margin_m_per_m2,

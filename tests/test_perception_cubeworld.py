@@ -241,3 +241,51 @@ def test_octants_go_with_select_and_are_asked_for():
     assert build_cube_world(points[:1], octants=True).octants.shape == (0, 8)  # too few points: empty, with octants
     with pytest.raises(ValueError, match="octants=True"):
         build_cube_world(points, keep).octant_centres()
+
+
+def brute_force_block_cubes(points, params):
+    """{lattice index: count} of the cubes holding a point that hold NP points or lie in a
+    2×2×2 block of cubes holding NP points none of whose cubes holds NP, by Python dicts."""
+    cells = {}
+    for p in grid_points(points, params=params):
+        key = tuple(np.floor(p / params.cube_size_m).astype(int))
+        cells[key] = cells.get(key, 0) + 1
+
+    def split(corner):
+        counts = [cells.get((corner[0] + i, corner[1] + j, corner[2] + k), 0)
+                  for i in (0, 1) for j in (0, 1) for k in (0, 1)]
+        return sum(counts) >= params.min_points and max(counts) < params.min_points
+
+    return {key: n for key, n in cells.items()
+            if n >= params.min_points or any(split((key[0] - i, key[1] - j, key[2] - k))
+                                             for i in (0, 1) for j in (0, 1) for k in (0, 1))}
+
+
+@pytest.mark.parametrize("spread_m", [0.2, 1.0, 3000.0])  # each of the counting paths
+def test_counted_by_blocks_the_cubes_are_brute_forces(spread_m):
+    rng = np.random.default_rng(6)
+    clusters = rng.uniform(-spread_m, spread_m, (60, 3))
+    clusters[:, 2] = rng.uniform(0.5, 7.5, 60)
+    sizes = rng.integers(1, 12, 60)  # some clusters too small for a cube, some for any block
+    points = np.concatenate([c + rng.normal(scale=0.03, size=(n, 3)) for c, n in zip(clusters, sizes)])
+    params = CubeWorldParams(min_points=6, count_blocks=True)
+    cubes = build_cube_world(points, params=params, octants=True)
+    expected = brute_force_block_cubes(points, params)
+    assert {tuple(i) for i in cubes.indices.tolist()} == set(expected)
+    assert dict(zip(map(tuple, cubes.indices.tolist()), cubes.counts.tolist())) == expected
+    per_cube = build_cube_world(points, params=CubeWorldParams(min_points=6))
+    assert len(per_cube) < len(cubes)  # the blocks found cubes the paper's count does not
+
+
+def test_a_ball_smaller_than_a_cube_split_by_the_lattice_counts_whole_and_lone_points_do_not():
+    rng = np.random.default_rng(7)
+    corner = np.array([0.3, -0.2, 2.5])  # a corner of the 10 cm lattice
+    ball = corner + rng.normal(size=(24, 3)) * 0.02  # 24 points over the 8 cubes at the corner
+    lone = np.array([[1.05, 0.55, 3.05], [-0.65, 0.35, 4.05], [0.45, 0.85, 5.55]])  # far apart
+    hand = np.array([1.55, 0.55, 3.55]) + rng.uniform(-0.04, 0.04, (30, 3))  # one cube of 30
+    stray = np.array([[1.65, 0.55, 3.55]])  # a point in the next cube
+    points = np.concatenate([ball, lone, hand, stray])
+    per_cube = build_cube_world(points, params=CubeWorldParams(min_points=8))
+    blocks = build_cube_world(points, params=CubeWorldParams(min_points=8, count_blocks=True))
+    assert len(per_cube) == 1  # the hand's cube alone: no cube of the ball holds 8
+    assert blocks.counts.sum() == 24 + 30 and len(blocks) >= 5  # every cube of the ball; no lone or stray point

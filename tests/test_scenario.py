@@ -124,6 +124,11 @@ def test_the_perception_section_reaches_the_camera_module():
     params = scenario.perception_params()
     assert params.cube_world.cube_size_m == 0.05 and params.cube_world.pixel_stride == 2
     assert params.obstacle.search_distance_m == 0.7 and params.intrinsics.width == 320
+    assert not params.cube_world.count_blocks  # by default, cube by cube
+    blocks = load_scenario("fig7_from_right", ["perception.conservative_count_blocks=true"]).perception_params()
+    assert blocks.cube_world.count_blocks
+    paper = load_scenario("fig7_from_right", ["perception.conservative_count_blocks=true", "controller.law=paper"])
+    assert not paper.perception_params().cube_world.count_blocks  # the paper's law counts per cube
 
 
 # --- several objects -------------------------------------------------------------------------

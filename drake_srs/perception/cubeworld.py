@@ -7,7 +7,9 @@ viewing pyramid for each point (reference.py does that); on a regular lattice th
 is the cube that contains the point, so here each point's cube is one floor, and the points are
 counted per cube with an integer linear index and np.bincount: no search, no sort of floats.
 On request the same pass also says which of each cube's eight half-edge octants hold a point:
-the conservative extraction's finer occupancy, without a second pass over the points.
+the conservative extraction's finer occupancy, without a second pass over the points; and a
+cube may count by the 2×2×2 blocks that hold it (CubeWorldParams.count_blocks), so that an
+object smaller than a cube is not lost to where the lattice cuts it.
 """
 
 from __future__ import annotations
@@ -38,6 +40,13 @@ class CubeWorldParams:
     """Stride over the row-major list of all pixels instead (n times fewer points). Table 2's
     cycle times fall roughly as 1/n (1200 ms at n = 1, 580 ms at n = 2, 150 ms at n = 10), which
     fits the paper taking every nth of the 25344 pixels this way."""
+    count_blocks: bool = False
+    """A cube holding a point is an object also when some 2×2×2 block of cubes that holds it
+    holds NP points and none of its cubes does: an object smaller than SC lies whole in such a
+    block wherever the lattice cuts it, so its points count together (a 4 cm ball 2.5 m from
+    the camera leaves ~25 points, which a corner of the lattice splits into cubes of fewer than
+    NP = 8 each), while a stray point beside a cube of NP (a hand, a wall) stays out. False:
+    the paper's count, cube by cube."""
 
     def __post_init__(self):
         if not self.cube_size_m > 0:
@@ -126,7 +135,8 @@ def grid_points(points_C, keep=None, params: CubeWorldParams = CubeWorldParams()
 def build_cube_world(
     points_C, keep=None, params: CubeWorldParams = CubeWorldParams(), *, octants: bool = False,
 ) -> CubeWorld:
-    """The occupied cubes (>= NP points) of the points that pass `keep` (see grid_points); with
+    """The occupied cubes (>= NP points, or with count_blocks a point in a split block of >= NP)
+    of the points that pass `keep` (see grid_points); with
     octants, which octants of each cube hold one of those points (CubeWorld.octants)."""
     coordinates = _grid_coordinates(points_C, keep, params).astype(np.float64, copy=False)
     size = float(params.cube_size_m)
@@ -137,6 +147,9 @@ def build_cube_world(
     index = floored.astype(np.int64)
     low = index.min(axis=1)
     extent = index.max(axis=1) - low + 1
+    if params.count_blocks:  # a cell of margin all round: a cube's 26 neighbours are in the box
+        low -= 1
+        extent += 2
     index -= low[:, None]
     linear = index[0] * extent[1]  # ((i - i0) * ny + (j - j0)) * nz + (k - k0), in place
     linear += index[1]
@@ -146,11 +159,23 @@ def build_cube_world(
     if cells <= _DENSE_CELLS_MAX:  # count over the bounding box of the points
         bins, bin_count = linear, cells
         counts = np.bincount(linear, minlength=cells)
-        occupied = dense = np.flatnonzero(counts >= params.min_points)
+        dense = counts >= params.min_points
+        if params.count_blocks:
+            weak = np.flatnonzero((counts > 0) & ~dense)
+            neighbours = counts[weak[:, None] + _neighbour_offsets(extent)]
+            dense[weak[_split_object(neighbours, params.min_points)]] = True
+        occupied = dense = np.flatnonzero(dense)
     else:  # a box too large to count densely (far outliers): count the distinct cells
         cells_seen, bins, counts = np.unique(linear, return_inverse=True, return_counts=True)
         bin_count = len(cells_seen)
-        dense = np.flatnonzero(counts >= params.min_points)
+        dense = counts >= params.min_points
+        if params.count_blocks:
+            weak = np.flatnonzero(~dense)
+            keys = cells_seen[weak][:, None] + _neighbour_offsets(extent)
+            found = np.minimum(np.searchsorted(cells_seen, keys), len(cells_seen) - 1)
+            neighbours = np.where(cells_seen[found] == keys, counts[found], 0)
+            dense[weak[_split_object(neighbours, params.min_points)]] = True
+        dense = np.flatnonzero(dense)
         occupied = cells_seen[dense]
     if len(occupied) == 0:
         return CubeWorld.empty(size, octants)
@@ -162,6 +187,25 @@ def build_cube_world(
     sums = np.stack([np.bincount(bins, weights=c, minlength=bin_count)[dense] for c in coordinates], axis=1)
     return CubeWorld(indices, (indices + 0.5) * size, sums / counts[:, None], counts, size,
                      _octants(scaled, floored, bins, bin_count, dense) if octants else None)
+
+
+def _neighbour_offsets(extent) -> np.ndarray:
+    """(27,): the linear offsets of a cell's 3×3×3 neighbourhood in a box of this extent, x
+    slowest (the order of a reshape to (3, 3, 3))."""
+    d = np.arange(-1, 2)
+    return ((d[:, None, None] * extent[1] + d[None, :, None]) * extent[2] + d[None, None, :]).ravel()
+
+
+def _split_object(neighbours: np.ndarray, min_points: int) -> np.ndarray:
+    """(W,) bool: whether some 2×2×2 block of cubes holding the centre cell holds min_points
+    points while none of its cubes does (an object the lattice split), from the counts of each
+    cell's 3×3×3 neighbourhood (W, 27). A block with a cube of its own is left to that cube: a
+    stray point beside a hand does not widen it."""
+    total = most = neighbours.reshape(-1, 3, 3, 3)
+    for axis in (1, 2, 3):  # the 2×2×2 sums and maxima, one axis at a time
+        lower, upper = (slice(None),) * axis + (slice(None, -1),), (slice(None),) * axis + (slice(1, None),)
+        total, most = total[lower] + total[upper], np.maximum(most[lower], most[upper])
+    return np.any((total >= min_points) & (most < min_points), axis=(1, 2, 3))
 
 
 def _octants(scaled, floored, bins, bin_count, dense) -> np.ndarray:
