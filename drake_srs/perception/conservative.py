@@ -126,11 +126,17 @@ def conservative_obstacles(
     steps = 0 if params.occlusion_depth_m == 0 else int(np.ceil(params.occlusion_depth_m / (0.5 * rho)))
     radius = rho if steps == 0 else 1.25 * rho
     capsules, circle = capsules_in_world(arm, q), _elbow_circle(arm, q)
-    centres_C, owner = cubes.octant_centres()
-    # A swept ball is no nearer the arm than its octant's centre less the occlusion depth:
-    # octants beyond the search distance by that much are not swept.
+    # A swept ball is no nearer the arm than its octant's centre less the occlusion depth, and
+    # an octant's centre no nearer than its cube's less (SC/4)·√3: cubes, then octants, beyond
+    # the search distance by that much are not swept (the far walls and floor of a room).
+    reach = params.search_distance_m + params.occlusion_depth_m
+    centre_W = transform_points(X_WC, cubes.centres)
+    octant_offset = 0.25 * np.sqrt(3.0) * cubes.cube_size
+    near = _clearances(centre_W, arm, capsules, circle, radius).min(axis=1) <= reach + octant_offset
+    centres_C, owner = cubes.select(near).octant_centres()
+    owner = np.flatnonzero(near)[owner]
     unswept = _clearances(transform_points(X_WC, centres_C), arm, capsules, circle, radius).min(axis=1)
-    reachable = unswept <= params.search_distance_m + params.occlusion_depth_m
+    reachable = unswept <= reach
     centres_C, owner = centres_C[reachable], owner[reachable]
     rays = centres_C / np.linalg.norm(centres_C, axis=1, keepdims=True)
     depth = np.linspace(0.0, params.occlusion_depth_m, steps + 1)
