@@ -211,8 +211,9 @@ class Perception:
     """... whether a cube holding a point also counts when a 2×2×2 block of cubes holding it
     holds that NP and none of its cubes does (CubeWorldParams.count_blocks: a ball smaller than
     a cube, which a corner of the lattice splits into cubes of a few points each, is not lost;
-    off by default: it also takes in the sparse far walls and floor, five times the cubes in
-    bench/lab.py's frame, twice the conservative balls' cost), ..."""
+    off by default: the arm's own stray edge pixels, a few a cube, count too and become balls
+    on it — 1.0 % of the frames of 33 whole_arm trials, against a 0.1 % target — and so do the
+    sparse far walls and floor), ..."""
     conservative_range_margin_m_per_m2: float = 0.007
     """... how the self filter's margin grows with depth z, × z² (m; the ToF noise's
     growth: see SelfFilterParams.range_margin_m_per_m2; the paper's law keeps the fixed one), ..."""
