@@ -94,8 +94,10 @@ def recall(memory: ObstacleMemory, time_s: float, memory_s: float, tracked_veloc
     keep = np.flatnonzero(np.isfinite(age) & (age > 0.0) & (age <= memory_s))
     if not len(keep):
         return Recalled(ObstaclePoints.none(), np.zeros(0, dtype=int))
-    _, first = np.unique(np.column_stack([memory.p_W[keep], memory.seen_at[keep]]), axis=0, return_index=True)
-    rows = keep[np.sort(first)]
+    first = {}  # a ball kept by several capsules is one ball: its first row (a few rows: a dict)
+    for row, key in zip(keep.tolist(), np.column_stack([memory.p_W[keep], memory.seen_at[keep]]).tolist()):
+        first.setdefault(tuple(key), row)
+    rows = np.array(list(first.values()), dtype=int)
     velocity = memory.v_W[rows]
     if tracked_velocity is not None and np.all(np.isfinite(tracked_velocity)):
         velocity = np.where(memory.tracked[rows, None], np.asarray(tracked_velocity, dtype=float), velocity)
