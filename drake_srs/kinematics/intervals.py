@@ -199,10 +199,11 @@ def _intervals_on_circle(cuts: np.ndarray, singular: np.ndarray, feasible: np.nd
 
 
 def _feasible_arcs(arm: SrsArm, coeffs: PoseCoefficients, config: Config):
-    """The critical angles of one pose (or N), sorted, and whether the arc from each to the next
-    is feasible: each arc is tested once, at its midpoint, since feasibility changes only at the
-    critical angles. Returns angles, singular, feasible (..., M) and count (...) of angles."""
-    entries = np.asarray(coeffs.entries)
+    """The critical angles of N poses (coeffs of arrays over N), sorted, and whether the arc from
+    each to the next is feasible: each arc is tested once, at its midpoint, since feasibility
+    changes only at the critical angles (one pose: _feasible_arcs_one). Returns angles,
+    singular, feasible (N, M) and count (N,) of angles."""
+    entries = coeffs.entries
     angles, singular = _critical_angles(arm, entries, config)
     order = np.argsort(angles, axis=-1)  # NaN sorts last
     angles = np.take_along_axis(angles, order, axis=-1)
@@ -212,10 +213,8 @@ def _feasible_arcs(arm: SrsArm, coeffs: PoseCoefficients, config: Config):
     following = np.where(np.arange(1, angles.shape[-1] + 1) < count[..., None], wrapped, angles[..., :1] + TWO_PI)
     middle = 0.5 * (angles + following)
     middle[np.isnan(middle)] = 0.0  # a pose with no critical angle: test the circle at 0
-    theta4, reachable = coeffs.theta4, coeffs.reachable
-    if np.ndim(theta4) > 0:  # N poses: one row of midpoints per pose
-        entries, theta4, reachable = entries[..., None], theta4[:, None], reachable[:, None]
-    theta = _joint_values(PoseCoefficients(entries, theta4, reachable), middle, config)
+    reachable = coeffs.reachable[:, None]  # one row of midpoints per pose
+    theta = _joint_values(PoseCoefficients(entries[..., None], coeffs.theta4[:, None], reachable), middle, config)
     _, within = _into_limits(theta, _limits(arm, INTERVAL_TOLERANCE))
     return angles, singular, within & reachable, count
 

@@ -132,9 +132,9 @@ def conservative_obstacles(
     reach = params.search_distance_m + params.occlusion_depth_m
     centre_W = transform_points(X_WC, cubes.centres)
     octant_offset = 0.25 * np.sqrt(3.0) * cubes.cube_size
-    near = _clearances(centre_W, arm, capsules, circle, radius).min(axis=1) <= reach + octant_offset
-    centres_C, owner = cubes.select(near).octant_centres()
-    owner = np.flatnonzero(near)[owner]
+    near_cubes = _clearances(centre_W, arm, capsules, circle, radius).min(axis=1) <= reach + octant_offset
+    centres_C, owner = cubes.select(near_cubes).octant_centres()
+    owner = np.flatnonzero(near_cubes)[owner]
     unswept = _clearances(transform_points(X_WC, centres_C), arm, capsules, circle, radius).min(axis=1)
     reachable = unswept <= reach
     centres_C, owner = centres_C[reachable], owner[reachable]

@@ -136,8 +136,8 @@ def build_cube_world(
     points_C, keep=None, params: CubeWorldParams = CubeWorldParams(), *, octants: bool = False,
 ) -> CubeWorld:
     """The occupied cubes (>= NP points, or with count_blocks a point in a split block of >= NP)
-    of the points that pass `keep` (see grid_points); with
-    octants, which octants of each cube hold one of those points (CubeWorld.octants)."""
+    of the points that pass `keep` (see grid_points); with octants, which octants of each cube
+    hold one of those points (CubeWorld.octants)."""
     coordinates = _grid_coordinates(points_C, keep, params).astype(np.float64, copy=False)
     size = float(params.cube_size_m)
     if coordinates.shape[1] < params.min_points:

@@ -183,10 +183,9 @@ def capsule_pixel_boxes(p_a, p_b, reach, intrinsics: CameraIntrinsics) -> np.nda
 def _box_candidates(depth, boxes, z_low, z_high):
     """The flat pixel index (into depth's H·W) of each pixel in a capsule's box (K, 4) whose
     depth (H, W) is within [z_low, z_high] (K,) of it (NaN never is), capsule by capsule, and
-    how many each capsule has (K,): most of a
-    box is the background behind the arm, and the per-point math then runs once on every
-    capsule's candidates together. The bounds are rounded outwards to depth's dtype, so the
-    test is done in it and can only keep more."""
+    how many each capsule has (K,): most of a box is the background behind the arm, and the
+    per-point math then runs once on every capsule's candidates together. The bounds are
+    rounded outwards to depth's dtype, so the test is done in it and can only keep more."""
     dtype = depth.dtype if np.issubdtype(depth.dtype, np.floating) else np.dtype(float)
     low = np.nextafter(z_low.astype(dtype), -np.inf, dtype=dtype).tolist()
     high = np.nextafter(z_high.astype(dtype), np.inf, dtype=dtype).tolist()
