@@ -88,6 +88,29 @@ def test_what_is_remembered_of_the_tracked_obstacle_moves_with_it_now():
     assert recall(static, 0.2, MEMORY_S, tracked_velocity=leaving).points.p_W[0] == pytest.approx(at_elbow(0.05))
 
 
+def test_a_remembered_ball_moves_by_its_velocity_integrated_frame_by_frame():
+    """A hand seen at rest that sets off later is recalled as far as it went since, not as
+    far as today's velocity would have taken it over its whole age (a phantom ahead of it)."""
+    leaving = np.array([0.0, 0.0, 0.5])  # along z: neither towards nor away from the elbow's normal
+    tracked = np.array([True])
+    memory = remember(ObstacleMemory.empty(K), PA10, CONFIG, X0, PSI0, seen(at_elbow(0.3)), recall(
+        ObstacleMemory.empty(K), 0.0, MEMORY_S), 0.0, tracked=tracked)
+    for time_s, velocity in ((0.1, np.zeros(3)), (0.2, np.zeros(3)), (0.3, leaving), (0.4, leaving)):
+        recalled = recall(memory, time_s, MEMORY_S, tracked_velocity=velocity)
+        memory = remember(memory, PA10, CONFIG, X0, PSI0, ObstaclePoints.none(), recalled, time_s)
+    assert recalled.points.p_W[0] == pytest.approx(at_elbow(0.3) + 0.2 * leaving)  # 0.2 s at 0.5 m/s, not 0.4 s
+    assert recall(memory, 0.45, MEMORY_S).points.p_W[0] == pytest.approx(at_elbow(0.3) + 0.25 * leaving)
+    assert len(recall(memory, MEMORY_S + 0.01, MEMORY_S).points.p_W) == 0  # still forgotten after it was seen
+
+
+def test_a_remembered_ball_comes_no_nearer_than_touching_over_several_recalls():
+    coming = -1.0 * OUTWARD
+    _, memory = step(ObstacleMemory.empty(K), seen(at_elbow(0.05), velocity=coming), 0.0)
+    for time_s in (0.02, 0.04, 0.06, 0.08):
+        recalled, memory = step(memory, ObstaclePoints.none(), time_s)
+        assert recalled.points.p_W[0] == pytest.approx(at_elbow(0.05 - min(time_s, 0.05)))
+
+
 def test_a_nearer_ball_replaces_the_memory_a_farther_one_does_not():
     _, memory = step(ObstacleMemory.empty(K), seen(at_elbow(0.10)), 0.0)
     recalled, nearer = step(memory, seen(at_elbow(0.02)), 0.1)

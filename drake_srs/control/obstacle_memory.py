@@ -8,9 +8,12 @@ left (a ToF camera sees surfaces, not free space, and the arm's own shadow is ne
 
 The memory holds one ball per capsule (arm.capsules order): of the frame's balls and the
 remembered ones, the nearest to that capsule with the arm where it is now. A remembered ball is
-recalled moved on for the time since it was seen, at the nearest tracked obstacle's velocity
-now where it was that obstacle's and that velocity is known (a hand that turns back takes what is
-remembered of it along), else at the velocity it had, but never closer to the arm than
+recalled moved on since the last recall, at the nearest tracked obstacle's velocity now where
+it was that obstacle's and that velocity is known (a hand that turns back takes what is
+remembered of it along), else at the velocity it had: its motion is the velocity integrated
+frame by frame, not today's velocity times its age (a hand seen at rest that sets off later
+would otherwise be recalled as far ahead of itself as it would have gone had it moved all
+along: 10-20 cm, an arm braked for a phantom). It never comes closer to the arm than
 touching it where it was seen: a hand that vanishes beside the elbow has stopped there or
 touched, it has not flown on through the arm (extrapolated on, the remembered hand crossed the
 arm and ψ turned back into the real one, held 2 cm away). It is forgotten memory_s after it was last
@@ -34,11 +37,13 @@ from drake_srs.kinematics import Config, SrsArm, redundancy_circle
 
 
 class ObstacleMemory(NamedTuple):
-    """One ball per capsule (K of them): centre p_W (K, 3) in W, radius (K,), velocity v_W
-    (K, 3) as seen, whether it was the nearest tracked obstacle's (K,) bool (recall renews its
-    velocity), the frame time it was seen (K,) s (NaN where a capsule has none), and its least
-    clearance to the arm then (K,) m along the unit normal away from the arm's nearest point
-    (K, 3): how far it may be moved on towards the arm."""
+    """One ball per capsule (K of them): centre p_W (K, 3) in W at time moved_at (K,) s (when
+    it was seen, or last recalled), radius (K,), velocity v_W (K, 3) (as seen, or as last
+    recalled), whether it was the nearest tracked obstacle's (K,) bool (recall renews its
+    velocity), the frame time it was seen (K,) s (NaN where a capsule has none), and how far it
+    may still be moved on towards the arm (K,) m along the unit normal (K, 3) away from the
+    arm's nearest point when it was seen (its least clearance to the arm then, less what it
+    has come since)."""
 
     p_W: np.ndarray
     radius: np.ndarray
@@ -47,11 +52,12 @@ class ObstacleMemory(NamedTuple):
     seen_at: np.ndarray
     clearance_m: np.ndarray
     normal: np.ndarray
+    moved_at: np.ndarray
 
     @classmethod
     def empty(cls, capsules: int) -> "ObstacleMemory":
         return cls(np.zeros((capsules, 3)), np.zeros(capsules), np.zeros((capsules, 3)), np.zeros(capsules, bool),
-                   np.full(capsules, np.nan), np.zeros(capsules), np.zeros((capsules, 3)))
+                   np.full(capsules, np.nan), np.zeros(capsules), np.zeros((capsules, 3)), np.full(capsules, np.nan))
 
 
 class HeldVelocity(NamedTuple):
@@ -79,17 +85,20 @@ def held_velocity(held: HeldVelocity, velocity_now, time_s: float, memory_s: flo
 
 
 class Recalled(NamedTuple):
-    """The balls recall gives (moved on to the recall's time) and the memory row of each."""
+    """The balls recall gives (moved on to the recall's time), the memory row of each and how
+    far each may still come towards the arm (m)."""
 
     points: ObstaclePoints
     rows: np.ndarray
+    allowance_m: np.ndarray = np.zeros(0)
 
 
 def recall(memory: ObstacleMemory, time_s: float, memory_s: float, tracked_velocity=None) -> Recalled:
     """The remembered balls seen before time_s (a frame's own balls are its own) and at most
-    memory_s before, each moved on since (no nearer the arm than its clearance_m): the tracked
-    obstacle's at tracked_velocity (3,) (its velocity now; None or NaN: unknown), the others at
-    their own; one per ball, however many capsules keep it."""
+    memory_s before, each moved on since it was last moved (no nearer the arm than its
+    clearance_m allows): the tracked obstacle's at tracked_velocity (3,) (its velocity now;
+    None or NaN: unknown), the others at their own; one per ball, however many capsules keep
+    it."""
     age = time_s - memory.seen_at
     keep = np.flatnonzero(np.isfinite(age) & (age > 0.0) & (age <= memory_s))
     if not len(keep):
@@ -101,11 +110,13 @@ def recall(memory: ObstacleMemory, time_s: float, memory_s: float, tracked_veloc
     velocity = memory.v_W[rows]
     if tracked_velocity is not None and np.all(np.isfinite(tracked_velocity)):
         velocity = np.where(memory.tracked[rows, None], np.asarray(tracked_velocity, dtype=float), velocity)
-    shift = age[rows, None] * velocity
+    shift = np.maximum(time_s - memory.moved_at[rows], 0.0)[:, None] * velocity
     towards = -np.einsum("ij,ij->i", shift, memory.normal[rows])  # how far it came at the arm
-    scale = np.minimum(1.0, np.maximum(memory.clearance_m[rows], 0.0) / np.maximum(towards, 1e-12))
+    allowance = np.maximum(memory.clearance_m[rows], 0.0)
+    scale = np.minimum(1.0, allowance / np.maximum(towards, 1e-12))
     moved = memory.p_W[rows] + scale[:, None] * shift
-    return Recalled(ObstaclePoints(moved, memory.radius[rows], velocity), rows)
+    return Recalled(ObstaclePoints(moved, memory.radius[rows], velocity), rows,
+                    np.maximum(allowance - scale * towards, 0.0))
 
 
 def joined(seen: ObstaclePoints, recalled: Recalled) -> ObstaclePoints:
@@ -120,8 +131,8 @@ def remember(memory: ObstacleMemory, arm: SrsArm, config, X_WE, psi: float, seen
     """The memory after a frame seen at time_s: per capsule (the arm at pose X_WE and arm angle
     ψ), the nearest of the frame's balls `seen` (tracked (M,) bool: those of the tracked
     obstacle, whose velocity recall may renew; None: those with a velocity) and the
-    `recalled` ones (which keep their row, as seen). Unchanged with no ball at all, or where ψ
-    has no elbow (the pose out of reach)."""
+    `recalled` ones (which keep their row's seen time, and are kept where recall moved them).
+    Unchanged with no ball at all, or where ψ has no elbow (the pose out of reach)."""
     X_WE = np.asarray(X_WE, dtype=float)
     points = recalled.points
     both = joined(seen, recalled)
@@ -135,17 +146,19 @@ def remember(memory: ObstacleMemory, arm: SrsArm, config, X_WE, psi: float, seen
     least, normal = _away_from_arm(p_a[0], p_b[0], clearance[0], both.p_W)
     from_frame = nearest < len(seen.p_W)
     frame_ball = np.where(from_frame, nearest, 0)
-    row = recalled.rows[np.maximum(nearest - len(seen.p_W), 0)] if len(points.p_W) else np.zeros_like(nearest)
-    pick, any_seen = from_frame[:, None], len(seen.p_W) > 0
+    kept = np.maximum(nearest - len(seen.p_W), 0)  # index into the recalled balls
+    row = recalled.rows[kept] if len(points.p_W) else np.zeros_like(nearest)
+    pick, any_seen, any_kept = from_frame[:, None], len(seen.p_W) > 0, len(points.p_W) > 0
     seen_tracked = np.any(seen.v_W != 0.0, axis=1) if tracked is None else np.asarray(tracked, dtype=bool)
     return ObstacleMemory(
-        np.where(pick, seen.p_W[frame_ball] if any_seen else 0.0, memory.p_W[row]),
+        np.where(pick, seen.p_W[frame_ball] if any_seen else 0.0, points.p_W[kept] if any_kept else 0.0),
         np.where(from_frame, seen.radius[frame_ball] if any_seen else 0.0, memory.radius[row]),
-        np.where(pick, seen.v_W[frame_ball] if any_seen else 0.0, memory.v_W[row]),
+        np.where(pick, seen.v_W[frame_ball] if any_seen else 0.0, points.v_W[kept] if any_kept else 0.0),
         np.where(from_frame, seen_tracked[frame_ball] if any_seen else False, memory.tracked[row]),
         np.where(from_frame, time_s, memory.seen_at[row]),
-        np.where(from_frame, least[nearest], memory.clearance_m[row]),
+        np.where(from_frame, least[nearest], recalled.allowance_m[kept] if any_kept else 0.0),
         np.where(pick, normal[nearest], memory.normal[row]),
+        np.full(len(nearest), float(time_s)),
     )
 
 
