@@ -30,8 +30,9 @@ class ObstacleTracker(LeafSystem):
     Discrete state: the tracks (perception.tracking.objects_update's layout).
 
     Per tick only a new frame costs numpy work (objects_update, once for the output and once
-    for the update); otherwise the update does nothing and the output copies the input and the
-    stored velocities.
+    for the update); otherwise the update does nothing, and the output, which Drake asks for
+    again after every tick's update, is the last one computed for the same input and tracks
+    (a pure function of their values, remembered by them).
     """
 
     def __init__(self, params: TrackerParams = TrackerParams(), period_s: float = 1e-3, *,
@@ -45,6 +46,7 @@ class ObstacleTracker(LeafSystem):
         self.DeclareVectorOutputPort("obstacle_W", report.size, self._calc_report,
                                      {self.all_input_ports_ticket(), self.xd_ticket()})
         self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), offset_s, self._tick)
+        self._last = (b"", b"", None)  # (input bytes, tracks bytes, output): the last output computed
 
     def _new_tracks(self, report, tracks):
         """The tracks after the report's frame, or None when the frame is not new (a NaN
@@ -65,7 +67,10 @@ class ObstacleTracker(LeafSystem):
     def _calc_report(self, context, output):
         report = self._obstacle_port.Eval(context)  # a copy
         tracks = context.get_discrete_state(self._state).value()
-        new = self._new_tracks(report, tracks)
-        report[self._report.velocity_index] = objects_velocities(tracks if new is None else new, self._params,
-                                                                 self._report.objects)
-        output.SetFromVector(report)
+        key = (report.tobytes(), tracks.tobytes())
+        if key != self._last[:2]:
+            new = self._new_tracks(report, tracks)
+            report[self._report.velocity_index] = objects_velocities(tracks if new is None else new, self._params,
+                                                                     self._report.objects)
+            self._last = (*key, report)
+        output.SetFromVector(self._last[2])
