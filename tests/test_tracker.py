@@ -65,12 +65,29 @@ def test_a_noiseless_constant_velocity_is_exact_from_the_second_sample_on():
 
 
 def test_the_velocity_is_within_a_tenth_of_a_m_s_under_1_cm_noise_at_50_hz_once_the_window_fills():
+    """With the noise declared (centroid_noise_m), no change of motion is seen in a steady one."""
+    params = TrackerParams(centroid_noise_m=0.01)
     for seed in range(5):
-        tracks = run(moving(100, noise_m=0.01, seed=seed))
-        errors = [np.linalg.norm(track_velocity(track, PARAMS) - V) for track in tracks[PARAMS.window_frames - 1:]]
+        tracks = run(moving(100, noise_m=0.01, seed=seed), params)
+        errors = [np.linalg.norm(track_velocity(track, params) - V) for track in tracks[params.window_frames - 1:]]
         assert max(errors) < 0.1, (seed, max(errors))
-        full = tracks[PARAMS.window_frames:]
-        assert all(len(track_samples(track, PARAMS)[0]) == PARAMS.window_frames for track in full)
+        full = tracks[params.window_frames:]
+        assert all(len(track_samples(track, params)[0]) == params.window_frames for track in full)
+
+
+def at_rest_then_moving(params, noise_m=0.002, seed=1):
+    """The speed estimates (m/s) in the frames after a centroid at rest for 20 frames sets off
+    at 1 m/s (frame 0: the first that shows it moved), with Gaussian noise of noise_m."""
+    velocity, rng = np.array([0.0, -1.0, 0.0]), np.random.default_rng(seed)
+    frames = [(k * DT, P0 + velocity * max(0, k - 20) * DT + rng.normal(0.0, noise_m, 3)) for k in range(32)]
+    return [float(np.linalg.norm(track_velocity(track, params))) for track in run(frames, params)[21:]]
+
+
+def test_a_centroid_that_sets_off_shows_its_speed_two_frames_after_where_one_line_shows_a_fraction():
+    hinged = at_rest_then_moving(PARAMS)
+    assert hinged[1] > 0.8 and all(abs(speed - 1.0) < 0.1 for speed in hinged[3:])
+    line = at_rest_then_moving(TrackerParams(centroid_noise_m=0.0))
+    assert line[1] < 0.1 and line[9] < 0.8  # the window filling with the motion
 
 
 def test_the_window_keeps_the_newest_samples_oldest_first():
@@ -136,7 +153,9 @@ def test_a_track_of_another_layout_is_refused():
     ("window_frames", 1), ("window_frames", 2.5), ("window_frames", True),
     ("max_speed_m_s", 0.0), ("max_speed_m_s", -1.0), ("max_speed_m_s", math.nan), ("max_speed_m_s", math.inf),
     ("max_gap_s", 0.0), ("max_gap_s", math.nan),
-    ("jump_margin_m", -0.01), ("jump_margin_m", math.nan),
+    ("jump_margin_m", -0.01),
+    ("centroid_noise_m", -0.001),
+    ("centroid_noise_m", math.nan), ("jump_margin_m", math.nan),
 ])
 def test_bad_params_are_refused_naming_the_field(field, value):
     with pytest.raises(ValueError, match=f"TrackerParams.{field}"):
@@ -290,6 +309,22 @@ def test_a_report_of_no_frame_leaves_the_track_and_shows_its_velocity():
     simulator.AdvanceTo(0.1)
     np.testing.assert_array_equal(context.get_discrete_state(0).value(), track)
     np.testing.assert_allclose(velocity_of(tracker.get_output_port().Eval(context)), V, atol=1e-9)
+
+
+def test_one_tracker_in_two_contexts_shows_each_its_own_velocity():
+    """The output remembers the last one it computed, by the input's and the tracks' values:
+    two contexts of one system, ticked in turn, never see each other's."""
+    tracker = ObstacleTracker(period_s=1e-3)
+    simulators = [Simulator(tracker) for _ in range(2)]
+    for frame_time, centroid in moving(6):
+        for sign, simulator in zip((1.0, -1.0), simulators):
+            context = simulator.get_mutable_context()
+            tracker.get_input_port().FixValue(context, report(frame_time, P0 + sign * (centroid - P0)))
+            simulator.AdvanceTo(frame_time + 0.0105)
+            tracker.get_output_port().Eval(context)
+    for sign, simulator in zip((1.0, -1.0), simulators):
+        np.testing.assert_allclose(velocity_of(tracker.get_output_port().Eval(simulator.get_context())), sign * V,
+                                   atol=1e-9)
 
 
 def test_in_a_diagram_the_tracker_follows_frames_held_between_ticks():

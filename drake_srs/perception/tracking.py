@@ -9,6 +9,11 @@ centroid over time in that window (the best linear unbiased estimate for white c
 noise on a constant-velocity segment, which the scenes' piecewise-linear obstacles move
 along). The window restarts when the estimate would mix two motions: no obstacle in a frame,
 a jump no obstacle could make (a different object became the nearest), a gap between frames.
+A change of velocity inside the window (a hand at rest that sets off, one that stops at its
+hold) is found by the best continuous two-segment fit; where it explains the samples better
+than one line by more than the centroid's noise could (a χ² test), the estimate is its newest
+segment's slope: a hand's speed shows a frame or two after it sets off, not once the window
+has filled with its motion.
 
 The track is a flat float array, so it can live in a Drake discrete state vector as it is:
 
@@ -19,11 +24,13 @@ vx, vy, vz: the estimate after that frame (m/s in W, NaN: unknown), kept so read
 nothing; then the window's n = window_frames sample times and centroids, oldest first,
 newest last, the empty slots (NaN) first.
 
-Accuracy: with centroid noise σ per axis and frames dt apart, the slope's noise is
-σ / (dt·sqrt(n(n²-1)/12)) per axis; for σ = 1 cm at 50 Hz that is 0.16 m/s at n = 5 and
-0.027 m/s at n = 16 (the default), whose window spans 0.30 s: a change of velocity shows in
-full after that span, half of it after about half. A slower camera needs fewer frames for the
-same accuracy (n = 5 at 10 Hz: 0.032 m/s).
+Accuracy: on a steady motion (one line), with centroid noise σ per axis and frames dt apart,
+the slope's noise is σ / (dt·sqrt(n(n²-1)/12)) per axis; for σ = 1 cm at 50 Hz that is
+0.16 m/s at n = 5 and 0.027 m/s at n = 16 (the default), whose window spans 0.30 s. One line
+would show a change of velocity in full only after that span, half of it after about half;
+the two-segment fit shows it once it stands out of the noise (1 m/s from rest, at σ = 2 mm:
+0.95 m/s in the second frame that shows it moving, where the line shows 0.06). A slower camera
+needs fewer frames for the same accuracy (n = 5 at 10 Hz: 0.032 m/s).
 """
 
 from __future__ import annotations
@@ -52,6 +59,10 @@ class TrackerParams:
     that moved farther than this allows (plus jump_margin_m) is another object."""
     max_gap_s: float = 0.25
     """Frames farther apart than this (s) are not fitted together: the window restarts."""
+    centroid_noise_m: float = 0.005
+    """The centroid's noise per axis (m) that a change of motion within the window must stand
+    out of (see _slope; 1-2 mm for an obstacle at rest in the simulated SR4000's frames; 0:
+    one line through the window, no change of motion looked for)."""
     jump_margin_m: float = 0.05
     """The centroid noise allowed (m) on top of max_speed_m_s × dt before a move counts as a
     jump: two centroids with 1 cm noise per axis differ by more than 4 cm in 5 % of frames (2
@@ -66,8 +77,10 @@ class TrackerParams:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"TrackerParams.{name} must be finite and > 0, got {value!r}")
-        if not (math.isfinite(self.jump_margin_m) and self.jump_margin_m >= 0):
-            raise ValueError(f"TrackerParams.jump_margin_m must be finite and >= 0, got {self.jump_margin_m!r}")
+        for name in ("jump_margin_m", "centroid_noise_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"TrackerParams.{name} must be finite and >= 0, got {value!r}")
 
 
 def track_size(params: TrackerParams) -> int:
@@ -102,13 +115,43 @@ def track_velocity(track: np.ndarray, params: TrackerParams) -> np.ndarray:
     return _check(track, params)[TRACK_VELOCITY].copy()
 
 
-def _slope(times: np.ndarray, centroids: np.ndarray, max_speed: float) -> np.ndarray:
-    """The least-squares slope (3,) of centroids (k, 3) over times (k,), its norm clipped to
-    max_speed (NaN with fewer than 2 samples)."""
+CHANGE_CHI2 = 21.0
+"""How much of the residual (in units of centroid_noise_m²) a change of motion must explain:
+the χ² of 3 degrees of freedom (the three axes' change of slope) at p = 1e-4."""
+
+
+def _newest_segment(times: np.ndarray, centroids: np.ndarray) -> tuple[float, np.ndarray]:
+    """The best continuous two-segment fit of centroids (k, 3) over times (k,), k ≥ 4, the
+    segments meeting at a sample with at least two samples after it: its residual sum of
+    squares and the newest segment's slope (3,)."""
+    hinge = times[1:-2]
+    s = times[None, :] - hinge[:, None]  # (H, k)
+    A = np.stack([np.ones_like(s), np.minimum(s, 0.0), np.maximum(s, 0.0)], axis=2)  # (H, k, 3)
+    At = A.transpose(0, 2, 1)
+    coefficients = np.linalg.solve(At @ A, At @ centroids)  # (H, 3 terms, 3 axes)
+    rss = ((centroids - A @ coefficients) ** 2).sum(axis=(1, 2))
+    best = int(np.argmin(rss))
+    return float(rss[best]), coefficients[best, 2]
+
+
+def _slope(times: np.ndarray, centroids: np.ndarray, max_speed: float, noise_m: float = 0.0) -> np.ndarray:
+    """The velocity (3,) the window's centroids (k, 3) over times (k,) show, its norm clipped
+    to max_speed (NaN with fewer than 2 samples): the least-squares slope, or, where a change
+    of motion inside the window (the best continuous two-segment fit, _newest_segment)
+    explains more than CHANGE_CHI2 · noise_m² of the line's residual, the newest segment's
+    slope. Why: a hand that sets off after a window at rest shows only a fraction of its
+    speed in one line through the window until the window has filled with its motion (at
+    16 frames, half its speed 0.15 s after it shows); the newest segment's slope is its speed
+    from the second frame that shows it moving."""
     if len(times) < 2:
         return np.full(3, np.nan)
     dt = times - times.sum() / len(times)
     velocity = dt @ centroids / (dt @ dt)  # Σ dt = 0: the centroids need no centring
+    if noise_m > 0.0 and len(times) >= 4:
+        residual = centroids - centroids.sum(axis=0) / len(times) - dt[:, None] * velocity
+        rss, newest = _newest_segment(times, centroids)
+        if float((residual ** 2).sum()) - rss > CHANGE_CHI2 * noise_m * noise_m:
+            velocity = newest
     speed = math.sqrt(float(velocity @ velocity))
     return velocity * (max_speed / speed) if speed > max_speed else velocity
 
@@ -140,7 +183,8 @@ def track_update(track: np.ndarray, frame_time: float, centroid_W, params: Track
         new_times[:-1], new_centroids[:-1] = times[1:], centroids[1:]  # the oldest sample leaves
     new_times[-1], new_centroids[-1] = frame_time, centroid
     k = n - int(np.count_nonzero(np.isnan(new_times)))
-    new[TRACK_VELOCITY] = _slope(new_times[n - k:], new_centroids[n - k:], params.max_speed_m_s)
+    new[TRACK_VELOCITY] = _slope(new_times[n - k:], new_centroids[n - k:], params.max_speed_m_s,
+                                 params.centroid_noise_m)
     return new
 
 
