@@ -398,6 +398,22 @@ def test_an_arm_caught_within_contact_at_every_arm_angle_brakes_and_stays_braked
     assert not plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, still, LATENCY, PARAMS, previous=plan).brake
 
 
+def test_an_arm_caught_within_a_still_obstacle_stays_where_it_is():
+    """A still ball 10 cm deep in the upper arm at its shoulder end (or in the forearm at its
+    wrist end), where no arm angle takes the link out of it: ψ holds, not braked, rather than
+    sweep the link along it (the law before this swept the upper arm 1.5 rad); where some arm
+    angle takes it out, ψ goes there."""
+    for link, along in (("S3", 0.0), ("E2", 1.0)):
+        p_a, p_b, r, e1, _ = capsule_frame(link)
+        centre = p_a + along * (p_b - p_a) + (r + 0.08 - 0.10) * e1
+        plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(centre, 0.08), LATENCY, PARAMS)
+        assert plan.psi_target_rad == PSI0 and not plan.follow_nominal and not plan.brake
+        assert plan.clearance_current_m < 0.0
+        shallow = ObstaclePoints.of(p_a + 0.5 * (p_b - p_a) + (r + 0.08 - 0.03) * e1, 0.08)
+        assert abs(plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, shallow, LATENCY,
+                                  PARAMS).psi_target_rad - PSI0) > 0.5
+
+
 def test_a_caught_brake_holds_while_the_clearance_falls_and_releases_once_it_stands_still():
     """The hand pressed on the elbow at every arm angle, its tracked velocity closing: braked at
     0 s and still at 0.1 s; at 0.3 s, the clearance no lower than at 0 s (a shadow standing over
