@@ -398,6 +398,20 @@ def test_an_arm_caught_within_contact_at_every_arm_angle_brakes_and_stays_braked
     assert not plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, still, LATENCY, PARAMS, previous=plan).brake
 
 
+def test_a_least_approach_speed_makes_a_still_point_count_as_coming():
+    """min_approach_speed_m_s: a still point (no velocity known) is planned as if it came at
+    that speed: the required clearance grows by it, and step 6 sees it closing (a still
+    point once crashed the plan there)."""
+    still = ObstaclePoints.of(point_beside("E1", 0.0, 0.0, 0.30))
+    plain = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, still, LATENCY, PARAMS)
+    coming = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, still, LATENCY,
+                            WholeArmParams(min_approach_speed_m_s=0.5))
+    assert coming.margin_current_m == pytest.approx(plain.margin_current_m - 0.5 * (LATENCY + PARAMS.stopping_time_s))
+    near = ObstaclePoints.of(point_beside("E1", 0.0, 0.0, 0.01))
+    assert plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, near, LATENCY,
+                          WholeArmParams(min_approach_speed_m_s=0.5)).brake
+
+
 def test_an_arm_caught_within_a_still_obstacle_stays_where_it_is():
     """A still ball 10 cm deep in the upper arm at its shoulder end (or in the forearm at its
     wrist end), where no arm angle takes the link out of it: ψ holds, not braked, rather than

@@ -574,7 +574,8 @@ def plan_arm_angle(
                 link_margin[:, which] = link_now[:, which] = link_comfort[:, which] = least - params.d_st
                 passing = np.minimum(passing, least.min(axis=1) - params.contact_margin_m)
             else:
-                speed = np.maximum(0.0 if closing is None else closing, params.min_approach_speed_m_s)
+                speed = np.maximum(np.zeros_like(clearance) if closing is None else closing,
+                                   params.min_approach_speed_m_s)
                 horizon = latency_s + (t_all if moves else t_all[-1:])[:, None, None]
                 beyond = clearance - params.d_st
                 reserve = params.stopping_time_s + params.escape_reserve_s
