@@ -6,6 +6,7 @@ protective stop where no ψ helps, the safe hold with no feasible arm angle, and
 speed-and-separation stand-off. Clearances are checked against kinematics.capsules_in_world at
 solve_ik's joints, not the law's own closed-form placement."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -410,6 +411,32 @@ def test_a_least_approach_speed_makes_a_still_point_count_as_coming():
     near = ObstaclePoints.of(point_beside("E1", 0.0, 0.0, 0.01))
     assert plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, near, LATENCY,
                           WholeArmParams(min_approach_speed_m_s=0.5)).brake
+
+
+KNOB_VALUES = {
+    "d_st": 0.3, "contact_margin_m": 0.02, "stopping_time_s": 0.0, "stop_distance_m": 0.0,
+    "min_approach_speed_m_s": 0.3, "comfort_margin_m": 0.0, "hysteresis_m": 0.0, "hysteresis_rad": 0.0,
+    "futile_margin_m": 0.0, "escape_hysteresis_m": 0.0, "grid_step_rad": math.radians(5.0), "window_rad": 0.3,
+    "rate_fraction": 1.0, "max_rate_rad_s": 0.1, "max_acceleration_rad_s2": 1.0, "interval_margin_rad": 0.0,
+    "memory_s": 0.0, "escape_reserve_s": 0.0, "rest_before_contact": False, "caught_fall_m": 0.0, "caught_hold_s": 0.0,
+}
+"""A value other than the default for every WholeArmParams field (a limit where it has one)."""
+
+
+@pytest.mark.parametrize("knob", sorted(KNOB_VALUES))
+def test_every_knob_away_from_its_default_plans_and_tracks(knob):
+    """Each field at another value, against nothing, a still point, one inside the forearm and
+    one coming: two plans (the second with the first as previous) and a tick, without error."""
+    assert set(KNOB_VALUES) == {field.name for field in dataclasses.fields(WholeArmParams)}
+    params = WholeArmParams(**{knob: KNOB_VALUES[knob], **({"stop_distance_m": 0.05} if knob == "contact_margin_m" else {})})
+    for points in (ObstaclePoints.none(), ObstaclePoints.of(point_beside("E1", 0.0, 0.0, 0.05)),
+                   ObstaclePoints.of(point_beside("E2", 0.5, 0.0, -0.03), 0.05),
+                   ObstaclePoints.of(point_beside("E1", 0.0, 0.0, 0.05), 0.03, np.array([0.0, 0.0, -1.0]))):
+        plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, points, LATENCY, params)
+        again = plan_arm_angle(PA10, CONFIG, X_WE, PSI0 + 0.1, PSI0, INTERVALS, points, LATENCY, params,
+                               previous=plan, now_s=0.02)
+        step = track_step(again, TrackState(PSI0 + 0.1, 0.0), 1e-3, params, PSI0)
+        assert math.isfinite(step.state.psi_rad) and math.isfinite(again.psi_target_rad)
 
 
 def test_an_arm_caught_within_a_still_obstacle_stays_where_it_is():
