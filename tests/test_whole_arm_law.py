@@ -449,7 +449,7 @@ def test_an_arm_caught_within_a_still_obstacle_stays_where_it_is():
         centre = p_a + along * (p_b - p_a) + (r + 0.08 - 0.10) * e1
         plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(centre, 0.08), LATENCY, PARAMS)
         assert plan.psi_target_rad == PSI0 and not plan.follow_nominal and not plan.brake
-        assert plan.clearance_current_m < 0.0
+        assert plan.clearance_current_m < 0.0 and plan.clearance_target_m == plan.clearance_current_m
         shallow = ObstaclePoints.of(p_a + 0.5 * (p_b - p_a) + (r + 0.08 - 0.03) * e1, 0.08)
         assert abs(plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, shallow, LATENCY,
                                   PARAMS).psi_target_rad - PSI0) > 0.5

@@ -89,8 +89,9 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    is standing still — a shadow cast over it from the start, or a hand at its hold — and the
    "gain" is the tracker's noise, so ψ escapes as it would without step 6 until the clearance
    falls again (a box's shadow on the wrist from the first frame held an arm at rest for a
-   second, until the box itself came). Except where no reachable cell takes the links ψ moves
-   out of d_min either (caught, and not braked): then ψ holds where it is. Inside a
+   second, until the box itself came). Except where no cell of the window takes the links ψ
+   moves out of d_min either (and ψ is not braked): then ψ holds where it is, and the plan
+   reports ψ_c as its target. Inside a
    conservative region that every cell overlaps, the clearance no longer tells which way the
    object itself lies (an escape swept an upper arm along a hand held 2 cm from it, into it).
 
@@ -645,12 +646,14 @@ def plan_arm_angle(
     falling = now_s - low_at < params.caught_hold_s
     if within and not brake and (caught or held) and falling:
         brake = protective_stop = True
-    # Caught within d_min, not braked (nothing closing in, as step 6 judges it), and no cell
-    # out of it: ψ holds (a sweep inside an object's conservative space can be one along it).
-    stay = caught and not brake and np.min(link_clearance[n][moved], initial=math.inf) <= params.contact_margin_m
-    follow_nominal = bool(value[best] >= h and from_nominal[best] <= 0.5 * step + 1e-12
-                          and reachable[best] and not protective_stop and not stay)
-    target = psi_c + _wrap(psi_nominal - psi_c) if follow_nominal else (psi_c if stay else float(psi[best]))
+    # Within d_min at ψ_c and at every cell, not braked (nothing closing in, as step 6 judges
+    # it): ψ holds (a sweep inside an object's conservative space can be one along it).
+    inside = np.min(link_clearance[:, moved], axis=1, initial=math.inf) <= params.contact_margin_m  # (n + 1,)
+    if not brake and inside.all():  # ψ_c and every cell of the window within d_min
+        best = n  # ψ_c itself, the last row: the target, and what the plan reports of it
+    follow_nominal = bool(best < n and value[best] >= h and from_nominal[best] <= 0.5 * step + 1e-12
+                          and reachable[best] and not protective_stop)
+    target = psi_c + _wrap(psi_nominal - psi_c) if follow_nominal else (psi_c if best == n else float(psi[best]))
     lo_range, hi_range = float(min(psi[0], psi_c)), float(max(psi[-1], psi_c))
     if follow_nominal:
         target = min(max(target, lo_range), hi_range)
@@ -659,7 +662,7 @@ def plan_arm_angle(
     if target_margin.min() < 0.0:
         threatened = LINK_NAMES[arm.capsules[int(np.argmin(target_margin))].link]
     return WholeArmPlan(
-        psi_c, float(target), follow_nominal, protective_stop, threatened, float(margin[n]), float(cell_margin[best]),
+        psi_c, float(target), follow_nominal, protective_stop, threatened, float(margin[n]), float(margin[best]),
         clearance_now, float(link_clearance[best].min()), target_margin, step, int(i_lo),
         cell_rate.tolist(), lo_range, hi_range, brake, low, low_at,
     )
