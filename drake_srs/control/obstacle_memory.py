@@ -50,7 +50,7 @@ class ObstacleMemory(NamedTuple):
     v_W: np.ndarray
     tracked: np.ndarray
     seen_at: np.ndarray
-    clearance_m: np.ndarray
+    allowance_m: np.ndarray
     normal: np.ndarray
     moved_at: np.ndarray
 
@@ -96,7 +96,7 @@ class Recalled(NamedTuple):
 def recall(memory: ObstacleMemory, time_s: float, memory_s: float, tracked_velocity=None) -> Recalled:
     """The remembered balls seen before time_s (a frame's own balls are its own) and at most
     memory_s before, each moved on since it was last moved (no nearer the arm than its
-    clearance_m allows): the tracked obstacle's at tracked_velocity (3,) (its velocity now;
+    allowance_m allows): the tracked obstacle's at tracked_velocity (3,) (its velocity now;
     None or NaN: unknown), the others at their own; one per ball, however many capsules keep
     it."""
     age = time_s - memory.seen_at
@@ -112,7 +112,7 @@ def recall(memory: ObstacleMemory, time_s: float, memory_s: float, tracked_veloc
         velocity = np.where(memory.tracked[rows, None], np.asarray(tracked_velocity, dtype=float), velocity)
     shift = np.maximum(time_s - memory.moved_at[rows], 0.0)[:, None] * velocity
     towards = -np.einsum("ij,ij->i", shift, memory.normal[rows])  # how far it came at the arm
-    allowance = np.maximum(memory.clearance_m[rows], 0.0)
+    allowance = np.maximum(memory.allowance_m[rows], 0.0)
     scale = np.minimum(1.0, allowance / np.maximum(towards, 1e-12))
     moved = memory.p_W[rows] + scale[:, None] * shift
     return Recalled(ObstaclePoints(moved, memory.radius[rows], velocity), rows,
