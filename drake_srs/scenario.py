@@ -24,6 +24,7 @@ from drake_srs.kinematics import LINK_NAMES
 from drake_srs.models import MODELS_DIR
 from drake_srs.perception import CameraIntrinsics, ConservativeParams, PerceptionParams
 from drake_srs.perception.cubeworld import CubeWorldParams
+from drake_srs.perception.jump_edge import JumpEdgeParams
 from drake_srs.perception.obstacle import ObstacleParams
 from drake_srs.perception.self_filter import SelfFilterParams
 from drake_srs.signals import MAX_OBSTACLE_POINTS, MAX_TRACKED_OBJECTS
@@ -214,6 +215,10 @@ class Perception:
     off by default: the arm's own stray edge pixels, a few a cube, count too and become balls
     on it — 1.0 % of the frames of 33 whole_arm trials, against a 0.1 % target — and so do the
     sparse far walls and floor), ..."""
+    conservative_keep_near_edges: bool = False
+    """... whether the jump-edge filter drops only the far side of a depth jump
+    (JumpEdgeParams.keep_near_side: a ball or a hand a few pixels across keeps its rim; the
+    paper's filter erodes both sides), ..."""
     conservative_range_margin_m_per_m2: float = 0.007
     """... how the self filter's margin grows with depth z, × z² (m; the ToF noise's
     growth: see SelfFilterParams.range_margin_m_per_m2; the paper's law keeps the fixed one), ..."""
@@ -297,6 +302,7 @@ class Scenario:
                 margin_m=knobs.self_filter_margin_m,
                 range_margin_m_per_m2=0.0 if paper else knobs.conservative_range_margin_m_per_m2,
                 lateral_margin_m=None if paper else knobs.conservative_lateral_margin_m),
+            jump_edge=JumpEdgeParams(keep_near_side=not paper and knobs.conservative_keep_near_edges),
             obstacle=ObstacleParams(search_distance_m=knobs.search_distance_m),
             conservative=None if paper else ConservativeParams(
                 max_points=knobs.max_obstacle_points, occlusion_depth_m=knobs.occlusion_depth_m,

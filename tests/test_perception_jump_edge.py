@@ -68,6 +68,46 @@ def test_mixed_pixels_are_removed(sphere_at_m, wall_at_m):
         assert keep[~mixed].mean() > 0.95, params
 
 
+NEAR_SIDE = JumpEdgeParams(keep_near_side=True, min_amplitude=0.0)
+
+
+def small_ball_before_wall(ball_at_m=2.5, radius_m=0.043, wall_at_m=4.0):
+    """A hand-sized ball a few pixels across, the whole-arm campaigns' case, and its pixels."""
+    wall = ([wall_at_m, 0, 0], [-1, 0, 0])
+    ideal = render_depth(CAMERA, LOOK_ALONG_X, planes=[wall], spheres=[([ball_at_m, 0, 0], radius_m)])
+    return ideal, ideal < 0.5 * (ball_at_m + wall_at_m)
+
+
+def test_near_side_keeps_a_small_balls_rim_and_drops_the_wall_behind_it():
+    ideal, ball = small_ball_before_wall()
+    points = depth_to_points(ideal, CAMERA)
+    paper, near_side = jump_edge_filter(points, JumpEdgeParams(min_amplitude=0.0)), jump_edge_filter(points, NEAR_SIDE)
+    assert 20 <= ball.sum() <= 60
+    assert paper[ball].sum() < 0.5 * ball.sum()  # the paper's filter erodes the rim: most of it
+    assert near_side[ball].all()
+    padded = np.pad(ball, 1)
+    wall_rim = np.any([padded[1 + dv:1 + dv + ball.shape[0], 1 + du:1 + du + ball.shape[1]]
+                       for dv in (-1, 0, 1) for du in (-1, 0, 1)], axis=0) & ~ball  # its 8-neighbours
+    assert wall_rim.sum() > 10 and not near_side[wall_rim].any() and not paper[wall_rim].any()
+    assert near_side[~ball & ~wall_rim].all()
+
+
+@pytest.mark.parametrize("ball_at_m, wall_at_m", [(1.5, 3.0), (2.5, 4.0), (1.0, 8.0)])
+def test_near_side_drops_every_pixel_strayed_behind_its_foreground(ball_at_m, wall_at_m):
+    """With mixed pixels, a kept pixel lies no more than Z_th behind the nearest surface among
+    its 3×3 neighbourhood (a mixed pixel is strung between its foreground and background); the
+    flying pixels between, more than Z_th from both, all go."""
+    ideal, _ = small_ball_before_wall(ball_at_m, 0.1 * ball_at_m, wall_at_m)
+    depth, amplitude = apply_sr4000_errors(ideal, CAMERA, Sr4000Params.ideal(mixed_pixels=True), np.random.default_rng(2))
+    assert (np.abs(depth - ideal) > 0.02).sum() > 20
+    keep = jump_edge_filter(depth_to_points(depth, CAMERA), NEAR_SIDE, amplitude)
+    padded = np.pad(ideal, 1, constant_values=np.inf)
+    nearest = np.min([padded[1 + dv:1 + dv + ideal.shape[0], 1 + du:1 + du + ideal.shape[1]]
+                      for dv in (-1, 0, 1) for du in (-1, 0, 1)], axis=0)
+    assert np.all(depth[keep] <= nearest[keep] + NEAR_SIDE.max_neighbour_dz_m + 1e-4)
+    assert not keep[flying_pixels(depth, NEAR_SIDE.max_neighbour_dz_m)].any()
+
+
 def test_nan_neighbours_are_ignored_and_isolated_points_dropped():
     depth = np.full(CAMERA.shape, np.nan, np.float32)
     depth[10:30, 10:30] = 2.0  # a patch: its border pixels have NaN neighbours
@@ -149,8 +189,9 @@ def test_real_flying_pixels_are_removed_by_the_geometric_tests(name):
     z = frame.points_C[..., 2]
     bright_flying = flying_pixels(z) & (frame.amplitude >= 100)  # the amplitude gate lets them through
     assert bright_flying.sum() > 200
-    keep = jump_edge_filter(frame.points_C, JumpEdgeParams(min_amplitude=0.0))
-    assert keep[bright_flying].mean() < 0.01
+    for params in (JumpEdgeParams(min_amplitude=0.0), NEAR_SIDE):
+        keep = jump_edge_filter(frame.points_C, params)
+        assert keep[bright_flying].mean() < 0.01, params
 
 
 @pytest.mark.parametrize("name", REAL_FRAMES)

@@ -17,7 +17,13 @@ neighbour; this implements their evident intent (DESIGN.md):
   signal, and wrapped ranges, whose distance-compensated amplitude is near zero).
 
 Both ends of a depth jump lose their boundary pixel (the max is over all neighbours), which
-erodes object outlines by one pixel; that is the paper's filter.
+erodes object outlines by one pixel; that is the paper's filter. With keep_near_side only the
+far end does: a pixel fails the dz test only for a neighbour nearer than it by more than Z_th,
+and the sparse test counts only the neighbours not behind it by more than Z_th (the background
+beyond a silhouette says nothing of whether a pixel is stray). A mixed pixel lies behind its
+foreground neighbour, so it still goes where it strays more than Z_th behind it; the
+foreground's boundary pixel stays. A hand or a ball 2-3 m from the camera is a few pixels
+across, and the paper's erosion takes most of them (a 4.3 cm ball: 8 of its 28).
 """
 
 from __future__ import annotations
@@ -50,6 +56,9 @@ class JumpEdgeParams:
     """xi_th: the largest accepted angle between a neighbour vector and the plane normal to the
     ray, which on a smooth surface is the incidence angle; 85 deg keeps noise-free planes seen
     at up to ~80 deg."""
+    keep_near_side: bool = False
+    """Drop only the far side of a depth jump (see the module docstring); False: the paper's
+    filter, which drops both."""
     min_amplitude: float = 100.0
     """Amplitude gate, in the SR4000 .dat export's units (0..~3500). In the real frames pixels
     below ~100 have a temporal range noise of 0.2-2.5 m; wrapped pixels read ~0."""
@@ -105,13 +114,16 @@ def _neighbour_tests(x, y, z, keep, row, params: JumpEdgeParams, test_distance: 
     """The pass mask of the neighbour tests on flat planes of row length `row`, where x and z
     are NaN wherever `keep` is False. Each unordered neighbour pair (right, down, down-right,
     down-left) is visited once and credited to both; a pair with a NaN end is no pair. The dz
-    test needs no maximum: a pixel fails it when any of its pairs' |dz| exceeds Z_th."""
+    test needs no maximum: a pixel fails it when any of its pairs' |dz| exceeds Z_th (with
+    keep_near_side, when a neighbour is nearer by more than Z_th; then the sparse test counts
+    only the neighbours not behind it by more than Z_th)."""
     size = x.size
-    neighbours = _kept_neighbours(keep, row)
+    near_side = params.keep_near_side
+    neighbours = np.zeros(size, np.uint8) if near_side else _kept_neighbours(keep, row)
+    dz_threshold = np.float32(params.max_neighbour_dz_m)
     if test_distance:
         distance_sum = np.zeros(size, np.float32)
     if test_dz:
-        dz_threshold = np.float32(params.max_neighbour_dz_m)
         steep_dz = np.zeros(size, bool)
     if params.angle_test:
         ray_norm = np.sqrt(x * x + y * y + z * z)
@@ -122,6 +134,12 @@ def _neighbour_tests(x, y, z, keep, row, params: JumpEdgeParams, test_distance: 
         ex = x[b] - x[a]
         ey = y[b] - y[a]
         ez = z[b] - z[a]
+        if near_side:  # which end of the pair lies behind the other by more than Z_th
+            b_behind, a_behind = ez > dz_threshold, ez < -dz_threshold  # False where NaN
+            counts_for_a = np.isfinite(ez) & ~b_behind
+            counts_for_b = np.isfinite(ez) & ~a_behind
+            neighbours[a] += counts_for_a
+            neighbours[b] += counts_for_b
         if test_distance or params.angle_test:
             length = ex * ex
             length += ey * ey
@@ -133,12 +151,20 @@ def _neighbour_tests(x, y, z, keep, row, params: JumpEdgeParams, test_distance: 
             steep[b] |= np.abs(ex * x[b] + ey * y[b] + ez * z[b]) > limit * ray_norm[b]
         if test_distance:
             np.fmax(length, np.float32(0), out=length)  # NaN -> 0
-            distance_sum[a] += length
-            distance_sum[b] += length
+            if near_side:
+                distance_sum[a] += np.where(counts_for_a, length, np.float32(0))
+                distance_sum[b] += np.where(counts_for_b, length, np.float32(0))
+            else:
+                distance_sum[a] += length
+                distance_sum[b] += length
         if test_dz:
-            too_deep = np.abs(ez, out=ez) > dz_threshold  # False where NaN
-            steep_dz[a] |= too_deep
-            steep_dz[b] |= too_deep
+            if near_side:
+                steep_dz[a] |= a_behind
+                steep_dz[b] |= b_behind
+            else:
+                too_deep = np.abs(ez, out=ez) > dz_threshold  # False where NaN
+                steep_dz[a] |= too_deep
+                steep_dz[b] |= too_deep
     passed = neighbours > 0
     if test_distance:
         passed &= distance_sum <= np.float32(params.max_mean_neighbour_distance_m) * neighbours
