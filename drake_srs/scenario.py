@@ -218,7 +218,9 @@ class Perception:
     conservative_keep_near_edges: bool = False
     """... whether the jump-edge filter drops only the far side of a depth jump
     (JumpEdgeParams.keep_near_side: a ball or a hand a few pixels across keeps its rim; the
-    paper's filter erodes both sides), ..."""
+    paper's filter erodes both sides) and the self filter then also the pixels behind the arm's
+    outline (SelfFilterParams.ring_behind_outline: the arm's own mixed pixels, which the
+    near-side filter leaves), ..."""
     conservative_range_margin_m_per_m2: float = 0.007
     """... how the self filter's margin grows with depth z, × z² (m; the ToF noise's
     growth: see SelfFilterParams.range_margin_m_per_m2; the paper's law keeps the fixed one), ..."""
@@ -301,7 +303,8 @@ class Scenario:
             self_filter=SelfFilterParams(
                 margin_m=knobs.self_filter_margin_m,
                 range_margin_m_per_m2=0.0 if paper else knobs.conservative_range_margin_m_per_m2,
-                lateral_margin_m=None if paper else knobs.conservative_lateral_margin_m),
+                lateral_margin_m=None if paper else knobs.conservative_lateral_margin_m,
+                ring_behind_outline=not paper and knobs.conservative_keep_near_edges),
             jump_edge=JumpEdgeParams(keep_near_side=not paper and knobs.conservative_keep_near_edges),
             obstacle=ObstacleParams(search_distance_m=knobs.search_distance_m),
             conservative=None if paper else ConservativeParams(

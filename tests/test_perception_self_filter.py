@@ -320,3 +320,33 @@ def test_the_broadcast_point_capsule_clearance_is_capsule_clearances_formula():
     np.testing.assert_array_equal(broadcast, capsule_clearances(points, p_a, p_b, radii))
     one = point_capsule_clearance(points[0], p_a[2], p_b[2], radii[2])
     assert np.ndim(one) == 0 and one == broadcast[0, 2]
+
+
+def test_the_ring_behind_the_outline_takes_the_arms_mixed_pixels_the_near_side_filter_leaves():
+    """An arm whose outline bulges 3 cm beyond its capsules (as the meshes do, up to the
+    lateral margin) before a wall, with mixed pixels on every depth jump: after the jump-edge
+    filter that keeps the near side of a jump and the whole-arm law's self filter, no point is
+    left within 10 cm of the arm with the ring behind the arm's outline; without it, some of
+    the outline's pixels, pulled back towards the wall, are."""
+    from drake_srs.perception import JumpEdgeParams, Sr4000Params, apply_sr4000_errors, jump_edge_filter
+
+    camera_W, target_W = np.array([2.5, 0.8, 1.4]), np.array([0.0, 0.0, 0.7])
+    normal = (camera_W - target_W) / np.linalg.norm(camera_W - target_W)
+    wall = (target_W - 0.7 * normal, normal)
+    strays = {True: 0, False: 0}
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        q = random_configuration(rng)
+        p_a, p_b, radii = capsules_in_world(PA10, q)
+        ideal = render_depth(CAMERA, X_WC, planes=[wall], capsules=(p_a, p_b, radii + 0.03))
+        depth, amplitude = apply_sr4000_errors(ideal, CAMERA, Sr4000Params.ideal(mixed_pixels=True), rng)
+        points = depth_to_points(depth, CAMERA)
+        kept = jump_edge_filter(points, JumpEdgeParams(keep_near_side=True), amplitude)
+        points_W = transform_points(X_WC, points.reshape(-1, 3))
+        clearance = point_capsule_clearance(points_W[:, None], p_a[None], p_b[None], radii[None]).min(axis=1)
+        for ring in strays:
+            params = SelfFilterParams(range_margin_m_per_m2=0.007, lateral_margin_m=0.03, ring_behind_outline=ring)
+            left = kept & ~arm_mask(points, X_WC, q, params=params)
+            assert left.sum() > 20000  # the wall
+            strays[ring] += int(np.count_nonzero(left.reshape(-1) & (clearance < 0.1)))
+    assert strays[True] == 0 and strays[False] > 0, strays

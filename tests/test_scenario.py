@@ -131,7 +131,8 @@ def test_the_perception_section_reaches_the_camera_module():
     assert not paper.perception_params().cube_world.count_blocks  # the paper's law counts per cube
     for law, near_side in (("whole_arm", True), ("paper", False)):  # the paper's law: the paper's filter
         knobs = ["perception.conservative_keep_near_edges=true", f"controller.law={law}"]
-        assert load_scenario("fig7_from_right", knobs).perception_params().jump_edge.keep_near_side == near_side
+        params = load_scenario("fig7_from_right", knobs).perception_params()
+        assert params.jump_edge.keep_near_side == params.self_filter.ring_behind_outline == near_side
 
 
 # --- several objects -------------------------------------------------------------------------

@@ -44,6 +44,11 @@ class SelfFilterParams:
     across it (the pixel's footprint, the outline's mixed pixels, the capsules' fit to the
     meshes): a hand 5 cm beside the forearm 2.5 m away stays seen, where the same margin in
     every direction (9.4 cm there) took it for the arm's."""
+    ring_behind_outline: bool = False
+    """Also the pixels next to an arm pixel that lie behind it: the arm's outline's mixed
+    pixels, strung behind it towards what lies beyond, which a jump-edge filter that keeps the
+    near side of a jump (JumpEdgeParams.keep_near_side) leaves when they stray less than its
+    threshold (the paper's drops both sides of every jump, these with them)."""
 
     def __post_init__(self):
         for name in ("margin_m", "range_margin_m_per_m2"):
@@ -246,7 +251,7 @@ def arm_mask(
     flat_mask = mask.reshape(-1)  # a view: setting it sets mask
     if params.lateral_margin_m is None:
         flat_mask[pixel[clearance <= margin]] = True
-        return mask
+        return _with_ring_behind(mask, points[..., 2]) if params.ring_behind_outline else mask
     # A point within the lateral margin is the arm's (its stretch holds it); one beyond margin
     # + lateral cannot be (the stretch lies within margin of it): the ray test is needed only in
     # between, and only where no other capsule has taken the point already.
@@ -260,17 +265,15 @@ def arm_mask(
     gap = segment_segment_distance(ray_a, ray_b, capsule[0:3].T, capsule[8:11].T)
     hit = gap <= capsule[7] + params.lateral_margin_m
     flat_mask[pixel[hit]] = True
-    return mask
-    # A point within the lateral margin is the arm's (its stretch holds it); one beyond margin
-    # + lateral cannot be (the stretch lies within margin of it): the ray test is needed only in
-    # between, and only where no other capsule has taken the point already.
-    on_arm = clearance <= params.lateral_margin_m
-    mask[rows[on_arm], columns[on_arm]] = True
-    between = np.flatnonzero(~on_arm & (clearance <= margin + params.lateral_margin_m))
-    between = between[~mask[rows[between], columns[between]]]
-    rows, columns, k = rows[between], columns[between], k[between]
-    near = points[rows, columns]
-    ray_a, ray_b = _ray_stretch(near, params.margin_m + params.range_margin_m_per_m2 * np.square(near[:, 2]))
-    hit = segment_segment_distance(ray_a, ray_b, p_a[k], p_b[k]) <= radii[k] + params.lateral_margin_m
-    mask[rows[hit], columns[hit]] = True
-    return mask
+    return _with_ring_behind(mask, points[..., 2]) if params.ring_behind_outline else mask
+
+
+def _with_ring_behind(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """The mask (H, W) and the pixels next to it (8-neighbours) that lie behind a masked
+    neighbour (a larger depth z (H, W); NaN never does)."""
+    nearest = np.pad(np.where(mask, z, np.inf), 1, constant_values=np.inf)
+    height, width = mask.shape
+    in_front = np.min([nearest[1 + dv:1 + dv + height, 1 + du:1 + du + width]
+                       for dv in (-1, 0, 1) for du in (-1, 0, 1) if dv or du], axis=0)
+    with np.errstate(invalid="ignore"):
+        return mask | (z > in_front)
