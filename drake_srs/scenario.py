@@ -215,12 +215,14 @@ class Perception:
     off by default: the arm's own stray edge pixels, a few a cube, count too and become balls
     on it — 1.0 % of the frames of 33 whole_arm trials, against a 0.1 % target — and so do the
     sparse far walls and floor), ..."""
-    conservative_keep_near_edges: bool = False
+    conservative_keep_near_edges: bool = True
     """... whether the jump-edge filter drops only the far side of a depth jump
-    (JumpEdgeParams.keep_near_side: a ball or a hand a few pixels across keeps its rim; the
-    paper's filter erodes both sides) and the self filter then also the pixels behind the arm's
+    (JumpEdgeParams.keep_near_side: a ball or a hand a few pixels across keeps its rim, where
+    the paper's filter erodes both sides: a 4.3 cm ball 2.7 m from the camera keeps 8 of its 28
+    pixels, in two cubes of 4) and the self filter then also the pixels behind the arm's
     outline (SelfFilterParams.ring_behind_outline: the arm's own mixed pixels, which the
-    near-side filter leaves), ..."""
+    near-side filter leaves; without the ring 0.45 % of the whole_arm frames had a ball on the
+    arm), ..."""
     conservative_range_margin_m_per_m2: float = 0.007
     """... how the self filter's margin grows with depth z, × z² (m; the ToF noise's
     growth: see SelfFilterParams.range_margin_m_per_m2; the paper's law keeps the fixed one), ..."""
