@@ -5,6 +5,8 @@ link gets its nearest ball; each tracked obstacle's centroid and balls are its o
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from drake_srs.kinematics import PA10, capsules_in_world, elbow_position
 from drake_srs.perception import (
@@ -119,7 +121,7 @@ def test_bad_params_name_the_field(field, value):
 def test_the_octants_left_unswept_give_no_ball_within_the_search_distance():
     """Only octants within the search distance + the occlusion depth of the arm are swept: the
     balls are those of sweeping every octant."""
-    from drake_srs.perception.conservative import _clearances, _elbow_circle
+    from drake_srs.perception.conservative import _clearances, _elbow_circle, _shadow
 
     walls = [([-0.6, 0, 0], [1, 0, 0]), ([0, 0, 0], [0, 0, 1])]
     params = ConservativeParams(max_points=10**6, search_distance_m=0.4)
@@ -129,10 +131,12 @@ def test_the_octants_left_unswept_give_no_ball_within_the_search_distance():
     cubes = result.free_cubes
     cubes = cubes.select(cubes.centroids @ X_WC[2, :3] + X_WC[2, 3] >= params.min_height_m)
     centres_C, _ = cubes.octant_centres()
+    rho = 0.5 * cubes.cube_size * np.sqrt(3.0) / 2.0
+    along, radii = _shadow(np.linalg.norm(centres_C, axis=1), rho, params.occlusion_depth_m, 10)
     rays = centres_C / np.linalg.norm(centres_C, axis=1, keepdims=True)
-    swept_C = (centres_C[:, None] + np.linspace(0.0, 0.2, 11)[None, :, None] * rays[:, None]).reshape(-1, 3)
+    swept_C = (centres_C[:, None] + along[..., None] * rays[:, None]).reshape(-1, 3)
     swept_W = swept_C @ X_WC[:3, :3].T + X_WC[:3, 3]
-    nearest = _clearances(swept_W, PA10, capsules_in_world(PA10, Q), _elbow_circle(PA10, Q), balls.radius[0]).min(1)
+    nearest = _clearances(swept_W, PA10, capsules_in_world(PA10, Q), _elbow_circle(PA10, Q), radii.reshape(-1)).min(1)
     assert (nearest > params.search_distance_m + params.occlusion_depth_m).sum() > len(nearest) / 2  # some left out
     within = np.sort(nearest[nearest <= params.search_distance_m])
     np.testing.assert_allclose(np.sort(balls.clearance), within, atol=1e-12)
@@ -152,3 +156,36 @@ def test_a_small_ball_far_from_the_camera_is_seen(seed):
     whole_arm_np = PerceptionParams(cube_world=CubeWorldParams(min_points=8), conservative=ConservativeParams())
     assert len(frame([(centre, radius)], seed=seed, params=paper_np).conservative.p_W) == 0  # NP = 20: nothing
     assert link_clearances(frame([(centre, radius)], seed=seed, params=whole_arm_np).conservative)[4] <= gap + 0.02
+
+
+RHO = 0.05 * np.sqrt(3.0) / 2.0  # an octant's ball at SC = 10 cm
+
+
+@settings(max_examples=300, deadline=None)
+@given(distance=st.floats(2 * RHO, 6.0), direction=st.tuples(*[st.floats(-1, 1)] * 2),
+       offset=st.tuples(*[st.floats(-1, 1)] * 3), depth=st.floats(0.0, 0.4), behind=st.floats(0.0, 1.0))
+def test_the_shadow_balls_hold_every_point_behind_the_octant(distance, direction, offset, depth, behind):
+    """A point x of the octant's ball B(c, ρ) and any point λx behind it up to the occlusion
+    depth along its own ray lie in one of the balls _shadow gives."""
+    from drake_srs.perception.conservative import _shadow
+
+    c = np.array([*direction, 1.0])
+    c *= distance / np.linalg.norm(c)
+    x = c + RHO * np.asarray(offset) / max(1.0, np.linalg.norm(offset))
+    y = x * (1.0 + behind * depth / np.linalg.norm(x))
+    steps = 0 if depth == 0 else int(np.ceil(depth / (0.5 * RHO)))
+    along, radii = _shadow(np.array([distance]), RHO, depth, steps)
+    centres = c + along[0][:, None] * (c / distance)
+    assert np.any(np.linalg.norm(y - centres, axis=1) <= radii[0] + 1e-12)
+
+
+def test_the_shadow_balls_widen_towards_the_camera():
+    """2-3 m from the camera (the campaigns') the balls are 4-13 % wider than the octant's ball,
+    where balls of 1.25·ρ were used at every distance: those were 0.5-0.9 cm too wide there,
+    and too narrow nearer the camera than about 1 m (at 0.5 m the cone's far end needs 1.46·ρ)."""
+    from drake_srs.perception.conservative import _shadow
+
+    _, radii = _shadow(np.array([2.0, 2.5, 3.0, 1.0, 0.5]), RHO, 0.2, 10)
+    assert np.all(np.diff(radii, axis=1) >= 0)  # wider towards the far end
+    assert np.all((radii[:3] > 1.04 * RHO) & (radii[:3] < 1.13 * RHO))
+    assert radii[3, -1] < 1.25 * RHO < radii[4, -1]

@@ -11,10 +11,17 @@ other links. Here, from the same kept points (the arm's own pixels already out):
    found in the same pass over the points), and each octant holding a point is a ball at its
    centre of radius ρ = (SC/2)·√3/2, which holds every point of it.
 2. What lies behind (Flacco et al. 2012, depth-space distances): the space behind an obstacle
-   pixel, up to occlusion_depth_m along the ray from the camera, counts as occupied — the
-   camera sees the near face of a hand, and its far face may be next to the arm. Each ball is
-   swept along its ray: balls every ρ/2 of radius 1.25·ρ cover the swept octant. The arm's
-   own pixels are out before this, so the arm and what it hides never become obstacles.
+   pixel, up to occlusion_depth_m = D along the ray from the camera, counts as occupied — the
+   camera sees the near face of a hand, and its far face may be next to the arm. The arm's own
+   pixels are out before this, so the arm and what it hides never become obstacles. Behind a
+   point x of an octant (centre c, so x in B(c, ρ)) lie the points λx, 1 ≤ λ ≤ 1 + D/|x|: all
+   in the balls B(λc, λρ), a cone along c's ray reaching U = D·|c|/(|c| - ρ) beyond c, its
+   radius r(u) = ρ(1 + u/|c|) at u beyond c (the rays diverge). Balls on the ray at u_j =
+   j·U/n (n = ⌈D/(ρ/2)⌉ steps, spacing s) of radius √(r(u_j + s/2 + r(U))² + (s/2)²) cover
+   the cone: a point within r(u) of the axis at u has its foot on the axis within r(u) of u,
+   and within s/2 of some u_j. At 2.5 m from the camera that is 1.05ρ at the front and 1.11ρ
+   at the back (octants nearer the camera than 2ρ, which the SR4000 does not range, count as
+   at 2ρ).
 3. What matters to every link. Each candidate ball's clearance to every capsule of the arm at
    the frame's q, and to the circle the elbow can move on (ψ moves it there). The nearest
    ball to each capsule and to the circle is kept, then the nearest others, up to max_points
@@ -124,23 +131,25 @@ def conservative_obstacles(
         return ConservativeObstacles.none()
     rho = 0.5 * cubes.cube_size * np.sqrt(3.0) / 2.0
     steps = 0 if params.occlusion_depth_m == 0 else int(np.ceil(params.occlusion_depth_m / (0.5 * rho)))
-    radius = rho if steps == 0 else 1.25 * rho
     capsules, circle = capsules_in_world(arm, q), _elbow_circle(arm, q)
-    # A swept ball is no nearer the arm than its octant's centre less the occlusion depth, and
-    # an octant's centre no nearer than its cube's less (SC/4)·√3: cubes, then octants, beyond
-    # the search distance by that much are not swept (the far walls and floor of a room).
-    reach = params.search_distance_m + params.occlusion_depth_m
-    centre_W = transform_points(X_WC, cubes.centres)
+    # A swept ball u beyond its octant's centre is no nearer the arm than that centre (with the
+    # widest ball's radius) less u, and an octant's centre no nearer the camera or the arm than
+    # its cube's less (SC/4)·√3 (the nearer the camera, the longer and wider the shadow): cubes,
+    # then octants, whose every ball lies beyond the search distance are not swept (the far
+    # walls and floor of a room).
     octant_offset = 0.25 * np.sqrt(3.0) * cubes.cube_size
-    near_cubes = _clearances(centre_W, arm, capsules, circle, radius).min(axis=1) <= reach + octant_offset
+    longest, widest = _shadow(np.linalg.norm(cubes.centres, axis=1) - octant_offset, rho, params.occlusion_depth_m, steps)
+    cube_clearance = _clearances(transform_points(X_WC, cubes.centres), arm, capsules, circle, widest[:, -1])
+    near_cubes = cube_clearance.min(axis=1) - longest[:, -1] <= params.search_distance_m + octant_offset
     centres_C, owner = cubes.select(near_cubes).octant_centres()
     owner = np.flatnonzero(near_cubes)[owner]
-    unswept = _clearances(transform_points(X_WC, centres_C), arm, capsules, circle, radius).min(axis=1)
-    reachable = unswept <= reach
-    centres_C, owner = centres_C[reachable], owner[reachable]
-    rays = centres_C / np.linalg.norm(centres_C, axis=1, keepdims=True)
-    depth = np.linspace(0.0, params.occlusion_depth_m, steps + 1)
-    swept_C = (centres_C[:, None, :] + depth[None, :, None] * rays[:, None, :]).reshape(-1, 3)
+    distance_C = np.linalg.norm(centres_C, axis=1)
+    along, radii = _shadow(distance_C, rho, params.occlusion_depth_m, steps)
+    unswept = _clearances(transform_points(X_WC, centres_C), arm, capsules, circle, radii[:, -1]).min(axis=1)
+    reachable = unswept - along[:, -1] <= params.search_distance_m
+    centres_C, owner, distance_C = centres_C[reachable], owner[reachable], distance_C[reachable]
+    along, radius = along[reachable], radii[reachable].reshape(-1)
+    swept_C = (centres_C[:, None, :] + (along / distance_C[:, None])[..., None] * centres_C[:, None, :]).reshape(-1, 3)
     owner = np.repeat(owner, steps + 1)
     p_W = transform_points(X_WC, swept_C)
 
@@ -158,15 +167,30 @@ def conservative_obstacles(
     chosen = chosen[np.argsort(nearest[chosen], kind="stable")]
 
     objects, centroids = _tracked_objects(cubes, X_WC, owner[candidates[np.argsort(nearest[candidates])]], params)
-    return ConservativeObstacles(p_W[chosen], np.full(len(chosen), radius), nearest[chosen], objects[owner[chosen]],
-                                 centroids)
+    return ConservativeObstacles(p_W[chosen], radius[chosen], nearest[chosen], objects[owner[chosen]], centroids)
 
 
-def _clearances(p_W: np.ndarray, arm: SrsArm, capsules, circle, radius: float) -> np.ndarray:
-    """(N, K + 1): the clearance of balls of `radius` at p_W (N, 3) to each capsule and to the
-    elbow's circle (with the elbow's radius)."""
+def _shadow(distance: np.ndarray, rho: float, depth_m: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """For octants whose centres lie `distance` (S,) from the camera: the offsets beyond the
+    centre along its ray (S, steps + 1) and the radii (S, steps + 1) of the balls that cover the
+    octant and the space behind it up to depth_m (the module docstring's cone; steps 0: the
+    octant's ball alone)."""
+    if steps == 0:
+        return np.zeros((len(distance), 1)), np.full((len(distance), 1), rho)
+    distance = np.maximum(distance, 2.0 * rho)[:, None]
+    length = depth_m * distance / (distance - rho)  # U
+    spacing = length / steps
+    along = spacing * np.arange(steps + 1)
+    covered_to = np.minimum(along + 0.5 * spacing + rho * (1.0 + length / distance), length)
+    return along, np.hypot(rho * (1.0 + covered_to / distance), 0.5 * spacing)
+
+
+def _clearances(p_W: np.ndarray, arm: SrsArm, capsules, circle, radius) -> np.ndarray:
+    """(N, K + 1): the clearance of balls at p_W (N, 3) of `radius` ((N,) or a scalar) to each
+    capsule and to the elbow's circle (with the elbow's radius)."""
     p_a, p_b, radii = capsules
-    to_links = point_capsule_clearance(p_W[:, None, :], p_a[None], p_b[None], radii[None]) - radius
+    radius = np.broadcast_to(np.asarray(radius, dtype=float), p_W.shape[:1])
+    to_links = point_capsule_clearance(p_W[:, None, :], p_a[None], p_b[None], radii[None]) - radius[:, None]
     to_circle = _circle_distance(p_W, circle) - arm.capsules[_elbow_capsule(arm)].radius - radius
     return np.column_stack([to_links, to_circle])
 
