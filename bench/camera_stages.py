@@ -40,11 +40,12 @@ REPEATS = {"176x144": 20, "640x480": 10}
 REFERENCE_REPEATS = 3
 """Passes over the frames for the reference: 30 runs per figure."""
 STAGES = ("sr4000_errors", "depth_to_points", "jump_edge_filter", "self_filter", "cube_world", "nearest_obstacle",
-          "module", "whole_arm_self_filter", "whole_arm_cube_world", "conservative_obstacles", "whole_arm_module",
-          "reference_cube_world", "reference_module")
+          "module", "whole_arm_jump_edge_filter", "whole_arm_self_filter", "whole_arm_cube_world",
+          "conservative_obstacles", "whole_arm_module", "reference_cube_world", "reference_module")
 """sr4000_errors is the camera emulator's stage (ideal depth -> measured depth and amplitude), not
 part of the module: module is process_frame on the measured frame. The whole_arm_ stages are the
-default law's (the default scenario's perception: the self filter's ray-wise margins, its
+default law's (the default scenario's perception: the jump-edge filter that keeps the near
+side of a jump, the self filter's ray-wise margins and the ring behind the arm's outline, its
 cube-world's NP and octants, the conservative balls), its module process_frame with them."""
 TARGETS = {"module_176_ms": 2.0, "speedup": 100.0, "module_640_ms": 20.0}
 PAPER_MODULE_MS = 1200
@@ -82,13 +83,14 @@ def time_resolution(name: str, intrinsics: CameraIntrinsics, rng) -> dict:
     ideal = lab.ideal(intrinsics)
     frames = lab.frames(ideal, intrinsics, rng)
     params = PerceptionParams(intrinsics=intrinsics, jump_edge=lab.JUMP_EDGE, cube_world=lab.CUBE_WORLD)
-    whole_arm = dataclasses.replace(whole_arm_perception(), intrinsics=intrinsics, jump_edge=lab.JUMP_EDGE)
+    whole_arm = dataclasses.replace(whole_arm_perception(), intrinsics=intrinsics)
     points = [depth_to_points(depth, intrinsics) for depth, _ in frames]
     jump_edge_keeps = [jump_edge_filter(p, lab.JUMP_EDGE, amplitude) for p, (_, amplitude) in zip(points, frames)]
     keeps = [k & ~arm_mask(p, lab.X_WC, lab.Q, intrinsics=intrinsics) for p, k in zip(points, jump_edge_keeps)]
     free = [build_cube_world(p, k, lab.CUBE_WORLD) for p, k in zip(points, keeps)]
-    whole_arm_keeps = [k & ~arm_mask(p, lab.X_WC, lab.Q, intrinsics=intrinsics, params=whole_arm.self_filter)
-                       for p, k in zip(points, jump_edge_keeps)]
+    whole_arm_keeps = [jump_edge_filter(p, whole_arm.jump_edge, a)
+                       & ~arm_mask(p, lab.X_WC, lab.Q, intrinsics=intrinsics, params=whole_arm.self_filter)
+                       for p, (_, a) in zip(points, frames)]
     whole_arm_free = [build_cube_world(p, k, whole_arm.cube_world, octants=True)
                       for p, k in zip(points, whole_arm_keeps)]
     generators = [(np.random.default_rng([lab.SEED, k]),) for k in range(lab.N_FRAMES)]  # not rng: keep the frames
@@ -102,6 +104,8 @@ def time_resolution(name: str, intrinsics: CameraIntrinsics, rng) -> dict:
         "cube_world": (lambda p, k: build_cube_world(p, k, lab.CUBE_WORLD), list(zip(points, keeps))),
         "nearest_obstacle": (lambda c: nearest_obstacle(c, lab.X_WC, lab.Q), [(c,) for c in free]),
         "module": (lambda d, a: process_frame(d, lab.X_WC, lab.Q, params=params, amplitude=a), frames),
+        "whole_arm_jump_edge_filter": (lambda p, a: jump_edge_filter(p, whole_arm.jump_edge, a),
+                                       [(p, a) for p, (_, a) in zip(points, frames)]),
         "whole_arm_self_filter": (lambda p: arm_mask(p, lab.X_WC, lab.Q, intrinsics=intrinsics,
                                                      params=whole_arm.self_filter), [(p,) for p in points]),
         "whole_arm_cube_world": (lambda p, k: build_cube_world(p, k, whole_arm.cube_world, octants=True),

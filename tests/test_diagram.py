@@ -251,12 +251,14 @@ def test_avoidance_moves_the_elbow_away_from_the_obstacle(full_runs, name):
 
 @pytest.mark.parametrize("name", on_its_half(*PAPER))
 def test_avoidance_returns_to_nominal_once_the_obstacle_has_gone(full_runs, name):
-    # The hand withdraws after 3 s; the arm angle comes back towards the nominal ψ = 0.
+    # The hand withdraws after 3 s; the arm angle comes back towards the nominal ψ = 0: by at
+    # least 0.5 rad in the last second, and it is still coming back at the end.
     result = full_runs[name, True]
     psi, t = result.column("psi_rad"), result.column("time_s")
     peak = np.max(np.abs(psi))
     assert peak > 0.05, f"{name}: ψ never moved (peak {peak:.3f} rad)"
-    assert abs(psi[-1]) < 0.5 * peak, f"{name}: ψ at the end {psi[-1]:.3f} rad, peak {peak:.3f} rad"
+    assert abs(psi[-1]) < peak - 0.5, f"{name}: ψ at the end {psi[-1]:.3f} rad, peak {peak:.3f} rad"
+    assert np.all(np.diff(np.abs(psi[t >= t[-1] - 0.5])) <= 1e-9), f"{name}: ψ turned away from the nominal"
     assert np.all(t[1:] > t[:-1])
 
 
