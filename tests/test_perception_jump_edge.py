@@ -92,6 +92,18 @@ def test_near_side_keeps_a_small_balls_rim_and_drops_the_wall_behind_it():
     assert near_side[~ball & ~wall_rim].all()
 
 
+def test_near_side_drops_a_boundary_pixel_its_mixed_return_pulled_back():
+    """A patch at 2 m before a wall at 4 m: a boundary pixel pulled back 8 cm (less than Z_th)
+    would cast its shadow 8 cm deeper; it goes, one pulled back 2 cm (a limb's own slope)
+    stays, and so does one 8 cm back inside the patch, where no jump is."""
+    depth = np.full(CAMERA.shape, 4.0, np.float32)
+    depth[40:60, 40:60] = 2.0
+    depth[40, 45], depth[40, 50], depth[50, 50] = 2.08, 2.02, 2.08
+    keep = jump_edge_filter(depth_to_points(depth, CAMERA), NEAR_SIDE)
+    assert not keep[40, 45] and keep[40, 50] and keep[50, 50]
+    assert keep[41:60, 40:60].all() and keep[40, 40:44].all()
+
+
 @pytest.mark.parametrize("ball_at_m, wall_at_m", [(1.5, 3.0), (2.5, 4.0), (1.0, 8.0)])
 def test_near_side_drops_every_pixel_strayed_behind_its_foreground(ball_at_m, wall_at_m):
     """With mixed pixels, a kept pixel lies no more than Z_th behind the nearest surface among

@@ -22,7 +22,8 @@ far end does: a pixel fails the dz test only for a neighbour nearer than it by m
 and the sparse test counts only the neighbours not behind it by more than Z_th (the background
 beyond a silhouette says nothing of whether a pixel is stray). A mixed pixel lies behind its
 foreground neighbour, so it still goes where it strays more than Z_th behind it; the
-foreground's boundary pixel stays. A hand or a ball 2-3 m from the camera is a few pixels
+foreground's boundary pixel stays, unless its own mixed return pulled it back by more than
+near_side_max_dz_m behind a neighbour. A hand or a ball 2-3 m from the camera is a few pixels
 across, and the paper's erosion takes most of them (a 4.3 cm ball: 8 of its 28).
 """
 
@@ -59,6 +60,13 @@ class JumpEdgeParams:
     keep_near_side: bool = False
     """Drop only the far side of a depth jump (see the module docstring); False: the paper's
     filter, which drops both."""
+    near_side_max_dz_m: float = 0.05
+    """With keep_near_side, a pixel on the near side of a jump (a neighbour farther than Z_th
+    behind it) is kept only while no neighbour is nearer than it by more than this: the
+    foreground's boundary pixel, whose mixed return pulls it back towards the background by up
+    to Z_th, is its own surface only where it was not pulled back (a 5 cm limb 2.5 m away lies
+    within 3.3 cm of its inner neighbours, and the background beyond it would lengthen a pulled
+    pixel's shadow by as much as it was pulled)."""
     min_amplitude: float = 100.0
     """Amplitude gate, in the SR4000 .dat export's units (0..~3500). In the real frames pixels
     below ~100 have a temporal range noise of 0.2-2.5 m; wrapped pixels read ~0."""
@@ -115,12 +123,16 @@ def _neighbour_tests(x, y, z, keep, row, params: JumpEdgeParams, test_distance: 
     are NaN wherever `keep` is False. Each unordered neighbour pair (right, down, down-right,
     down-left) is visited once and credited to both; a pair with a NaN end is no pair. The dz
     test needs no maximum: a pixel fails it when any of its pairs' |dz| exceeds Z_th (with
-    keep_near_side, when a neighbour is nearer by more than Z_th; then the sparse test counts
-    only the neighbours not behind it by more than Z_th)."""
+    keep_near_side, when a neighbour is nearer by more than Z_th, or by more than
+    near_side_max_dz_m on the near side of a jump; then the sparse test counts only the
+    neighbours not behind it by more than Z_th)."""
     size = x.size
     near_side = params.keep_near_side
     neighbours = np.zeros(size, np.uint8) if near_side else _kept_neighbours(keep, row)
     dz_threshold = np.float32(params.max_neighbour_dz_m)
+    if near_side:
+        pull_threshold = np.float32(params.near_side_max_dz_m)
+        near_edge, pulled_back = np.zeros(size, bool), np.zeros(size, bool)
     if test_distance:
         distance_sum = np.zeros(size, np.float32)
     if test_dz:
@@ -140,6 +152,10 @@ def _neighbour_tests(x, y, z, keep, row, params: JumpEdgeParams, test_distance: 
             counts_for_b = np.isfinite(ez) & ~a_behind
             neighbours[a] += counts_for_a
             neighbours[b] += counts_for_b
+            near_edge[a] |= b_behind
+            near_edge[b] |= a_behind
+            pulled_back[a] |= ez < -pull_threshold
+            pulled_back[b] |= ez > pull_threshold
         if test_distance or params.angle_test:
             length = ex * ex
             length += ey * ey
@@ -170,6 +186,8 @@ def _neighbour_tests(x, y, z, keep, row, params: JumpEdgeParams, test_distance: 
         passed &= distance_sum <= np.float32(params.max_mean_neighbour_distance_m) * neighbours
     if test_dz:
         passed &= ~steep_dz
+    if near_side:
+        passed &= ~(near_edge & pulled_back)
     if params.angle_test:
         passed &= ~steep
     return passed
