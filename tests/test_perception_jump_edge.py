@@ -178,6 +178,14 @@ def test_bad_shapes_raise():
         jump_edge_filter(np.zeros((144, 176, 3)), amplitude=np.zeros((10, 10)))
 
 
+@pytest.mark.parametrize("field, value", [("max_neighbour_dz_m", 0.0), ("max_mean_neighbour_distance_m", -1.0),
+                                          ("max_edge_angle_rad", math.nan), ("near_side_max_dz_m", -0.01),
+                                          ("min_amplitude", -1.0)])
+def test_bad_params_name_the_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        JumpEdgeParams(**{field: value})
+
+
 # Real SR4000 frames (camera still, indoor lab, far wall of boxes at ~4.6 m, 30 MHz).
 REAL_FRAMES = ["Y1_frm_0001", "Y2_frm_0001", "Y3_frm_0001", "Y4_frm_0001"]
 

@@ -71,6 +71,14 @@ class JumpEdgeParams:
     """Amplitude gate, in the SR4000 .dat export's units (0..~3500). In the real frames pixels
     below ~100 have a temporal range noise of 0.2-2.5 m; wrapped pixels read ~0."""
 
+    def __post_init__(self):
+        for name in ("max_mean_neighbour_distance_m", "max_neighbour_dz_m", "max_edge_angle_rad"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"JumpEdgeParams.{name} must be > 0 (inf: off), got {getattr(self, name)}")
+        for name in ("near_side_max_dz_m", "min_amplitude"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"JumpEdgeParams.{name} must be >= 0, got {getattr(self, name)}")
+
 
 def jump_edge_filter(points_C, params: JumpEdgeParams = JumpEdgeParams(), amplitude=None) -> np.ndarray:
     """Keep mask (H, W) for organised points (H, W, 3): True where the point is finite and passes
