@@ -78,6 +78,13 @@ def small_ball_before_wall(ball_at_m=2.5, radius_m=0.043, wall_at_m=4.0):
     return ideal, ideal < 0.5 * (ball_at_m + wall_at_m)
 
 
+def neighbourhood(image: np.ndarray, fill) -> np.ndarray:
+    """(9, H, W): each pixel's 3×3 neighbourhood (itself included), `fill` beyond the image."""
+    padded = np.pad(image, 1, constant_values=fill)
+    height, width = image.shape
+    return np.stack([padded[1 + dv:1 + dv + height, 1 + du:1 + du + width] for dv in (-1, 0, 1) for du in (-1, 0, 1)])
+
+
 def test_near_side_keeps_a_small_balls_rim_and_drops_the_wall_behind_it():
     ideal, ball = small_ball_before_wall()
     points = depth_to_points(ideal, CAMERA)
@@ -85,9 +92,7 @@ def test_near_side_keeps_a_small_balls_rim_and_drops_the_wall_behind_it():
     assert 20 <= ball.sum() <= 60
     assert paper[ball].sum() < 0.5 * ball.sum()  # the paper's filter erodes the rim: most of it
     assert near_side[ball].all()
-    padded = np.pad(ball, 1)
-    wall_rim = np.any([padded[1 + dv:1 + dv + ball.shape[0], 1 + du:1 + du + ball.shape[1]]
-                       for dv in (-1, 0, 1) for du in (-1, 0, 1)], axis=0) & ~ball  # its 8-neighbours
+    wall_rim = neighbourhood(ball, False).any(axis=0) & ~ball  # its 8-neighbours
     assert wall_rim.sum() > 10 and not near_side[wall_rim].any() and not paper[wall_rim].any()
     assert near_side[~ball & ~wall_rim].all()
 
@@ -113,9 +118,7 @@ def test_near_side_drops_every_pixel_strayed_behind_its_foreground(ball_at_m, wa
     depth, amplitude = apply_sr4000_errors(ideal, CAMERA, Sr4000Params.ideal(mixed_pixels=True), np.random.default_rng(2))
     assert (np.abs(depth - ideal) > 0.02).sum() > 20
     keep = jump_edge_filter(depth_to_points(depth, CAMERA), NEAR_SIDE, amplitude)
-    padded = np.pad(ideal, 1, constant_values=np.inf)
-    nearest = np.min([padded[1 + dv:1 + dv + ideal.shape[0], 1 + du:1 + du + ideal.shape[1]]
-                      for dv in (-1, 0, 1) for du in (-1, 0, 1)], axis=0)
+    nearest = neighbourhood(ideal, np.inf).min(axis=0)
     assert np.all(depth[keep] <= nearest[keep] + NEAR_SIDE.max_neighbour_dz_m + 1e-4)
     assert not keep[flying_pixels(depth, NEAR_SIDE.max_neighbour_dz_m)].any()
 

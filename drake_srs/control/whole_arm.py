@@ -91,9 +91,9 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    falls again (a box's shadow on the wrist from the first frame held an arm at rest for a
    second, until the box itself came). Except where no cell of the window takes the links ψ
    moves out of d_min either (and ψ is not braked): then ψ holds where it is, and the plan
-   reports ψ_c as its target. Inside a
-   conservative region that every cell overlaps, the clearance no longer tells which way the
-   object itself lies (an escape swept an upper arm along a hand held 2 cm from it, into it).
+   reports ψ_c as its target. Inside a conservative region that every cell overlaps, the
+   clearance no longer tells which way the object itself lies (an escape swept an upper arm
+   along a hand held 2 cm from it, into it).
 
 Every robot tick (track_step: Python floats, a few µs): ψ follows the target with rate
 |ψ̇| ≤ the cell's joint-speed bound (hard: |Δq_j| ≤ v_max_j·T_r between commands, up to

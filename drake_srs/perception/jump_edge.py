@@ -156,8 +156,9 @@ def _neighbour_tests(x, y, z, keep, row, params: JumpEdgeParams, test_distance: 
         ez = z[b] - z[a]
         if near_side:  # which end of the pair lies behind the other by more than Z_th
             b_behind, a_behind = ez > dz_threshold, ez < -dz_threshold  # False where NaN
-            counts_for_a = np.isfinite(ez) & ~b_behind
-            counts_for_b = np.isfinite(ez) & ~a_behind
+            finite = np.isfinite(ez)
+            counts_for_a = finite & ~b_behind
+            counts_for_b = finite & ~a_behind
             neighbours[a] += counts_for_a
             neighbours[b] += counts_for_b
             near_edge[a] |= b_behind

@@ -251,20 +251,19 @@ def arm_mask(
     flat_mask = mask.reshape(-1)  # a view: setting it sets mask
     if params.lateral_margin_m is None:
         flat_mask[pixel[clearance <= margin]] = True
-        return _with_ring_behind(mask, points[..., 2]) if params.ring_behind_outline else mask
-    # A point within the lateral margin is the arm's (its stretch holds it); one beyond margin
-    # + lateral cannot be (the stretch lies within margin of it): the ray test is needed only in
-    # between, and only where no other capsule has taken the point already.
-    on_arm = clearance <= params.lateral_margin_m
-    flat_mask[pixel[on_arm]] = True
-    between = np.flatnonzero(~on_arm & (clearance <= margin + params.lateral_margin_m))
-    between = between[~flat_mask[pixel[between]]]
-    pixel, capsule = pixel[between], capsule[:, between]
-    near = np.column_stack([x[between], y[between], z[between]])
-    ray_a, ray_b = _ray_stretch(near, params.margin_m + params.range_margin_m_per_m2 * np.square(near[:, 2]))
-    gap = segment_segment_distance(ray_a, ray_b, capsule[0:3].T, capsule[8:11].T)
-    hit = gap <= capsule[7] + params.lateral_margin_m
-    flat_mask[pixel[hit]] = True
+    else:
+        # A point within the lateral margin is the arm's (its stretch holds it); one beyond
+        # margin + lateral cannot be (the stretch lies within margin of it): the ray test is
+        # needed only in between, and only where no other capsule has taken the point already.
+        on_arm = clearance <= params.lateral_margin_m
+        flat_mask[pixel[on_arm]] = True
+        between = np.flatnonzero(~on_arm & (clearance <= margin + params.lateral_margin_m))
+        between = between[~flat_mask[pixel[between]]]
+        pixel, capsule = pixel[between], capsule[:, between]
+        near = np.column_stack([x[between], y[between], z[between]])
+        ray_a, ray_b = _ray_stretch(near, params.margin_m + params.range_margin_m_per_m2 * np.square(near[:, 2]))
+        gap = segment_segment_distance(ray_a, ray_b, capsule[0:3].T, capsule[8:11].T)
+        flat_mask[pixel[gap <= capsule[7] + params.lateral_margin_m]] = True
     return _with_ring_behind(mask, points[..., 2]) if params.ring_behind_outline else mask
 
 
