@@ -151,9 +151,10 @@ def test_nothing_seen_and_nothing_remembered_leaves_the_memory_empty():
 
 def held_pose_planner(memory_s):
     """An ArmAnglePlanner at the held pose X0 and ψ0 (20 ms frames), run in a
-    Simulator: frame(t, vector) gives it the report `vector` of the frame at t and returns the plan."""
-    planner = ArmAnglePlanner(PA10, CONFIG, WholeArmParams(memory_s=memory_s), 1e-3, camera_period_s=0.02,
-                              psi_initial_rad=PSI0)
+    Simulator: frame(t, vector) gives it the report `vector` of the frame at t and returns the
+    plan. On the velocity estimate alone: a ball of no velocity known stands still."""
+    planner = ArmAnglePlanner(PA10, CONFIG, WholeArmParams(memory_s=memory_s, min_approach_speed_m_s=0.0), 1e-3,
+                              camera_period_s=0.02, psi_initial_rad=PSI0)
     context = planner.CreateDefaultContext()
     planner.GetInputPort("X_WE_desired").FixValue(context, RigidTransform(X0))
     planner.GetInputPort("psi_nominal").FixValue(context, [PSI0])

@@ -44,6 +44,9 @@ INTERVALS = feasible_arm_angles(PA10, X_WE, CONFIG)
 PSI0 = 0.0
 Q0 = solve_ik(PA10, X_WE, PSI0, CONFIG)
 PARAMS = WholeArmParams()
+STILL = WholeArmParams(min_approach_speed_m_s=0.0)
+"""The law on the velocity estimate alone: a point of no velocity stands still (by default
+every point counts as coming at min_approach_speed_m_s at least)."""
 LATENCY = 0.04
 """s: a 20 ms frame, seen 20 ms late."""
 DT = 1e-3
@@ -160,10 +163,10 @@ def test_plan_clearance_matches_forward_kinematics():
 def test_target_improves_clearance_whenever_some_psi_does(link, along, around, gap):
     """A point inside the stand-off beside any link, on any side: where some arm angle in the
     plan's window gives more clearance than ψ0, the target does; where none does, the target
-    keeps ψ0's. The flag is raised exactly when no window ψ keeps the stop distance (static
-    point)."""
+    keeps ψ0's. The flag is raised exactly when no window ψ keeps the stop distance (a still
+    point, on the velocity estimate alone)."""
     point = point_beside(link, along, around, gap)
-    plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point), LATENCY, PARAMS)
+    plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point), LATENCY, STILL)
     c0 = min_clearance(PSI0, point)[0]
     lo, hi = INTERVALS[0]
     grid = np.arange(max(lo + PARAMS.interval_margin_rad, -PARAMS.window_rad),
@@ -198,7 +201,7 @@ def test_obstacle_at_the_wrist_or_hand_raises_the_protective_stop(link, along, a
     assert plan.threatened_link in ("E2", "W1", "W2")
     assert plan.margin_target_m < 0.0
     beside = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS,
-                            ObstaclePoints.of(point_beside(link, along, around, 0.1)), LATENCY, PARAMS)
+                            ObstaclePoints.of(point_beside(link, along, around, 0.1)), LATENCY, STILL)
     assert not beside.protective_stop and beside.threatened_link in ("E2", "W1", "W2")  # within d_st, beyond d_stop
     point_beyond_flange = X_WE[:3, 3] + X_WE[:3, 2] * (0.03 + gap)  # in front of the flange
     plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point_beyond_flange),
@@ -396,7 +399,7 @@ def test_an_arm_caught_within_contact_at_every_arm_angle_brakes_and_stays_braked
     held = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, inside, LATENCY, PARAMS, previous=plan)
     assert held.brake and held.protective_stop
     still = ObstaclePoints.of(inside.p_W)  # no longer gaining: released
-    assert not plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, still, LATENCY, PARAMS, previous=plan).brake
+    assert not plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, still, LATENCY, STILL, previous=plan).brake
 
 
 def test_a_least_approach_speed_makes_a_still_point_count_as_coming():
@@ -404,10 +407,13 @@ def test_a_least_approach_speed_makes_a_still_point_count_as_coming():
     that speed: the required clearance grows by it, and step 6 sees it closing (a still
     point once crashed the plan there)."""
     still = ObstaclePoints.of(point_beside("E1", 0.0, 0.0, 0.30))
-    plain = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, still, LATENCY, PARAMS)
+    plain = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, still, LATENCY, STILL)
     coming = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, still, LATENCY,
                             WholeArmParams(min_approach_speed_m_s=0.5))
     assert coming.margin_current_m == pytest.approx(plain.margin_current_m - 0.5 * (LATENCY + PARAMS.stopping_time_s))
+    default = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, still, LATENCY, PARAMS)
+    assert PARAMS.min_approach_speed_m_s > 0.0 and default.margin_current_m == pytest.approx(
+        plain.margin_current_m - PARAMS.min_approach_speed_m_s * (LATENCY + PARAMS.stopping_time_s))
     near = ObstaclePoints.of(point_beside("E1", 0.0, 0.0, 0.01))
     assert plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, near, LATENCY,
                           WholeArmParams(min_approach_speed_m_s=0.5)).brake
@@ -443,12 +449,15 @@ def test_an_arm_caught_within_a_still_obstacle_stays_where_it_is():
     """A still ball 10 cm deep in the upper arm at its shoulder end (or in the forearm at its
     wrist end), where no arm angle takes the link out of it: ψ holds, not braked, rather than
     sweep the link along it (the law before this swept the upper arm 1.5 rad); where some arm
-    angle takes it out, ψ goes there."""
+    angle takes it out, ψ goes there. By default the ball counts as coming at the least approach
+    speed, and ψ brakes where it is instead."""
     for link, along in (("S3", 0.0), ("E2", 1.0)):
         p_a, p_b, r, e1, _ = capsule_frame(link)
         centre = p_a + along * (p_b - p_a) + (r + 0.08 - 0.10) * e1
-        plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(centre, 0.08), LATENCY, PARAMS)
+        ball = ObstaclePoints.of(centre, 0.08)
+        plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ball, LATENCY, STILL)
         assert plan.psi_target_rad == PSI0 and not plan.follow_nominal and not plan.brake
+        assert plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ball, LATENCY, PARAMS).brake
         assert plan.clearance_current_m < 0.0 and plan.clearance_target_m == plan.clearance_current_m
         shallow = ObstaclePoints.of(p_a + 0.5 * (p_b - p_a) + (r + 0.08 - 0.03) * e1, 0.08)
         assert abs(plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, shallow, LATENCY,
@@ -459,7 +468,8 @@ def test_a_caught_brake_holds_while_the_clearance_falls_and_releases_once_it_sta
     """The hand pressed on the elbow at every arm angle, its tracked velocity closing: braked at
     0 s and still at 0.1 s; at 0.3 s, the clearance no lower than at 0 s (a shadow standing over
     the arm, the velocity the tracker's noise), released, and braked again once it falls by
-    caught_fall_m."""
+    caught_fall_m. On the velocity estimate alone (by default the points just outside the elbow
+    would count as coming at the least approach speed, and brake it)."""
     radius = capsule_frame("E1")[2]
     psi = np.linspace(-math.pi, math.pi, 721)
     radial = CIRCLE.p_elbow - CIRCLE.centre
@@ -470,7 +480,7 @@ def test_a_caught_brake_holds_while_the_clearance_falls_and_releases_once_it_sta
         return ObstaclePoints.of(ring + (radius - depth) * out, v_W=-0.05 * out)
 
     def plan(depth, now_s, previous):
-        return plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, pressed(depth), LATENCY, PARAMS,
+        return plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, pressed(depth), LATENCY, STILL,
                               previous=previous, now_s=now_s)
 
     first = plan(0.02, 0.0, None)
@@ -478,10 +488,10 @@ def test_a_caught_brake_holds_while_the_clearance_falls_and_releases_once_it_sta
     held = plan(0.02, 0.1, first)
     assert held.brake
     released = plan(0.025, 0.3, held)  # 5 mm deeper: within caught_fall_m, standing still
-    assert PARAMS.caught_hold_s < 0.3 and not released.brake and released.caught_low_at_s == 0.0
-    again = plan(0.02 + PARAMS.caught_fall_m + 0.005, 0.35, released)
+    assert STILL.caught_hold_s < 0.3 and not released.brake and released.caught_low_at_s == 0.0
+    again = plan(0.02 + STILL.caught_fall_m + 0.005, 0.35, released)
     assert again.brake and again.caught_low_at_s == 0.35
-    clear = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.none(), LATENCY, PARAMS,
+    clear = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.none(), LATENCY, STILL,
                            previous=again, now_s=0.4)
     assert clear.caught_low_m == math.inf
 

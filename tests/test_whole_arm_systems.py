@@ -94,7 +94,7 @@ def test_a_ball_at_the_hand_stops_the_task_and_names_the_hand():
 
 
 def test_an_approaching_ball_needs_more_room_than_a_still_one():
-    far = CIRCLE.p_elbow + 0.35 * CIRCLE.tangent / np.linalg.norm(CIRCLE.tangent)  # beyond the stand-off
+    far = CIRCLE.p_elbow + 0.45 * CIRCLE.tangent / np.linalg.norm(CIRCLE.tangent)  # beyond the stand-off
     towards = -CIRCLE.tangent / np.linalg.norm(CIRCLE.tangent)
     plan_still = planned(report(far))
     plan_coming = planned(report(far, velocity=1.0 * towards))

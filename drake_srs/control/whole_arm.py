@@ -144,8 +144,11 @@ class WholeArmParams:
     """m: d_stop, the clearance (beyond the speed term) below which, at every reachable ψ, the
     task stops: between it and d_st ψ steers but the task goes on (a table 10 cm under the
     hand is no reason to stop)."""
-    min_approach_speed_m_s: float = 0.0
-    """m/s: the least approach speed assumed of any obstacle point (0: the estimate alone)."""
+    min_approach_speed_m_s: float = 0.2
+    """m/s: the least approach speed assumed of any obstacle point (0: the estimate alone). A
+    hand at rest can set off faster than the tracker sees it move (its estimate lags a few
+    frames), so every point counts as coming at this speed at least: more room kept, more
+    protective stops."""
     comfort_margin_m: float = 0.02
     """m: h, the margin beyond d_req from which a cell counts as comfortably clear: among those
     the nearest to the nominal ψ is chosen, below it the safest."""
