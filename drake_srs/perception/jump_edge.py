@@ -141,6 +141,9 @@ def _neighbour_tests(x, y, z, keep, row, params: JumpEdgeParams, test_distance: 
     if near_side:
         pull_threshold = np.float32(params.near_side_max_dz_m)
         near_edge, pulled_back = np.zeros(size, bool), np.zeros(size, bool)
+        # Scratch for each shift's pair masks and masked lengths (sliced to the pairs' count).
+        b_behind_buf, a_behind_buf, finite_buf, for_a_buf, for_b_buf, pulled_buf = np.empty((6, size), bool)
+        masked_length = np.empty(size, np.float32)
     if test_distance:
         distance_sum = np.zeros(size, np.float32)
     if test_dz:
@@ -155,16 +158,19 @@ def _neighbour_tests(x, y, z, keep, row, params: JumpEdgeParams, test_distance: 
         ey = y[b] - y[a]
         ez = z[b] - z[a]
         if near_side:  # which end of the pair lies behind the other by more than Z_th
-            b_behind, a_behind = ez > dz_threshold, ez < -dz_threshold  # False where NaN
-            finite = np.isfinite(ez)
-            counts_for_a = finite & ~b_behind
-            counts_for_b = finite & ~a_behind
+            pairs = size - shift
+            b_behind = np.greater(ez, dz_threshold, out=b_behind_buf[:pairs])  # False where NaN
+            a_behind = np.less(ez, -dz_threshold, out=a_behind_buf[:pairs])
+            finite = np.isfinite(ez, out=finite_buf[:pairs])
+            counts_for_a = np.greater(finite, b_behind, out=for_a_buf[:pairs])  # finite and not behind
+            counts_for_b = np.greater(finite, a_behind, out=for_b_buf[:pairs])
             neighbours[a] += counts_for_a
             neighbours[b] += counts_for_b
             near_edge[a] |= b_behind
             near_edge[b] |= a_behind
-            pulled_back[a] |= ez < -pull_threshold
-            pulled_back[b] |= ez > pull_threshold
+            pulled = pulled_buf[:pairs]
+            pulled_back[a] |= np.less(ez, -pull_threshold, out=pulled)
+            pulled_back[b] |= np.greater(ez, pull_threshold, out=pulled)
         if test_distance or params.angle_test:
             length = ex * ex
             length += ey * ey
@@ -177,8 +183,8 @@ def _neighbour_tests(x, y, z, keep, row, params: JumpEdgeParams, test_distance: 
         if test_distance:
             np.fmax(length, np.float32(0), out=length)  # NaN -> 0
             if near_side:
-                distance_sum[a] += np.where(counts_for_a, length, np.float32(0))
-                distance_sum[b] += np.where(counts_for_b, length, np.float32(0))
+                distance_sum[a] += np.multiply(length, counts_for_a, out=masked_length[:pairs])
+                distance_sum[b] += np.multiply(length, counts_for_b, out=masked_length[:pairs])
             else:
                 distance_sum[a] += length
                 distance_sum[b] += length
