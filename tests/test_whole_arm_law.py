@@ -496,6 +496,31 @@ def test_a_caught_brake_holds_while_the_clearance_falls_and_releases_once_it_sta
     assert clear.caught_low_m == math.inf
 
 
+def test_an_arm_within_a_standing_overlap_is_released_to_escape_after_the_hold():
+    """A still ball 2 cm inside the elbow (the shadow of a box cast over the arm from the first
+    frame) and a still point 5 mm from the forearm's wrist end, which by default counts as
+    coming at the least approach speed, faster than ψ opens that gap: braked at 0 s and 0.1 s;
+    from caught_hold_s on, the clearance at ψ_c not having fallen, released, ψ heading for a
+    cell clear of the elbow's ball (braked, the arm would wait there for the box to come). Had
+    the point been measured coming, the brake would hold."""
+    p_a, _, r, e1, _ = capsule_frame("E1")
+    e1_forearm = capsule_frame("E2")[3]
+    near_wrist = point_beside("E2", 1.0, 0.0, 0.005)
+    for coming in (0.0, 0.5):
+        points = ObstaclePoints.of(np.array([p_a + (r - 0.02) * e1, near_wrist]),
+                                   v_W=np.array([np.zeros(3), -coming * e1_forearm]))
+        previous = None
+        for now_s in (0.0, 0.1, PARAMS.caught_hold_s):
+            plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, points, LATENCY, PARAMS,
+                                  previous=previous, now_s=now_s)
+            assert plan.brake == (coming > 0.0 or now_s < PARAMS.caught_hold_s) and plan.protective_stop
+            assert plan.clearance_current_m < 0.0 < plan.clearance_target_m and plan.psi_target_rad != PSI0
+            previous = plan
+    alone = ObstaclePoints.of(near_wrist)  # the arm out of contact: the point brakes it
+    assert plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, alone, LATENCY, PARAMS,
+                          previous=previous, now_s=0.3).brake
+
+
 def test_the_escape_reserve_sets_psi_off_while_a_fast_obstacle_is_still_far():
     """A point 0.45 m from the elbow coming at it at 1 m/s: the nominal keeps its stand-off for
     the latency and T_stop (0.45 - 0.15 - 1·0.14 m), but not with ψ's escape reserve too, so ψ

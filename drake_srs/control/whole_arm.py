@@ -84,14 +84,16 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    caught: it gains on the link and the target ψ chose leaves the links ψ moves within d_min
    too, so no escape gets them out; braked so, within d_min, ψ stays at rest while that point
    gains (a target that clears for a frame as the hand slows to its hold does not set the arm
-   off into it). Both hold only while the clearance at ψ_c keeps falling: once it has not
-   fallen by caught_fall_m for caught_hold_s (now_s, the plan's time), what overlaps the arm
-   is standing still — a shadow cast over it from the start, or a hand at its hold — and the
-   "gain" is the tracker's noise, so ψ escapes as it would without step 6 until the clearance
-   falls again (a box's shadow on the wrist from the first frame held an arm at rest for a
-   second, until the box itself came). Except where no cell of the window takes the links ψ
-   moves out of d_min either (and ψ is not braked): then ψ holds where it is, and the plan
-   reports ψ_c as its target. Inside a conservative region that every cell overlaps, the
+   off into it). With ψ_c within d_min, every brake of this step holds only while the
+   clearance at ψ_c keeps falling: once it has not fallen by caught_fall_m for caught_hold_s
+   (now_s, the plan's time), what overlaps the arm is standing still — a shadow cast over it
+   from the start, or a hand at its hold — and the "gain" is the tracker's noise or the least
+   approach speed assumed of a still point, so ψ escapes as it would without step 6 until the
+   clearance falls again (a box's shadow on the wrist from the first frame held an arm at rest
+   for a second, until the box itself came; a point just outside the forearm's wrist end,
+   which ψ cannot take away, held one braked inside a slow box's shadow until the box came).
+   Except where no cell of the window takes the links ψ moves out of d_min either (and ψ is
+   not braked): then ψ holds where it is, and the plan reports ψ_c as its target. Inside a conservative region that every cell overlaps, the
    clearance no longer tells which way the object itself lies (an escape swept an upper arm
    along a hand held 2 cm from it, into it).
 
@@ -400,20 +402,27 @@ def capsule_clearance(p_a, p_b, radii, obstacles: ObstaclePoints):
     return clearance, np.maximum(closing, 0.0, out=closing)
 
 
-def _outrun(clearance, speed, psi, psi_c: float, c: int, rate: float, brake_s: float,
-            d_min: float) -> tuple[bool, bool]:
+def _outrun(clearance, speed, measured, psi, psi_c: float, c: int, rate: float, brake_s: float,
+            d_min: float) -> tuple[bool, bool, bool]:
     """Whether a point closing on a link ψ moves (clearance, speed (n + 1, k, M): the cells,
     then ψ_c) gains on it faster than ψ's escape can open the gap (at rate, towards the better
-    of the cells c ± 1) and would reach d_min within brake_s from beyond it; and whether one
+    of the cells c ± 1) and would reach d_min within brake_s from beyond it; the same at its
+    measured approach speed (measured, like speed, or None: none known); and whether one
     already within d_min gains on it so: the law's step 6."""
-    now, closing = clearance[-1], speed[-1]
+    now = clearance[-1]
     opening = np.zeros_like(now)
     for j in (c - 1, c + 1):
         if 0 <= j < len(psi) and psi[j] != psi_c:
             opening = np.maximum(opening, (clearance[j] - now) * (rate / abs(psi[j] - psi_c)))
-    gaining = closing - opening
-    return (bool(np.any((gaining > 0.0) & (now > d_min) & (now - d_min <= gaining * brake_s))),
-            bool(np.any((gaining > 0.0) & (now <= d_min))))
+    beyond = now > d_min
+
+    def lost(closing):
+        gaining = closing - opening
+        return bool(np.any((gaining > 0.0) & beyond & (now - d_min <= gaining * brake_s)))
+
+    gaining = speed[-1] - opening
+    return (lost(speed[-1]), measured is not None and lost(measured[-1]),
+            bool(np.any((gaining > 0.0) & ~beyond)))
 
 
 def _cumulative_from(values: np.ndarray, c: int) -> np.ndarray:
@@ -559,7 +568,7 @@ def plan_arm_angle(
     link_clearance = np.full((n + 1, K), math.inf)
     passing = np.full(n + 1, math.inf)
     brake_s = latency_s + cell_rate[c] / params.max_acceleration_rad_s2  # until a next plan could stop ψ
-    brake = within = False
+    brake = brake_measured = within = False
     if len(obstacles.p_W):
         # The capsules ψ moves (upper arm, elbow, forearm) at every cell and at ψ_c; the others
         # once (their rows broadcast: their clearance and approach speed do not change with ψ).
@@ -589,8 +598,8 @@ def plan_arm_angle(
                 passing = np.minimum(passing, np.min(clearance - params.contact_margin_m - speed * horizon, axis=(1, 2)))
                 least = clearance.min(axis=2)
                 if moves and params.rest_before_contact:
-                    brake, within = _outrun(clearance, speed, psi, psi_c, c, cell_rate[c], brake_s,
-                                            params.contact_margin_m)
+                    brake, brake_measured, within = _outrun(clearance, speed, closing, psi, psi_c, c, cell_rate[c],
+                                                            brake_s, params.contact_margin_m)
             link_clearance[:, which] = least
     margin = link_margin.min(axis=1)
     cell_margin, cell_passing = margin[:n], passing[:n]
@@ -612,6 +621,18 @@ def plan_arm_angle(
     value = np.where(comfortable, h, np.minimum(margin_now, h - 1e-6))
     from_nominal = np.abs(np.remainder(psi - psi_nominal + math.pi, TWO_PI) - math.pi)
     from_current = np.abs(psi - psi_c)
+    # Within d_min at ψ_c, the clearance there tracked: once it has stood still for
+    # caught_hold_s, what overlaps the arm is not closing in, and no point brakes ψ at the least
+    # approach speed assumed alone (step 6).
+    clearance_now = float(link_clearance[n].min())
+    low, low_at = math.inf, now_s
+    if clearance_now <= params.contact_margin_m:
+        if previous is not None:
+            low, low_at = previous.caught_low_m, previous.caught_low_at_s
+        if clearance_now < low - params.caught_fall_m:
+            low, low_at = clearance_now, now_s
+    falling = now_s - low_at < params.caught_hold_s
+    brake = brake_measured or (brake and falling)
     protective_stop = brake or not bool(np.any(reachable & (cell_margin + (params.d_st - params.stop_distance_m) >= 0.0)))
     escaping = not comfortable.any()
     if escaping:  # the cell of most margin, passing no closer than d_min (or than now) on the way
@@ -637,16 +658,8 @@ def plan_arm_angle(
     # A point within d_min gaining on a link ψ moves brakes once no reachable cell takes those
     # links out of contact (caught), and keeps the brake it set on while it gains; both while
     # the clearance at ψ_c keeps falling.
-    clearance_now = float(link_clearance[n].min())
-    low, low_at = math.inf, now_s
-    if clearance_now <= params.contact_margin_m:
-        if previous is not None:
-            low, low_at = previous.caught_low_m, previous.caught_low_at_s
-        if clearance_now < low - params.caught_fall_m:
-            low, low_at = clearance_now, now_s
     caught = np.min(link_clearance[best][moved], initial=math.inf) <= params.contact_margin_m
     held = previous is not None and previous.brake and previous.clearance_current_m <= params.contact_margin_m
-    falling = now_s - low_at < params.caught_hold_s
     if within and not brake and (caught or held) and falling:
         brake = protective_stop = True
     # Within d_min at ψ_c and at every cell, not braked (nothing closing in, as step 6 judges
