@@ -84,18 +84,21 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    caught: it gains on the link and the target ψ chose leaves the links ψ moves within d_min
    too, so no escape gets them out; braked so, within d_min, ψ stays at rest while that point
    gains (a target that clears for a frame as the hand slows to its hold does not set the arm
-   off into it). With ψ_c within d_min, every brake of this step holds only while the
+   off into it). With ψ_c within d_min, the caught brake, and a brake that only the least
+   approach speed set (its point not measured closing that fast), hold only while the
    clearance at ψ_c keeps falling: once it has not fallen by caught_fall_m for caught_hold_s
    (now_s, the plan's time), what overlaps the arm is standing still — a shadow cast over it
-   from the start, or a hand at its hold — and the "gain" is the tracker's noise or the least
-   approach speed assumed of a still point, so ψ escapes as it would without step 6 until the
-   clearance falls again (a box's shadow on the wrist from the first frame held an arm at rest
-   for a second, until the box itself came; a point just outside the forearm's wrist end,
+   from the start, or a hand at its hold — and the "gain" is the tracker's noise or the speed
+   assumed of a still point, so ψ escapes as it would without step 6 until the clearance
+   falls again (a box's shadow on the wrist from the first frame held an arm at rest for a
+   second, until the box itself came; a still point just outside the forearm's wrist end,
    which ψ cannot take away, held one braked inside a slow box's shadow until the box came).
-   Except where no cell of the window takes the links ψ moves out of d_min either (and ψ is
-   not braked): then ψ holds where it is, and the plan reports ψ_c as its target. Inside a conservative region that every cell overlaps, the
-   clearance no longer tells which way the object itself lies (an escape swept an upper arm
-   along a hand held 2 cm from it, into it).
+   A brake set by a measured approach speed holds (released, arms whose measured clearance had
+   saturated inside a hand that still came set off into it). Except where no cell of the
+   window takes the links ψ moves out of d_min either (and ψ is not braked): then ψ holds where
+   it is, and the plan reports ψ_c as its target. Inside a conservative region that every cell
+   overlaps, the clearance no longer tells which way the object itself lies (an escape swept an
+   upper arm along a hand held 2 cm from it, into it).
 
 Every robot tick (track_step: Python floats, a few µs): ψ follows the target with rate
 |ψ̇| ≤ the cell's joint-speed bound (hard: |Δq_j| ≤ v_max_j·T_r between commands, up to
@@ -416,12 +419,11 @@ def _outrun(clearance, speed, measured, psi, psi_c: float, c: int, rate: float, 
             opening = np.maximum(opening, (clearance[j] - now) * (rate / abs(psi[j] - psi_c)))
     beyond = now > d_min
 
-    def lost(closing):
-        gaining = closing - opening
+    def lost(gaining):
         return bool(np.any((gaining > 0.0) & beyond & (now - d_min <= gaining * brake_s)))
 
     gaining = speed[-1] - opening
-    return (lost(speed[-1]), measured is not None and lost(measured[-1]),
+    return (lost(gaining), measured is not None and lost(measured[-1] - opening),
             bool(np.any((gaining > 0.0) & ~beyond)))
 
 
