@@ -450,7 +450,7 @@ def test_an_arm_caught_within_a_still_obstacle_stays_where_it_is():
     wrist end), where no arm angle takes the link out of it: ψ holds, not braked, rather than
     sweep the link along it (the law before this swept the upper arm 1.5 rad); where some arm
     angle takes it out, ψ goes there. By default the ball counts as coming at the least approach
-    speed, and ψ brakes where it is instead."""
+    speed, and ψ first brakes where it is instead (until the overlap has stood caught_hold_s)."""
     for link, along in (("S3", 0.0), ("E2", 1.0)):
         p_a, p_b, r, e1, _ = capsule_frame(link)
         centre = p_a + along * (p_b - p_a) + (r + 0.08 - 0.10) * e1
