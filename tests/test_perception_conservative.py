@@ -132,7 +132,7 @@ def test_the_octants_left_unswept_give_no_ball_within_the_search_distance():
     cubes = cubes.select(cubes.centroids @ X_WC[2, :3] + X_WC[2, 3] >= params.min_height_m)
     centres_C, _ = cubes.octant_centres()
     rho = 0.5 * cubes.cube_size * np.sqrt(3.0) / 2.0
-    along, radii = _shadow(np.linalg.norm(centres_C, axis=1), rho, params.occlusion_depth_m, 10)
+    along, radii = _shadow(np.linalg.norm(centres_C, axis=1), rho, params.occlusion_depth_m)
     rays = centres_C / np.linalg.norm(centres_C, axis=1, keepdims=True)
     swept_C = (centres_C[:, None] + along[..., None] * rays[:, None]).reshape(-1, 3)
     swept_W = swept_C @ X_WC[:3, :3].T + X_WC[:3, 3]
@@ -173,8 +173,7 @@ def test_the_shadow_balls_hold_every_point_behind_the_octant(distance, direction
     c *= distance / np.linalg.norm(c)
     x = c + RHO * np.asarray(offset) / max(1.0, np.linalg.norm(offset))
     y = x * (1.0 + behind * depth / np.linalg.norm(x))
-    steps = 0 if depth == 0 else int(np.ceil(depth / (0.5 * RHO)))
-    along, radii = _shadow(np.array([distance]), RHO, depth, steps)
+    along, radii = _shadow(np.array([distance]), RHO, depth)
     centres = c + along[0][:, None] * (c / distance)
     assert np.any(np.linalg.norm(y - centres, axis=1) <= radii[0] + 1e-12)
 
@@ -185,7 +184,7 @@ def test_the_shadow_balls_widen_towards_the_camera():
     and too narrow nearer the camera than about 1 m (at 0.5 m the cone's far end needs 1.46·ρ)."""
     from drake_srs.perception.conservative import _shadow
 
-    _, radii = _shadow(np.array([2.0, 2.5, 3.0, 1.0, 0.5]), RHO, 0.2, 10)
+    _, radii = _shadow(np.array([2.0, 2.5, 3.0, 1.0, 0.5]), RHO, 0.2)
     assert np.all(np.diff(radii, axis=1) >= 0)  # wider towards the far end
     assert np.all((radii[:3] > 1.04 * RHO) & (radii[:3] < 1.13 * RHO))
     assert radii[3, -1] < 1.25 * RHO < radii[4, -1]

@@ -130,7 +130,6 @@ def conservative_obstacles(
     if len(cubes) == 0:
         return ConservativeObstacles.none()
     rho = 0.5 * cubes.cube_size * np.sqrt(3.0) / 2.0
-    steps = 0 if params.occlusion_depth_m == 0 else int(np.ceil(params.occlusion_depth_m / (0.5 * rho)))
     capsules, circle = capsules_in_world(arm, q), _elbow_circle(arm, q)
     # A swept ball u beyond its octant's centre is no nearer the arm than that centre (with the
     # widest ball's radius) less u, and an octant's centre no nearer the camera or the arm than
@@ -138,19 +137,19 @@ def conservative_obstacles(
     # then octants, whose every ball lies beyond the search distance are not swept (the far
     # walls and floor of a room).
     octant_offset = 0.25 * np.sqrt(3.0) * cubes.cube_size
-    longest, widest = _shadow(np.linalg.norm(cubes.centres, axis=1) - octant_offset, rho, params.occlusion_depth_m, steps)
+    longest, widest = _shadow(np.linalg.norm(cubes.centres, axis=1) - octant_offset, rho, params.occlusion_depth_m)
     cube_clearance = _clearances(transform_points(X_WC, cubes.centres), arm, capsules, circle, widest[:, -1])
     near_cubes = cube_clearance.min(axis=1) - longest[:, -1] <= params.search_distance_m + octant_offset
     centres_C, owner = cubes.select(near_cubes).octant_centres()
     owner = np.flatnonzero(near_cubes)[owner]
     distance_C = np.linalg.norm(centres_C, axis=1)
-    along, radii = _shadow(distance_C, rho, params.occlusion_depth_m, steps)
+    along, radii = _shadow(distance_C, rho, params.occlusion_depth_m)
     unswept = _clearances(transform_points(X_WC, centres_C), arm, capsules, circle, radii[:, -1]).min(axis=1)
     reachable = unswept - along[:, -1] <= params.search_distance_m
     centres_C, owner, distance_C = centres_C[reachable], owner[reachable], distance_C[reachable]
     along, radius = along[reachable], radii[reachable].reshape(-1)
     swept_C = (centres_C[:, None, :] + (along / distance_C[:, None])[..., None] * centres_C[:, None, :]).reshape(-1, 3)
-    owner = np.repeat(owner, steps + 1)
+    owner = np.repeat(owner, along.shape[1])
     p_W = transform_points(X_WC, swept_C)
 
     distance = _clearances(p_W, arm, capsules, circle, radius)
@@ -170,11 +169,12 @@ def conservative_obstacles(
     return ConservativeObstacles(p_W[chosen], radius[chosen], nearest[chosen], objects[owner[chosen]], centroids)
 
 
-def _shadow(distance: np.ndarray, rho: float, depth_m: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
+def _shadow(distance: np.ndarray, rho: float, depth_m: float) -> tuple[np.ndarray, np.ndarray]:
     """For octants whose centres lie `distance` (S,) from the camera: the offsets beyond the
-    centre along its ray (S, steps + 1) and the radii (S, steps + 1) of the balls that cover the
-    octant and the space behind it up to depth_m (the module docstring's cone; steps 0: the
-    octant's ball alone)."""
+    centre along its ray (S, n + 1) and the radii (S, n + 1) of the balls that cover the octant
+    and the space behind it up to depth_m (the module docstring's cone, n = ⌈depth_m/(ρ/2)⌉
+    steps; depth 0: the octant's ball alone)."""
+    steps = int(np.ceil(depth_m / (0.5 * rho)))
     if steps == 0:
         return np.zeros((len(distance), 1)), np.full((len(distance), 1), rho)
     distance = np.maximum(distance, 2.0 * rho)[:, None]
