@@ -235,6 +235,50 @@ def test_nothing_near_returns_to_nominal():
     assert np.all(psis >= PSI0 - 1e-12) and np.all(np.diff(psis) <= 1e-12)
 
 
+def test_a_target_moved_in_closer_than_psi_can_stop_is_overshot_at_the_acceleration_bound():
+    """ψ at 0.6 rad/s towards a far target; the next plan's target lies 2 mrad ahead, closer
+    than ψ stops at the acceleration bound (4.5 mrad). ψ does not stop dead on it (a jerk the
+    servos turn into flange error): its rate changes by at most about a·dt a tick, it passes
+    the target and comes back to rest on it."""
+    clear = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.none(), LATENCY, PARAMS)
+    assert min(clear.cell_rate_rad_s) > 0.6
+    near = clear._replace(follow_nominal=False, psi_target_rad=PSI0 + 0.002)
+    state, psis, rates = TrackState(PSI0, 0.6), [], [0.6]
+    for _ in range(300):
+        state = track_step(near, state, DT, PARAMS).state
+        psis.append(state.psi_rad)
+        rates.append(state.rate_rad_s)
+    assert np.max(np.abs(np.diff(rates))) <= 2.0 * PARAMS.max_acceleration_rad_s2 * DT + 1e-12
+    assert max(psis) > PSI0 + 0.002 + 0.002
+    assert psis[-1] == PSI0 + 0.002 and rates[-1] == 0.0
+
+
+def test_the_tick_may_brake_into_the_interval_margin_where_the_interval_cuts_the_cells():
+    """The cells stop interval_margin_rad inside the feasible interval (at most a cell more
+    inside, the grid's). The tick's range goes on to halfway into that margin, so a ψ still
+    moving when the pose brings the cut in brakes there instead of jumping back onto the last
+    cell; where the window cuts the cells, the range ends at the last cell."""
+    margin = PARAMS.interval_margin_rad
+    plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, [(-0.3, 0.3)], ObstaclePoints.none(), LATENCY, PARAMS)
+    cells = (plan.i0 + np.array([0, len(plan.cell_rate_rad_s) - 1])) * plan.grid_step_rad
+    assert plan.range_lo_rad == pytest.approx(-0.3 + margin / 2) and plan.range_hi_rad == pytest.approx(0.3 - margin / 2)
+    assert plan.range_lo_rad < -0.3 + margin <= cells[0] and cells[1] <= 0.3 - margin < plan.range_hi_rad
+    narrow = dataclasses.replace(PARAMS, window_rad=0.2)
+    windowed = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, [(-0.3, 0.3)], ObstaclePoints.none(), LATENCY, narrow)
+    cells = (windowed.i0 + np.array([0, len(windowed.cell_rate_rad_s) - 1])) * windowed.grid_step_rad
+    assert (windowed.range_lo_rad, windowed.range_hi_rad) == pytest.approx(tuple(cells))
+    # ψ at 0.6 rad/s, 2 mrad short of the last cell, where the cut has just come in a cell:
+    # braked at the bound, it stays within the range, its rate never jumps.
+    moved_in = plan._replace(follow_nominal=False, psi_target_rad=cells[1] - plan.grid_step_rad,
+                             range_hi_rad=plan.range_hi_rad - plan.grid_step_rad)
+    state, rates = TrackState(float(cells[1]) - 0.002, 0.6), [0.6]
+    for _ in range(100):
+        state = track_step(moved_in, state, DT, PARAMS).state
+        rates.append(state.rate_rad_s)
+        assert state.psi_rad <= moved_in.range_hi_rad + 1e-12
+    assert np.max(np.abs(np.diff(rates))) <= 2.0 * PARAMS.max_acceleration_rad_s2 * DT + 1e-12
+
+
 def test_obstacle_nowhere_near_keeps_nominal():
     """A point 0.5 m from every link: ψ stays at the nominal."""
     point = point_beside("E1", 0.0, 0.5, 0.5)
@@ -339,11 +383,11 @@ def test_an_escape_keeps_going_the_way_it_started():
 
 
 def test_an_arm_that_cannot_get_away_is_at_rest_when_the_obstacle_arrives():
-    """A point coming at the elbow at 1 m/s from 25 cm, square to its circle: ψ escapes, too
+    """A point coming at the elbow at 1.2 m/s from 25 cm, square to its circle: ψ escapes, too
     slowly, then brakes once the point would arrive before the next plan; at contact ψ is at
     rest. Without rest_before_contact the arm is still moving then."""
     start = CIRCLE.p_elbow + (0.07 + 0.25) * OUTWARD
-    velocity = -1.0 * OUTWARD
+    velocity = -1.2 * OUTWARD
     for rest in (True, False):
         params = WholeArmParams(rest_before_contact=rest)
         psis, _, rates, plans = run(lambda t: start + t * velocity, 0.35, params=params, velocity_at=lambda t: velocity)

@@ -105,8 +105,12 @@ Every robot tick (track_step: Python floats, a few µs): ψ follows the target w
 rate_fraction's margin for the change of ∂q/∂ψ within a cell and of the pose between
 frames), and |ψ̈| ≤ a except where the speed bound itself forces a faster slow-down; it
 brakes in time to stop on the target (the largest speed from which steps shrinking by a·T_r
-end there) and stays inside the plan's reachable range. With follow_nominal the tick's own
-nominal ψ is the target, clamped into that range.
+end there). A target that a new plan moves in closer than ψ can stop is passed and come back
+to at the bound: stopping dead on it is a jerk, which the servos turn into flange error. ψ
+stays inside the plan's reachable range, which goes on halfway into interval_margin_rad
+where the feasible interval cuts the cells, so a ψ still moving when the pose brings that
+cut in brakes there instead of jumping back onto the last cell. With follow_nominal the
+tick's own nominal ψ is the target, clamped into the cells' range.
 
 Approximations, stated: the obstacle's velocity is taken constant over the horizon and
 measured at each cell's nearest point as if the link were still there; the flange's share of
@@ -173,7 +177,7 @@ class WholeArmParams:
     """rad: δψ, the spacing of the arm-angle grid."""
     window_rad: float = math.pi / 2
     """rad: the grid reaches this far either side of the current ψ."""
-    rate_fraction: float = 0.8
+    rate_fraction: float = 0.9
     """The share of each joint's speed limit ψ's motion may use."""
     max_rate_rad_s: float = 2.0
     """rad/s: a cap on ψ's rate where the joints would allow more (the elbow near full stretch)."""
@@ -515,7 +519,8 @@ def plan_arm_angle(
     step = params.grid_step_rad
     lo = interval[0] + TWO_PI * math.floor((psi_c - interval[0]) / TWO_PI)  # psi_c in [lo, lo + 2π)
     hi = lo + (interval[1] - interval[0])
-    if interval[1] - interval[0] >= TWO_PI - 1e-12:  # the whole circle: half a turn either way
+    whole_circle = interval[1] - interval[0] >= TWO_PI - 1e-12
+    if whole_circle:  # half a turn either way
         i_c = round(psi_c / step)
         half = math.ceil(math.pi / step)
         g_lo, g_hi = i_c - half, i_c + half
@@ -672,9 +677,14 @@ def plan_arm_angle(
     follow_nominal = bool(best < n and value[best] >= h and from_nominal[best] <= 0.5 * step + 1e-12
                           and reachable[best] and not protective_stop)
     target = psi_c + _wrap(psi_nominal - psi_c) if follow_nominal else (psi_c if best == n else float(psi[best]))
-    lo_range, hi_range = float(min(psi[0], psi_c)), float(max(psi[-1], psi_c))
     if follow_nominal:
-        target = min(max(target, lo_range), hi_range)
+        target = min(max(target, min(psi[0], psi_c)), max(psi[-1], psi_c))
+    # The tick's range: the cells', out to halfway into the interval's margin where the interval
+    # cuts them (room for ψ to brake when the cut moves in with the pose, not a jump back).
+    reserve = 0.5 * params.interval_margin_rad
+    lo_range = lo + reserve if not whole_circle and first == 0 else float(psi[0])
+    hi_range = hi - reserve if not whole_circle and last == g_hi - g_lo else float(psi[-1])
+    lo_range, hi_range = float(min(lo_range, psi_c)), float(max(hi_range, psi_c))
     target_margin = link_margin[best]
     threatened = ""
     if target_margin.min() < 0.0:
@@ -714,7 +724,10 @@ def track_step(plan: WholeArmPlan, state: TrackState, dt: float, params: WholeAr
     rate = min(max(desired, state.rate_rad_s - dv), state.rate_rad_s + dv)
     rate = min(max(rate, -w), w)  # the joints' speed limit is hard
     new = psi + rate * dt
-    if (new - target) * error >= 0.0 and error != 0.0:  # the step reaches the target: land on it
+    # The step reaches the target: land on it, unless that stops ψ far harder than the bound
+    # (the target moved in closer than ψ can stop: ψ overshoots and comes back, sparing the
+    # servos a jerk; the braking profile's own last step may need up to 2·a·dt).
+    if (new - target) * error >= 0.0 and error != 0.0 and abs(error / dt - state.rate_rad_s) <= 2.0 * dv:
         new = target
         rate = error / dt
     if new < lo or new > hi:
