@@ -326,12 +326,13 @@ def test_noisy_static_obstacle_does_not_dither():
 
 
 def test_stand_off_grows_with_approach_speed_and_latency():
-    """Speed and separation: a point 0.3 m from the elbow is clear when it stands still and
-    threatens when it comes at 1.5 m/s; its margin falls by v·Δlatency."""
+    """Speed and separation: a point 0.3 m from the elbow is clear when it stands still (on
+    the velocity estimate alone) and threatens when it comes at 1.5 m/s; its margin falls by
+    v·Δlatency."""
     p_a, _, r, e1, _ = capsule_frame("E1")
     point = p_a + (r + 0.30) * e1
     towards = -1.5 * e1
-    still = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point), LATENCY, PARAMS)
+    still = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point), LATENCY, STILL)
     assert still.follow_nominal and not still.protective_stop
     margins = []
     for latency in (0.02, 0.06):
@@ -342,7 +343,7 @@ def test_stand_off_grows_with_approach_speed_and_latency():
     assert margins[0] - margins[1] == pytest.approx(1.5 * 0.04, abs=1e-9)
     assert margins[0] == pytest.approx(0.30 - PARAMS.d_st - 1.5 * (0.02 + PARAMS.stopping_time_s), abs=1e-9)
     away = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point, v_W=-towards),
-                          LATENCY, PARAMS)
+                          LATENCY, STILL)
     assert away.follow_nominal  # a point going away asks for no more than d_st
 
 

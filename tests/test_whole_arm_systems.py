@@ -4,6 +4,8 @@ controller → AnalyticIk in a short Simulator: the elbow leaves a ball beside i
 joints' speed limits while the flange holds, and a ball at the hand stops the task."""
 
 
+import dataclasses
+
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform
@@ -162,11 +164,14 @@ def test_the_task_runs_at_the_least_rate_allowed():
 
 @pytest.mark.parametrize("ball, stops", [(BESIDE_ELBOW, False), (AT_HAND, True)])
 def test_planner_controller_and_ik_keep_the_flange_and_clear_the_elbow(ball, stops):
+    """A still ball, on the velocity estimate alone (no least approach speed assumed of it):
+    beside the elbow ψ takes the elbow away and the task goes on; at the hand the task stops."""
+    params = dataclasses.replace(PARAMS, min_approach_speed_m_s=0.0)
     builder = DiagramBuilder()
     pose = builder.AddSystem(ConstantVectorSource([PSI0]))
     seen = builder.AddSystem(ConstantVectorSource(report(ball)))
-    planner = builder.AddSystem(ArmAnglePlanner(PA10, CONFIG, PARAMS, T_R, camera_period_s=T_C, psi_initial_rad=PSI0))
-    controller = builder.AddSystem(WholeArmController(PARAMS, T_R, psi_initial_rad=PSI0))
+    planner = builder.AddSystem(ArmAnglePlanner(PA10, CONFIG, params, T_R, camera_period_s=T_C, psi_initial_rad=PSI0))
+    controller = builder.AddSystem(WholeArmController(params, T_R, psi_initial_rad=PSI0))
     ik = builder.AddSystem(AnalyticIk(PA10, CONFIG, T_R, q_initial=Q0))
     builder.Connect(pose.get_output_port(), planner.GetInputPort("psi_nominal"))
     builder.Connect(pose.get_output_port(), controller.GetInputPort("psi_nominal"))

@@ -153,7 +153,7 @@ class WholeArmParams:
     """m: d_stop, the clearance (beyond the speed term) below which, at every reachable ψ, the
     task stops: between it and d_st ψ steers but the task goes on (a table 10 cm under the
     hand is no reason to stop)."""
-    min_approach_speed_m_s: float = 0.2
+    min_approach_speed_m_s: float = 0.3
     """m/s: the least approach speed assumed of any obstacle point (0: the estimate alone). A
     hand at rest can set off faster than the tracker sees it move (its estimate lags a few
     frames), so every point counts as coming at this speed at least: more room kept, more
@@ -255,7 +255,9 @@ class WholeArmPlan(NamedTuple):
     clearance_target_m: the least link clearance there. link_margin_m (K,): per capsule
     (arm.capsules order), at the target. The rate table: cell i0 + j is at (i0 + j)·δψ and
     allows |ψ̇| ≤ cell_rate_rad_s[j] (a list of floats for the tick); range_lo_rad,
-    range_hi_rad: the reachable range (unwrapped, as the target). brake: a point would reach
+    range_hi_rad: the range the tick keeps ψ in (unwrapped, as the target): the reachable
+    cells', reaching halfway into interval_margin_rad where the feasible interval cuts them,
+    and ψ_frame. brake: a point would reach
     the arm before the next plan: ψ comes to rest (protective_stop is raised with it).
     caught_low_m, caught_low_at_s: while the clearance at ψ_frame is within d_min, its lowest
     value (stepping by caught_fall_m) and the plan time it was reached (step 6's hold)."""
