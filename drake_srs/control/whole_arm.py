@@ -679,14 +679,14 @@ def plan_arm_angle(
     follow_nominal = bool(best < n and value[best] >= h and from_nominal[best] <= 0.5 * step + 1e-12
                           and reachable[best] and not protective_stop)
     target = psi_c + _wrap(psi_nominal - psi_c) if follow_nominal else (psi_c if best == n else float(psi[best]))
+    cells_lo, cells_hi = float(min(psi[0], psi_c)), float(max(psi[-1], psi_c))
     if follow_nominal:
-        target = min(max(target, min(psi[0], psi_c)), max(psi[-1], psi_c))
+        target = min(max(target, cells_lo), cells_hi)
     # The tick's range: the cells', out to halfway into the interval's margin where the interval
     # cuts them (room for ψ to brake when the cut moves in with the pose, not a jump back).
     reserve = 0.5 * params.interval_margin_rad
-    lo_range = lo + reserve if not whole_circle and first == 0 else float(psi[0])
-    hi_range = hi - reserve if not whole_circle and last == g_hi - g_lo else float(psi[-1])
-    lo_range, hi_range = float(min(lo_range, psi_c)), float(max(hi_range, psi_c))
+    lo_range = min(lo + reserve, psi_c) if not whole_circle and first == 0 else cells_lo
+    hi_range = max(hi - reserve, psi_c) if not whole_circle and last == g_hi - g_lo else cells_hi
     target_margin = link_margin[best]
     threatened = ""
     if target_margin.min() < 0.0:
