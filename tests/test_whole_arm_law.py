@@ -44,9 +44,10 @@ INTERVALS = feasible_arm_angles(PA10, X_WE, CONFIG)
 PSI0 = 0.0
 Q0 = solve_ik(PA10, X_WE, PSI0, CONFIG)
 PARAMS = WholeArmParams()
-STILL = WholeArmParams(min_approach_speed_m_s=0.0)
+STILL = WholeArmParams(min_approach_speed_m_s=0.0, anticipated_speed_m_s=0.0)
 """The law on the velocity estimate alone: a point of no velocity stands still (by default
-every point counts as coming at min_approach_speed_m_s at least)."""
+every point counts as coming at min_approach_speed_m_s at least, and comfortable cells are
+compared as if it might set off at anticipated_speed_m_s)."""
 LATENCY = 0.04
 """s: a 20 ms frame, seen 20 ms late."""
 DT = 1e-3
@@ -280,9 +281,12 @@ def test_the_tick_may_brake_into_the_interval_margin_where_the_interval_cuts_the
 
 
 def test_obstacle_nowhere_near_keeps_nominal():
-    """A point 0.5 m from every link: ψ stays at the nominal."""
-    point = point_beside("E1", 0.0, 0.5, 0.5)
-    assert min_clearance(PSI0, point)[0] > 0.4
+    """A point 1 m from every link, beyond what it could close at the anticipated speed in the
+    latency and the reserves: ψ stays at the nominal."""
+    point = point_beside("E1", 0.0, 0.5, 1.0)
+    reach = PARAMS.d_st + PARAMS.comfort_margin_m + PARAMS.anticipated_speed_m_s * (
+        LATENCY + PARAMS.stopping_time_s + PARAMS.escape_reserve_s)
+    assert min_clearance(PSI0, point)[0] > reach
     psis, _, _, plans = run(lambda t: point, 0.3)
     assert np.all(psis == PSI0) and all(p.follow_nominal for p in plans)
 
@@ -319,7 +323,7 @@ def test_noisy_static_obstacle_does_not_dither():
     rng = np.random.default_rng(1)
     point = point_beside("E1", 0.0, 0.4, 0.06)
     noise = rng.normal(0.0, 0.003, (200, 3))
-    psis, _, _, plans = run(lambda t: point + noise[round(t / DT) // CAMERA_EVERY], 3.0)
+    psis, _, _, plans = run(lambda t: point + noise[round(t / DT) // CAMERA_EVERY], 4.0)
     targets = [round(p.psi_target_rad, 9) for p in plans[len(plans) // 2:]]
     assert len(set(targets)) == 1, sorted(set(targets))
     assert np.ptp(psis[len(psis) // 2:]) < 1e-9
@@ -464,12 +468,40 @@ def test_a_least_approach_speed_makes_a_still_point_count_as_coming():
                           WholeArmParams(min_approach_speed_m_s=0.5)).brake
 
 
+def test_a_still_point_turns_the_arm_away_before_it_sets_off():
+    """A still point 35 cm beside the elbow, comfortably clear at the least approach speed but
+    not were it to set off at the anticipated speed: ψ turns the elbow away from it without
+    stopping the task (without anticipation ψ stays at the nominal), and the head start keeps
+    more clearance when it then comes at 1.5 m/s."""
+    p_a, _, r, _, _ = capsule_frame("E1")
+    start = p_a + (r + 0.35) * TANGENT
+    plain = WholeArmParams(anticipated_speed_m_s=0.0)
+    psis, _, _, plans = run(lambda t: start, 1.0, params=plain)
+    assert np.all(psis == PSI0) and all(p.follow_nominal for p in plans)
+    psis, _, _, plans = run(lambda t: start, 1.0)
+    assert not any(p.protective_stop for p in plans) and not plans[-1].follow_nominal
+    assert min_clearance(psis[-1], start)[0] > min_clearance(PSI0, start)[0] + 0.1
+
+    def coming(t):  # still until 1 s, then at the elbow at 1.5 m/s, held 3 cm from it
+        return p_a + (r + max(0.03, 0.35 - 1.5 * max(0.0, t - 1.0))) * TANGENT
+
+    def velocity(t):
+        return -1.5 * TANGENT if 1.0 <= t and 0.35 - 1.5 * (t - 1.0) > 0.03 else np.zeros(3)
+
+    closest = {}
+    for name, params in (("plain", plain), ("anticipated", PARAMS)):
+        psis, _, _, _ = run(coming, 1.6, params=params, velocity_at=velocity)
+        times = np.arange(len(psis)) * DT
+        closest[name] = min(min_clearance(psis[k], coming(times[k]))[0] for k in range(0, len(psis), 10))
+    assert closest["anticipated"] > closest["plain"] + 0.05, closest
+
+
 KNOB_VALUES = {
     "d_st": 0.3, "contact_margin_m": 0.02, "stopping_time_s": 0.0, "stop_distance_m": 0.0,
     "min_approach_speed_m_s": 0.3, "comfort_margin_m": 0.0, "hysteresis_m": 0.0, "hysteresis_rad": 0.0,
     "futile_margin_m": 0.0, "escape_hysteresis_m": 0.0, "grid_step_rad": math.radians(5.0), "window_rad": 0.3,
     "rate_fraction": 1.0, "max_rate_rad_s": 0.1, "max_acceleration_rad_s2": 1.0, "interval_margin_rad": 0.0,
-    "memory_s": 0.0, "escape_reserve_s": 0.0, "rest_before_contact": False, "caught_fall_m": 0.0, "caught_hold_s": 0.0,
+    "memory_s": 0.0, "anticipated_speed_m_s": 0.0, "escape_reserve_s": 0.0, "rest_before_contact": False, "caught_fall_m": 0.0, "caught_hold_s": 0.0,
 }
 """A value other than the default for every WholeArmParams field (a limit where it has one)."""
 

@@ -96,12 +96,15 @@ def test_a_ball_at_the_hand_stops_the_task_and_names_the_hand():
 
 
 def test_an_approaching_ball_needs_more_room_than_a_still_one():
+    """The tracked velocity reaches the law: a ball coming at 1 m/s has less margin than the
+    same ball still, by at least 1 m/s over the frame's age and T_stop (with the least
+    approach speed assumed of the still one)."""
     far = CIRCLE.p_elbow + 0.45 * CIRCLE.tangent / np.linalg.norm(CIRCLE.tangent)  # beyond the stand-off
     towards = -CIRCLE.tangent / np.linalg.norm(CIRCLE.tangent)
-    plan_still = planned(report(far))
-    plan_coming = planned(report(far, velocity=1.0 * towards))
-    assert plan_still[0].GetOutputPort("plan").Eval(plan_still[1]).follow_nominal
-    assert not plan_coming[0].GetOutputPort("plan").Eval(plan_coming[1]).follow_nominal
+    still, coming = (planner.GetOutputPort("plan").Eval(context)
+                     for planner, context in (planned(report(far)), planned(report(far, velocity=1.0 * towards))))
+    assert still.margin_current_m > 0.0 and not still.protective_stop
+    assert coming.margin_current_m < still.margin_current_m - (1.0 - PARAMS.min_approach_speed_m_s) * PARAMS.stopping_time_s
 
 
 def test_the_planner_plans_once_per_frame_and_again_after_a_camera_period():

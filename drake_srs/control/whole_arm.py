@@ -43,8 +43,14 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    upper arm, the elbow, the forearm) keeps h = comfort_margin_m beyond its required
    clearance there, the travel time counted, or is within futile_margin_m of the most any
    cell gives it (as if the arm were there now: ψ cannot help a link whose nearest ball is,
-   say, at the wrist end of the forearm, as near at every ψ). The target is the comfortable
-   cell nearest the nominal ψ (then ψ_c): with everything clear that is the nominal
+   say, at the wrist end of the forearm, as near at every ψ). Among the comfortable cells ψ
+   spends its freedom on the worst case: each is judged as if every point might set off at
+   anticipated_speed_m_s (ISO 13855's hand speed; the measured speed where faster), the arm
+   there now, and the target is, of the cells whose links ψ moves fall least short of h so
+   judged (within futile_margin_m; a link no cell helps does not count), the one nearest the
+   nominal ψ (then ψ_c). A still hand within reach thus has the elbow turned away before it
+   sets off, when the causal law could otherwise start only once it has seen it move, and
+   the task never stops for it. With everything beyond that reach the target is the nominal
    (followed exactly, tick by tick). Where no cell is comfortable, ψ escapes: the target is
    the cell of the largest min(m'_i, P_i - P_c), m'_i its margin as if the arm were there now
    (t_i = 0 in d_req: an obstacle faster than the elbow makes every far cell fail in time,
@@ -57,9 +63,9 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    cell: counted, every cell would rank alike and ψ would stay at the nominal while the elbow
    is hit), and the choice is the same during a protective stop (a hand held near a table
    stops the task, not the elbow's avoidance). Hysteresis: the last frame's target stays
-   while its value is within hysteresis_m of the best and it is at most hysteresis_rad
-   farther from the nominal than the best (cell-to-cell noise in the seen points does not
-   make ψ dither). Escaping, ψ keeps going the way the last target lay: the best cell that
+   while its value and its anticipated shortfall are within hysteresis_m of the best's and
+   it is at most hysteresis_rad farther from the nominal than the best (cell-to-cell noise
+   in the seen points does not make ψ dither). Escaping, ψ keeps going the way the last target lay: the best cell that
    way stays the target while it is within escape_hysteresis_m of the best of all (an escape
    that turns back on a noisy velocity estimate throws away what it gained, and at a few
    tenths of a rad/s it has no time to).
@@ -188,6 +194,12 @@ class WholeArmParams:
     memory_s: float = 0.5
     """s: how long the nearest ball seen near each link stays after the frames stop showing it
     (control.obstacle_memory; 0: no memory)."""
+    anticipated_speed_m_s: float = 1.5
+    """m/s: the speed any seen point may set off at (ISO 13855 assumes 1.6 m/s for a hand),
+    counted where comfortable cells are compared and nowhere else: among them ψ takes the cell
+    that keeps the most margin, were every point to come at least this fast, so a still hand
+    already has the arm turned away when it sets off (0, or no more than the least approach
+    speed: the comfortable cell nearest the nominal ψ). It never stops the task."""
     escape_reserve_s: float = 0.3
     """s: T_esc, added to the horizon where cells are compared (comfort and escape), not where the
     protective stop is decided: a comfortable cell leaves ψ T_esc to take the link out of the
@@ -209,7 +221,7 @@ class WholeArmParams:
                 raise ValueError(f"WholeArmParams.{name} must be > 0, got {getattr(self, name)}")
         for name in ("contact_margin_m", "stopping_time_s", "stop_distance_m", "min_approach_speed_m_s",
                      "comfort_margin_m", "hysteresis_m", "hysteresis_rad", "futile_margin_m", "escape_hysteresis_m",
-                     "interval_margin_rad", "memory_s", "escape_reserve_s", "caught_fall_m", "caught_hold_s"):
+                     "interval_margin_rad", "memory_s", "anticipated_speed_m_s", "escape_reserve_s", "caught_fall_m", "caught_hold_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"WholeArmParams.{name} must be >= 0, got {getattr(self, name)}")
         if self.rate_fraction > 1.0:
@@ -574,6 +586,7 @@ def plan_arm_angle(
     link_margin = np.full((n + 1, K), math.inf)
     link_now = np.full((n + 1, K), math.inf)  # each link's margin were the arm there now (t_i = 0)
     link_comfort = np.full((n + 1, K), math.inf)  # link_margin less the escape reserve
+    link_anticipated = np.full((n + 1, K), math.inf)  # link_now, every point at anticipated_speed_m_s at least
     link_clearance = np.full((n + 1, K), math.inf)
     passing = np.full(n + 1, math.inf)
     brake_s = latency_s + cell_rate[c] / params.max_acceleration_rad_s2  # until a next plan could stop ψ
@@ -591,6 +604,11 @@ def plan_arm_angle(
             p_b = alpha_b[which, None] * elbows + beta_b[which]
             radii = all_radii[which]
             clearance, closing = capsule_clearance(p_a, p_b, radii, obstacles)  # (rows, k, M)
+            beyond = clearance - params.d_st
+            reserve = params.stopping_time_s + params.escape_reserve_s
+            anticipated = params.anticipated_speed_m_s if closing is None else \
+                np.maximum(closing, params.anticipated_speed_m_s)
+            link_anticipated[:, which] = np.min(beyond - anticipated * (latency_s + reserve), axis=2)
             if closing is None and params.min_approach_speed_m_s == 0.0:
                 least = clearance.min(axis=2)  # (rows, k)
                 link_margin[:, which] = link_now[:, which] = link_comfort[:, which] = least - params.d_st
@@ -599,8 +617,6 @@ def plan_arm_angle(
                 speed = np.maximum(np.zeros_like(clearance) if closing is None else closing,
                                    params.min_approach_speed_m_s)
                 horizon = latency_s + (t_all if moves else t_all[-1:])[:, None, None]
-                beyond = clearance - params.d_st
-                reserve = params.stopping_time_s + params.escape_reserve_s
                 link_margin[:, which] = np.min(beyond - speed * (horizon + params.stopping_time_s), axis=2)
                 link_comfort[:, which] = np.min(beyond - speed * (horizon + reserve), axis=2)
                 link_now[:, which] = np.min(beyond - speed * (latency_s + reserve), axis=2)
@@ -627,6 +643,12 @@ def plan_arm_angle(
     comfortable = reachable & np.all((link_comfort[:n][:, moved] >= h) | (now >= best_now - params.futile_margin_m),
                                      axis=1)
     margin_now = now.min(axis=1) if moved.any() else np.full(n, math.inf)
+    # Among comfortable cells, the anticipated shortfall: how far the links ψ moves fall short of
+    # h were every point to set off at the anticipated speed (0: none; a link no cell helps
+    # beyond futile_margin_m does not count, as above).
+    ahead = link_anticipated[:n][:, moved]
+    shortfall = np.min(ahead - np.minimum(h, ahead.max(axis=0) - params.futile_margin_m), axis=1, initial=math.inf)
+    anticipation = np.minimum(shortfall, 0.0)
     value = np.where(comfortable, h, np.minimum(margin_now, h - 1e-6))
     from_nominal = np.abs(np.remainder(psi - psi_nominal + math.pi, TWO_PI) - math.pi)
     from_current = np.abs(psi - psi_c)
@@ -650,10 +672,14 @@ def plan_arm_angle(
         score = np.where(reachable, value, -math.inf)
     best_value = score.max()
     candidates = np.flatnonzero(score >= best_value - 1e-12)
+    if not escaping:  # the comfortable cells: those of the least anticipated shortfall
+        ahead_best = anticipation[candidates].max()
+        candidates = candidates[anticipation[candidates] >= ahead_best - params.futile_margin_m]
     best = candidates[np.lexsort((from_current[candidates], from_nominal[candidates]))[0]]
     if previous is not None and previous.grid_step_rad == step and not escaping:
         j = round(_wrap(previous.psi_target_rad - psi_c) / step + psi_c / step) - i_lo
         if 0 <= j < n and score[j] >= score[best] - params.hysteresis_m and \
+                anticipation[j] >= anticipation[best] - params.hysteresis_m and \
                 from_nominal[j] <= from_nominal[best] + params.hysteresis_rad and reachable[j] == reachable[best]:
             best = j
     elif previous is not None and escaping and not previous.follow_nominal:
