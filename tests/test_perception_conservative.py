@@ -102,8 +102,24 @@ def test_every_link_gets_its_nearest_ball_and_each_object_is_tracked_nearest_fir
         assert np.linalg.norm(balls.centroids_W[j] - [near_elbow, near_hand][which][0]) < 0.1
     one = PerceptionParams(conservative=ConservativeParams(max_points=links, tracked_objects=1))
     only_nearest = frame([near_elbow, near_hand], params=one).conservative
+    by_object = np.linalg.norm(only_nearest.p_W[:, None] - np.array([near_elbow[0], near_hand[0]])[None], axis=2).argmin(1)
     assert np.array_equal(only_nearest.objects, np.where(by_object == nearest, 0, -1))
     np.testing.assert_array_equal(only_nearest.centroids_W, balls.centroids_W[:1])
+
+
+def test_a_far_object_beyond_a_nearer_one_keeps_its_nearest_balls():
+    """A box half a metre from the elbow, and a slab under the elbow that is nearer every link
+    with more balls than the report carries: the report keeps the box's ball nearest the arm
+    (the box is what may come), and it is the farthest kept."""
+    p_a, p_b, _ = capsules_in_world(PA10, Q)
+    slab = [(ELBOW + [dx, dy, -0.12], 0.05) for dx in (-0.1, 0.0, 0.1) for dy in (-0.1, 0.0, 0.1)]
+    box = (ELBOW + [0.0, 0.55, 0.0], 0.06)
+    params = PerceptionParams(conservative=ConservativeParams(max_points=len(PA10.capsules) + 3, tracked_objects=3))
+    balls = frame(slab + [box], params=params).conservative
+    from_box = np.linalg.norm(balls.p_W - box[0], axis=1) < 0.2
+    assert from_box.sum() >= 1 and np.all(balls.objects[from_box] >= 0)
+    assert len(balls.p_W) == params.conservative.max_points  # full, and the box's the farthest kept
+    assert balls.clearance[from_box].min() > balls.clearance[~from_box].max() + 0.05
 
 
 def test_no_cube_no_ball():

@@ -24,8 +24,10 @@ other links. Here, from the same kept points (the arm's own pixels already out):
    at 2ρ).
 3. What matters to every link. Each candidate ball's clearance to every capsule of the arm at
    the frame's q, and to the circle the elbow can move on (ψ moves it there). The nearest
-   ball to each capsule and to the circle is kept, then the nearest others, up to max_points
-   (with fewer points than capsules + 1, the nearest of the links' own).
+   ball to each capsule and to the circle is kept, then each tracked obstacle's (step 4) ball
+   nearest the circle and nearest the arm (a hand half a metre off, beyond a table that is
+   nearer every link, is what may come), then the nearest others, up to max_points (with
+   fewer points than capsules + 1, the nearest of the links' own).
 4. The tracked obstacles: the connected sets of cubes no larger than an object that moves
    (max_object_extent_m; a table is larger), up to tracked_objects of them, nearest the arm
    first; each one's centroid (by point count) goes in the report for the robot module's
@@ -158,15 +160,20 @@ def conservative_obstacles(
     if not near.any():
         return ConservativeObstacles.none()
     candidates = np.flatnonzero(near)
+    objects, centroids = _tracked_objects(cubes, X_WC, owner[candidates[np.argsort(nearest[candidates])]], params)
+    ball_object = objects[owner]
     is_links = np.zeros(len(near), bool)
     is_links[candidates[np.argmin(distance[candidates], axis=0)]] = True
-    by_distance = [group[np.argsort(nearest[group], kind="stable")]
-                   for group in (np.flatnonzero(is_links), np.flatnonzero(near & ~is_links))]
-    chosen = np.concatenate(by_distance)[: params.max_points]  # each link's nearest first, then the nearest others
+    is_objects = np.zeros(len(near), bool)  # each tracked obstacle's nearest to the elbow's circle and to the arm
+    for j in range(len(centroids)):
+        mine = candidates[ball_object[candidates] == j]
+        if len(mine):
+            is_objects[mine[np.argmin(distance[mine, -1])]] = is_objects[mine[np.argmin(nearest[mine])]] = True
+    groups = (np.flatnonzero(is_links), np.flatnonzero(is_objects & ~is_links), np.flatnonzero(near & ~is_links & ~is_objects))
+    by_distance = [group[np.argsort(nearest[group], kind="stable")] for group in groups]
+    chosen = np.concatenate(by_distance)[: params.max_points]  # each link's nearest, each object's, the nearest others
     chosen = chosen[np.argsort(nearest[chosen], kind="stable")]
-
-    objects, centroids = _tracked_objects(cubes, X_WC, owner[candidates[np.argsort(nearest[candidates])]], params)
-    return ConservativeObstacles(p_W[chosen], radius[chosen], nearest[chosen], objects[owner[chosen]], centroids)
+    return ConservativeObstacles(p_W[chosen], radius[chosen], nearest[chosen], ball_object[chosen], centroids)
 
 
 def _shadow(distance: np.ndarray, rho: float, depth_m: float) -> tuple[np.ndarray, np.ndarray]:
