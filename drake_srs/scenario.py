@@ -146,6 +146,7 @@ class WholeArm:
     max_acceleration_rad_s2: float = _WHOLE_ARM.max_acceleration_rad_s2
     interval_margin_rad: float = _WHOLE_ARM.interval_margin_rad
     memory_s: float = _WHOLE_ARM.memory_s
+    anticipated_speed_m_s: float = _WHOLE_ARM.anticipated_speed_m_s
     escape_reserve_s: float = _WHOLE_ARM.escape_reserve_s
     rest_before_contact: bool = _WHOLE_ARM.rest_before_contact
     caught_fall_m: float = _WHOLE_ARM.caught_fall_m

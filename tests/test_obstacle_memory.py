@@ -62,6 +62,15 @@ def test_a_ball_no_longer_seen_is_recalled_moved_on_until_memory_s():
     assert len(recalled.points.p_W) == 0  # forgotten memory_s after it was last seen
 
 
+def test_a_remembered_ball_keeps_whether_it_may_move():
+    """A table's ball (static structure) is recalled static, a hand's movable."""
+    for movable in (False, True):
+        frame = ObstaclePoints.of(at_elbow(0.05), 0.03, movable=movable)
+        _, memory = step(ObstacleMemory.empty(K), frame, 0.0)
+        recalled, _ = step(memory, ObstaclePoints.none(), 0.1)
+        assert recalled.points.movable.tolist() == [movable]
+
+
 def test_a_remembered_ball_moves_on_no_farther_than_its_clearance_when_seen():
     """A hand coming at 1 m/s that the frames stop showing 5 cm from the elbow has stopped
     there or touched it; recalled later it is at the elbow's surface, never through the arm."""

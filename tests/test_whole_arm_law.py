@@ -471,13 +471,15 @@ def test_a_least_approach_speed_makes_a_still_point_count_as_coming():
 def test_a_still_point_turns_the_arm_away_before_it_sets_off():
     """A still point 35 cm beside the elbow, comfortably clear at the least approach speed but
     not were it to set off at the anticipated speed: ψ turns the elbow away from it without
-    stopping the task (without anticipation ψ stays at the nominal), and the head start keeps
-    more clearance when it then comes at 1.5 m/s."""
+    stopping the task (without anticipation, or were it a table's, ψ stays at the nominal),
+    and the head start keeps more clearance when it then comes at 1.5 m/s."""
     p_a, _, r, _, _ = capsule_frame("E1")
     start = p_a + (r + 0.35) * TANGENT
     plain = WholeArmParams(anticipated_speed_m_s=0.0)
     psis, _, _, plans = run(lambda t: start, 1.0, params=plain)
     assert np.all(psis == PSI0) and all(p.follow_nominal for p in plans)
+    table = ObstaclePoints.of(start, movable=False)  # static structure sets off at no speed
+    assert plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, table, LATENCY, PARAMS).follow_nominal
     psis, _, _, plans = run(lambda t: start, 1.0)
     assert not any(p.protective_stop for p in plans) and not plans[-1].follow_nominal
     assert min_clearance(psis[-1], start)[0] > min_clearance(PSI0, start)[0] + 0.1
@@ -494,6 +496,28 @@ def test_a_still_point_turns_the_arm_away_before_it_sets_off():
         times = np.arange(len(psis)) * DT
         closest[name] = min(min_clearance(psis[k], coming(times[k]))[0] for k in range(0, len(psis), 10))
     assert closest["anticipated"] > closest["plain"] + 0.05, closest
+
+
+def test_static_structure_near_a_link_neither_steers_nor_pins_psi_but_counts_for_the_stop():
+    """A table's ball (movable False) 10 cm from the elbow, inside d_st but beyond the stop
+    distance: ψ stays at the nominal, where a hand's ball there sends it away; the margin (the
+    protective stop's) is the same for both. With a still hand 35 cm off on the other side,
+    the table does not hold ψ where it is farthest from the table: ψ turns away from the hand
+    and keeps the stop distance (and the comfort margin) from the table."""
+    p_a, _, r, _, _ = capsule_frame("E1")
+    at_table = p_a + (r + 0.10) * OUTWARD
+    table = ObstaclePoints.of(at_table, movable=False)
+    hand_there = ObstaclePoints.of(at_table)
+    static = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, table, LATENCY, PARAMS)
+    movable = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, hand_there, LATENCY, PARAMS)
+    assert static.follow_nominal and not movable.follow_nominal
+    assert static.margin_current_m == pytest.approx(movable.margin_current_m, abs=1e-12)
+    assert static.margin_current_m < 0.0
+    hand = p_a + (r + 0.35) * TANGENT
+    both = ObstaclePoints(np.vstack([table.p_W, [hand]]), np.zeros(2), np.zeros((2, 3)), np.array([False, True]))
+    plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, both, LATENCY, PARAMS)
+    assert min_clearance(plan.psi_target_rad, hand)[0] > min_clearance(PSI0, hand)[0] + 0.05
+    assert min_clearance(plan.psi_target_rad, at_table)[0] >= PARAMS.stop_distance_m + PARAMS.comfort_margin_m
 
 
 KNOB_VALUES = {

@@ -58,6 +58,7 @@ def test_the_report_becomes_the_laws_balls_with_the_tracked_velocity_on_its_own(
                                 radii=[0.04, 0.05, 0.06], objects=[0, -1, 1])
     unknown = obstacle_points(OBSTACLE_REPORT, vector)
     assert unknown.radius.tolist() == [0.04, 0.05, 0.06] and not unknown.v_W.any()  # NaN velocity: none assumed
+    assert unknown.movable.tolist() == [True, False, True]  # a tracked obstacle's may move, static structure not
     vector[OBSTACLE_REPORT.velocity_index[0]] = [0.0, 1.0, 0.0]
     one_known = obstacle_points(OBSTACLE_REPORT, vector)
     assert one_known.v_W.tolist() == [[0.0, 1.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]

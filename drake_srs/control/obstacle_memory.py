@@ -40,7 +40,7 @@ class ObstacleMemory(NamedTuple):
     """One ball per capsule (K of them): centre p_W (K, 3) in W at time moved_at (K,) s (when
     it was seen, or last recalled), radius (K,), velocity v_W (K, 3) (as seen, or as last
     recalled), whether it was the nearest tracked obstacle's (K,) bool (recall renews its
-    velocity), the frame time it was seen (K,) s (NaN where a capsule has none), and how far it
+    velocity), whether it may move (K,) bool (ObstaclePoints.movable), the frame time it was seen (K,) s (NaN where a capsule has none), and how far it
     may still be moved on towards the arm (K,) m along the unit normal (K, 3) away from the
     arm's nearest point when it was seen (its least clearance to the arm then, less what it
     has come since)."""
@@ -49,6 +49,7 @@ class ObstacleMemory(NamedTuple):
     radius: np.ndarray
     v_W: np.ndarray
     tracked: np.ndarray
+    movable: np.ndarray
     seen_at: np.ndarray
     allowance_m: np.ndarray
     normal: np.ndarray
@@ -57,7 +58,7 @@ class ObstacleMemory(NamedTuple):
     @classmethod
     def empty(cls, capsules: int) -> "ObstacleMemory":
         return cls(np.zeros((capsules, 3)), np.zeros(capsules), np.zeros((capsules, 3)), np.zeros(capsules, bool),
-                   np.full(capsules, np.nan), np.zeros(capsules), np.zeros((capsules, 3)), np.full(capsules, np.nan))
+                   np.zeros(capsules, bool), np.full(capsules, np.nan), np.zeros(capsules), np.zeros((capsules, 3)), np.full(capsules, np.nan))
 
 
 class HeldVelocity(NamedTuple):
@@ -115,7 +116,7 @@ def recall(memory: ObstacleMemory, time_s: float, memory_s: float, tracked_veloc
     allowance = np.maximum(memory.allowance_m[rows], 0.0)
     scale = np.minimum(1.0, allowance / np.maximum(towards, 1e-12))
     moved = memory.p_W[rows] + scale[:, None] * shift
-    return Recalled(ObstaclePoints(moved, memory.radius[rows], velocity), rows,
+    return Recalled(ObstaclePoints(moved, memory.radius[rows], velocity, memory.movable[rows]), rows,
                     np.maximum(allowance - scale * towards, 0.0))
 
 
@@ -123,7 +124,7 @@ def joined(seen: ObstaclePoints, recalled: Recalled) -> ObstaclePoints:
     """The frame's balls, then the recalled ones: what the law plans with."""
     points = recalled.points
     return ObstaclePoints(np.vstack([seen.p_W, points.p_W]), np.concatenate([seen.radius, points.radius]),
-                          np.vstack([seen.v_W, points.v_W]))
+                          np.vstack([seen.v_W, points.v_W]), np.concatenate([seen.movable, points.movable]))
 
 
 def remember(memory: ObstacleMemory, arm: SrsArm, config, X_WE, psi: float, seen: ObstaclePoints,
@@ -155,6 +156,7 @@ def remember(memory: ObstacleMemory, arm: SrsArm, config, X_WE, psi: float, seen
         np.where(from_frame, seen.radius[frame_ball] if any_seen else 0.0, memory.radius[row]),
         np.where(pick, seen.v_W[frame_ball] if any_seen else 0.0, points.v_W[kept] if any_kept else 0.0),
         np.where(from_frame, seen_tracked[frame_ball] if any_seen else False, memory.tracked[row]),
+        np.where(from_frame, seen.movable[frame_ball] if any_seen else False, memory.movable[row]),
         np.where(from_frame, time_s, memory.seen_at[row]),
         np.where(from_frame, least[nearest], recalled.allowance_m[kept] if any_kept else 0.0),
         np.where(pick, normal[nearest], memory.normal[row]),

@@ -38,15 +38,20 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    contact_margin_m; where ψ_c itself is closer, no less than ψ_c's p: the arm may always get
    away, never closer); cell i is reachable safely when every cell from ψ_c's neighbour up
    to i does (P_i = that cumulative minimum, so ψ never sweeps a link through an obstacle to
-   reach the far side of it).
+   reach the far side of it). Static structure (ObstaclePoints.movable False: the report's
+   balls of no tracked obstacle, a table or a wall) stands still where cells are compared and
+   passed (steps 4 and 6, and p_j): its points come at their measured speed alone, and cells
+   keep stop_distance_m from them in place of d_st. A table 10 cm under the forearm then does
+   not pin ψ where the forearm is farthest from it while a hand comes, nor bar the way; the
+   margin m_i, and with it the protective stop and the threatened link, counts every point.
 4. Choice. A cell is comfortable when it is reachable safely and every link ψ moves (the
    upper arm, the elbow, the forearm) keeps h = comfort_margin_m beyond its required
    clearance there, the travel time counted, or is within futile_margin_m of the most any
    cell gives it (as if the arm were there now: ψ cannot help a link whose nearest ball is,
    say, at the wrist end of the forearm, as near at every ψ). Among the comfortable cells ψ
-   spends its freedom on the worst case: each is judged as if every point might set off at
-   anticipated_speed_m_s (ISO 13855's hand speed; the measured speed where faster), the arm
-   there now, and the target is, of the cells whose links ψ moves fall least short of h so
+   spends its freedom on the worst case: each is judged as if every point that may move (a
+   tracked obstacle's, not a table's) might set off at anticipated_speed_m_s (ISO 13855's
+   hand speed; the measured speed where faster), the arm there now, and the target is, of the cells whose links ψ moves fall least short of h so
    judged (within futile_margin_m; a link no cell helps does not count), the one nearest the
    nominal ψ (then ψ_c). A still hand within reach thus has the elbow turned away before it
    sets off, when the causal law could otherwise start only once it has seen it move, and
@@ -162,8 +167,8 @@ class WholeArmParams:
     min_approach_speed_m_s: float = 0.3
     """m/s: the least approach speed assumed of any obstacle point (0: the estimate alone). A
     hand at rest can set off faster than the tracker sees it move (its estimate lags a few
-    frames), so every point counts as coming at this speed at least: more room kept, more
-    protective stops."""
+    frames), so every point counts as coming at this speed at least (static structure only
+    where the protective stop is decided): more room kept, more protective stops."""
     comfort_margin_m: float = 0.02
     """m: h, the margin beyond d_req from which a cell counts as comfortably clear: among those
     the nearest to the nominal ψ is chosen, below it the safest."""
@@ -195,7 +200,8 @@ class WholeArmParams:
     """s: how long the nearest ball seen near each link stays after the frames stop showing it
     (control.obstacle_memory; 0: no memory)."""
     anticipated_speed_m_s: float = 1.5
-    """m/s: the speed any seen point may set off at (ISO 13855 assumes 1.6 m/s for a hand),
+    """m/s: the speed a seen point that may move (ObstaclePoints.movable) may set off at (ISO
+    13855 assumes 1.6 m/s for a hand),
     counted where comfortable cells are compared and nowhere else: among them ψ takes the cell
     that keeps the most margin, were every point to come at least this fast, so a still hand
     already has the arm turned away when it sets off (0, or no more than the least approach
@@ -232,27 +238,32 @@ class WholeArmParams:
 
 
 class ObstaclePoints(NamedTuple):
-    """Obstacle points in W: centres p_W (M, 3), radii (M,) (m; 0 for a bare point) and
-    velocities v_W (M, 3) (m/s; 0 where unknown). M may be 0."""
+    """Obstacle points in W: centres p_W (M, 3), radii (M,) (m; 0 for a bare point),
+    velocities v_W (M, 3) (m/s; 0 where unknown) and whether each may set off (M,) bool (a
+    tracked obstacle's, or unknown; False: static structure, a table or a wall, of which no
+    anticipated speed is assumed). M may be 0."""
 
     p_W: np.ndarray
     radius: np.ndarray
     v_W: np.ndarray
+    movable: np.ndarray
 
     @classmethod
-    def of(cls, p_W, radius=None, v_W=None) -> "ObstaclePoints":
-        """Points (M, 3) (or one (3,)), with radii (scalar or (M,)) and velocities ((3,) or
-        (M, 3)) broadcast to them; missing ones are 0. NaN rows (no point) are dropped."""
+    def of(cls, p_W, radius=None, v_W=None, movable=None) -> "ObstaclePoints":
+        """Points (M, 3) (or one (3,)), with radii (scalar or (M,)), velocities ((3,) or
+        (M, 3)) and movable flags (scalar or (M,)) broadcast to them; missing radii and
+        velocities are 0, missing flags True. NaN rows (no point) are dropped."""
         p = np.asarray(p_W, dtype=float).reshape(-1, 3)
         r = np.broadcast_to(np.asarray(0.0 if radius is None else radius, dtype=float), p.shape[:1])
         v = np.broadcast_to(np.asarray(0.0 if v_W is None else v_W, dtype=float), p.shape)
+        m = np.broadcast_to(np.asarray(True if movable is None else movable, dtype=bool), p.shape[:1])
         keep = np.isfinite(p).all(axis=1) & np.isfinite(r)
         v = np.where(np.isfinite(v), v, 0.0)
-        return cls(p[keep], np.array(r[keep]), np.array(v[keep]))
+        return cls(p[keep], np.array(r[keep]), np.array(v[keep]), np.array(m[keep]))
 
     @classmethod
     def none(cls) -> "ObstaclePoints":
-        return cls(np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)))
+        return cls(np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)), np.zeros(0, dtype=bool))
 
 
 class WholeArmPlan(NamedTuple):
@@ -604,27 +615,26 @@ def plan_arm_angle(
             p_b = alpha_b[which, None] * elbows + beta_b[which]
             radii = all_radii[which]
             clearance, closing = capsule_clearance(p_a, p_b, radii, obstacles)  # (rows, k, M)
-            beyond = clearance - params.d_st
+            measured = np.zeros_like(clearance) if closing is None else closing
+            movable = obstacles.movable
+            # The stop and the threat count every point coming at the least approach speed at
+            # least; where cells are compared and passed, static structure stands still and
+            # keeps the stop distance, and what may move is anticipated.
+            speed = np.maximum(measured, params.min_approach_speed_m_s)
+            steering = np.maximum(measured, np.where(movable, params.min_approach_speed_m_s, 0.0))
+            anticipated = np.maximum(measured, np.where(movable, params.anticipated_speed_m_s, 0.0))
+            beyond = clearance - np.where(movable, params.d_st, params.stop_distance_m)
+            horizon = latency_s + (t_all if moves else t_all[-1:])[:, None, None]
             reserve = params.stopping_time_s + params.escape_reserve_s
-            anticipated = params.anticipated_speed_m_s if closing is None else \
-                np.maximum(closing, params.anticipated_speed_m_s)
+            link_margin[:, which] = np.min(clearance - params.d_st - speed * (horizon + params.stopping_time_s), axis=2)
+            link_comfort[:, which] = np.min(beyond - steering * (horizon + reserve), axis=2)
+            link_now[:, which] = np.min(beyond - steering * (latency_s + reserve), axis=2)
             link_anticipated[:, which] = np.min(beyond - anticipated * (latency_s + reserve), axis=2)
-            if closing is None and params.min_approach_speed_m_s == 0.0:
-                least = clearance.min(axis=2)  # (rows, k)
-                link_margin[:, which] = link_now[:, which] = link_comfort[:, which] = least - params.d_st
-                passing = np.minimum(passing, least.min(axis=1) - params.contact_margin_m)
-            else:
-                speed = np.maximum(np.zeros_like(clearance) if closing is None else closing,
-                                   params.min_approach_speed_m_s)
-                horizon = latency_s + (t_all if moves else t_all[-1:])[:, None, None]
-                link_margin[:, which] = np.min(beyond - speed * (horizon + params.stopping_time_s), axis=2)
-                link_comfort[:, which] = np.min(beyond - speed * (horizon + reserve), axis=2)
-                link_now[:, which] = np.min(beyond - speed * (latency_s + reserve), axis=2)
-                passing = np.minimum(passing, np.min(clearance - params.contact_margin_m - speed * horizon, axis=(1, 2)))
-                least = clearance.min(axis=2)
-                if moves and params.rest_before_contact:
-                    brake, brake_measured, within = _outrun(clearance, speed, closing, psi, psi_c, c, cell_rate[c],
-                                                            brake_s, params.contact_margin_m)
+            passing = np.minimum(passing, np.min(clearance - params.contact_margin_m - steering * horizon, axis=(1, 2)))
+            least = clearance.min(axis=2)
+            if moves and params.rest_before_contact:
+                brake, brake_measured, within = _outrun(clearance, steering, closing, psi, psi_c, c, cell_rate[c],
+                                                        brake_s, params.contact_margin_m)
             link_clearance[:, which] = least
     margin = link_margin.min(axis=1)
     cell_margin, cell_passing = margin[:n], passing[:n]

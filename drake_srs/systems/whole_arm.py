@@ -47,13 +47,15 @@ from drake_srs.signals import OBSTACLE_REPORT, ObstacleReport, SafetyStatus, Who
 def obstacle_points(report: ObstacleReport, obstacle_W, velocity=None) -> ObstaclePoints:
     """The report's balls as the law's ObstaclePoints: each tracked obstacle's velocity (the
     report's; for the nearest, `velocity` (3,) where given) applies to its own balls (0 to the
-    balls of none, and to an obstacle's while its velocity is unknown)."""
+    balls of none, and to an obstacle's while its velocity is unknown), and those balls may
+    move (the others are static structure)."""
     p_W, radius, _, objects = report.points(obstacle_W)
     velocities = report.velocities(obstacle_W)
     if velocity is not None:
         velocities[0] = velocity
     velocities[~np.isfinite(velocities).all(axis=1)] = 0.0
-    return ObstaclePoints.of(p_W, radius, np.where((objects >= 0)[:, None], velocities[np.maximum(objects, 0)], 0.0))
+    return ObstaclePoints.of(p_W, radius, np.where((objects >= 0)[:, None], velocities[np.maximum(objects, 0)], 0.0),
+                             objects >= 0)
 
 
 class _PlannerState(NamedTuple):
