@@ -40,10 +40,10 @@ class ObstacleMemory(NamedTuple):
     """One ball per capsule (K of them): centre p_W (K, 3) in W at time moved_at (K,) s (when
     it was seen, or last recalled), radius (K,), velocity v_W (K, 3) (as seen, or as last
     recalled), whether it was the nearest tracked obstacle's (K,) bool (recall renews its
-    velocity), whether it may move (K,) bool (ObstaclePoints.movable), the frame time it was seen (K,) s (NaN where a capsule has none), and how far it
-    may still be moved on towards the arm (K,) m along the unit normal (K, 3) away from the
-    arm's nearest point when it was seen (its least clearance to the arm then, less what it
-    has come since)."""
+    velocity), whether it may move (K,) bool (ObstaclePoints.movable), the frame time it was
+    seen (K,) s (NaN where a capsule has none), and how far it may still be moved on towards
+    the arm (K,) m along the unit normal (K, 3) away from the arm's nearest point when it was
+    seen (its least clearance to the arm then, less what it has come since)."""
 
     p_W: np.ndarray
     radius: np.ndarray
@@ -58,7 +58,8 @@ class ObstacleMemory(NamedTuple):
     @classmethod
     def empty(cls, capsules: int) -> "ObstacleMemory":
         return cls(np.zeros((capsules, 3)), np.zeros(capsules), np.zeros((capsules, 3)), np.zeros(capsules, bool),
-                   np.zeros(capsules, bool), np.full(capsules, np.nan), np.zeros(capsules), np.zeros((capsules, 3)), np.full(capsules, np.nan))
+                   np.zeros(capsules, bool), np.full(capsules, np.nan), np.zeros(capsules), np.zeros((capsules, 3)),
+                   np.full(capsules, np.nan))
 
 
 class HeldVelocity(NamedTuple):

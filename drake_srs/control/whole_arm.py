@@ -51,12 +51,13 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    say, at the wrist end of the forearm, as near at every ψ). Among the comfortable cells ψ
    spends its freedom on the worst case: each is judged as if every point that may move (a
    tracked obstacle's, not a table's) might set off at anticipated_speed_m_s (ISO 13855's
-   hand speed; the measured speed where faster), the arm there now, and the target is, of the cells whose links ψ moves fall least short of h so
-   judged (within futile_margin_m; a link no cell helps does not count), the one nearest the
-   nominal ψ (then ψ_c). A still hand within reach thus has the elbow turned away before it
-   sets off, when the causal law could otherwise start only once it has seen it move, and
-   the task never stops for it. With everything beyond that reach the target is the nominal
-   (followed exactly, tick by tick). Where no cell is comfortable, ψ escapes: the target is
+   hand speed; the measured speed where faster), the arm there now, and the target is, of
+   the cells whose links ψ moves fall least short of h so judged (within futile_margin_m; a
+   link no cell helps does not count), the one nearest the nominal ψ (then ψ_c). A still
+   hand within reach thus has the elbow turned away before it sets off, when the causal law
+   could otherwise start only once it has seen it move, and the task never stops for it.
+   With everything beyond that reach the target is the nominal (followed exactly, tick by
+   tick). Where no cell is comfortable, ψ escapes: the target is
    the cell of the largest min(m'_i, P_i - P_c), m'_i its margin as if the arm were there now
    (t_i = 0 in d_req: an obstacle faster than the elbow makes every far cell fail in time,
    yet fleeing is still best), less what the way there passes closer than d_min (or than
@@ -70,10 +71,10 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    stops the task, not the elbow's avoidance). Hysteresis: the last frame's target stays
    while its value and its anticipated shortfall are within hysteresis_m of the best's and
    it is at most hysteresis_rad farther from the nominal than the best (cell-to-cell noise
-   in the seen points does not make ψ dither). Escaping, ψ keeps going the way the last target lay: the best cell that
-   way stays the target while it is within escape_hysteresis_m of the best of all (an escape
-   that turns back on a noisy velocity estimate throws away what it gained, and at a few
-   tenths of a rad/s it has no time to).
+   in the seen points does not make ψ dither). Escaping, ψ keeps going the way the last
+   target lay: the best cell that way stays the target while it is within
+   escape_hysteresis_m of the best of all (an escape that turns back on a noisy velocity
+   estimate throws away what it gained, and at a few tenths of a rad/s it has no time to).
 5. Protective stop. protective_stop is raised when no reachable cell keeps the stopping
    clearance (m_i + d_st - d_stop ≥ 0 with P_i ≥ 0: d_req with the stop distance d_stop in
    place of the stand-off): the wrist, the hand or the base threatened (no ψ moves
@@ -201,11 +202,11 @@ class WholeArmParams:
     (control.obstacle_memory; 0: no memory)."""
     anticipated_speed_m_s: float = 1.5
     """m/s: the speed a seen point that may move (ObstaclePoints.movable) may set off at (ISO
-    13855 assumes 1.6 m/s for a hand),
-    counted where comfortable cells are compared and nowhere else: among them ψ takes the cell
-    that keeps the most margin, were every point to come at least this fast, so a still hand
-    already has the arm turned away when it sets off (0, or no more than the least approach
-    speed: the comfortable cell nearest the nominal ψ). It never stops the task."""
+    13855 assumes 1.6 m/s for a hand), counted where comfortable cells are compared and
+    nowhere else: among them ψ takes the cell that keeps the most margin, were every such
+    point to come at least this fast, so a still hand already has the arm turned away when it
+    sets off (0, or no more than the least approach speed: the comfortable cell nearest the
+    nominal ψ). It never stops the task."""
     escape_reserve_s: float = 0.3
     """s: T_esc, added to the horizon where cells are compared (comfort and escape), not where the
     protective stop is decided: a comfortable cell leaves ψ T_esc to take the link out of the
@@ -227,7 +228,8 @@ class WholeArmParams:
                 raise ValueError(f"WholeArmParams.{name} must be > 0, got {getattr(self, name)}")
         for name in ("contact_margin_m", "stopping_time_s", "stop_distance_m", "min_approach_speed_m_s",
                      "comfort_margin_m", "hysteresis_m", "hysteresis_rad", "futile_margin_m", "escape_hysteresis_m",
-                     "interval_margin_rad", "memory_s", "anticipated_speed_m_s", "escape_reserve_s", "caught_fall_m", "caught_hold_s"):
+                     "interval_margin_rad", "memory_s", "anticipated_speed_m_s", "escape_reserve_s", "caught_fall_m",
+                     "caught_hold_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"WholeArmParams.{name} must be >= 0, got {getattr(self, name)}")
         if self.rate_fraction > 1.0:
@@ -626,7 +628,8 @@ def plan_arm_angle(
             beyond = clearance - np.where(movable, params.d_st, params.stop_distance_m)
             horizon = latency_s + (t_all if moves else t_all[-1:])[:, None, None]
             reserve = params.stopping_time_s + params.escape_reserve_s
-            link_margin[:, which] = np.min(clearance - params.d_st - speed * (horizon + params.stopping_time_s), axis=2)
+            stop_horizon = horizon + params.stopping_time_s
+            link_margin[:, which] = np.min(clearance - params.d_st - speed * stop_horizon, axis=2)
             link_comfort[:, which] = np.min(beyond - steering * (horizon + reserve), axis=2)
             link_now[:, which] = np.min(beyond - steering * (latency_s + reserve), axis=2)
             link_anticipated[:, which] = np.min(beyond - anticipated * (latency_s + reserve), axis=2)

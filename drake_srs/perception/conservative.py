@@ -169,7 +169,8 @@ def conservative_obstacles(
         mine = candidates[ball_object[candidates] == j]
         if len(mine):
             is_objects[mine[np.argmin(distance[mine, -1])]] = is_objects[mine[np.argmin(nearest[mine])]] = True
-    groups = (np.flatnonzero(is_links), np.flatnonzero(is_objects & ~is_links), np.flatnonzero(near & ~is_links & ~is_objects))
+    groups = (np.flatnonzero(is_links), np.flatnonzero(is_objects & ~is_links),
+              np.flatnonzero(near & ~is_links & ~is_objects))
     by_distance = [group[np.argsort(nearest[group], kind="stable")] for group in groups]
     chosen = np.concatenate(by_distance)[: params.max_points]  # each link's nearest, each object's, the nearest others
     chosen = chosen[np.argsort(nearest[chosen], kind="stable")]
