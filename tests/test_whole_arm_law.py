@@ -281,9 +281,9 @@ def test_the_tick_may_brake_into_the_interval_margin_where_the_interval_cuts_the
 
 
 def test_obstacle_nowhere_near_keeps_nominal():
-    """A point 1 m from every link, beyond what it could close at the anticipated speed in the
-    latency and the reserves: ψ stays at the nominal."""
-    point = point_beside("E1", 0.0, 0.5, 1.0)
+    """A point 1.2 m from every link, beyond what it could close at the anticipated speed in
+    the latency and the reserves: ψ stays at the nominal."""
+    point = point_beside("E1", 0.0, 0.5, 1.2)
     reach = PARAMS.d_st + PARAMS.comfort_margin_m + PARAMS.anticipated_speed_m_s * (
         LATENCY + PARAMS.stopping_time_s + PARAMS.escape_reserve_s)
     assert min_clearance(PSI0, point)[0] > reach

@@ -51,7 +51,7 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    say, at the wrist end of the forearm, as near at every ψ). Among the comfortable cells ψ
    spends its freedom on the worst case: each is judged as if every point that may move (a
    tracked obstacle's, not a table's) might set off at anticipated_speed_m_s (ISO 13855's
-   hand speed; the measured speed where faster), the arm there now, and the target is, of
+   2 m/s for a hand; the measured speed where faster), the arm there now, and the target is, of
    the cells whose links ψ moves fall least short of h so judged (within futile_margin_m; a
    link no cell helps does not count), the one nearest the nominal ψ (then ψ_c). A still
    hand within reach thus has the elbow turned away before it sets off, when the causal law
@@ -200,13 +200,13 @@ class WholeArmParams:
     memory_s: float = 0.5
     """s: how long the nearest ball seen near each link stays after the frames stop showing it
     (control.obstacle_memory; 0: no memory)."""
-    anticipated_speed_m_s: float = 1.5
+    anticipated_speed_m_s: float = 2.0
     """m/s: the speed a seen point that may move (ObstaclePoints.movable) may set off at (ISO
-    13855 assumes 1.6 m/s for a hand), counted where comfortable cells are compared and
-    nowhere else: among them ψ takes the cell that keeps the most margin, were every such
-    point to come at least this fast, so a still hand already has the arm turned away when it
-    sets off (0, or no more than the least approach speed: the comfortable cell nearest the
-    nominal ψ). It never stops the task."""
+    13855's hand speed within 0.5 m of a hazard; 1.6 m/s beyond), counted where comfortable
+    cells are compared and nowhere else: among them ψ takes the cell that keeps the most
+    margin, were every such point to come at least this fast, so a still hand already has the
+    arm turned away when it sets off (0, or no more than the least approach speed: the
+    comfortable cell nearest the nominal ψ). It never stops the task."""
     escape_reserve_s: float = 0.3
     """s: T_esc, added to the horizon where cells are compared (comfort and escape), not where the
     protective stop is decided: a comfortable cell leaves ψ T_esc to take the link out of the
