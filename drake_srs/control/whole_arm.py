@@ -599,7 +599,7 @@ def plan_arm_angle(
     link_margin = np.full((n + 1, K), math.inf)
     link_now = np.full((n + 1, K), math.inf)  # each link's margin were the arm there now (t_i = 0)
     link_comfort = np.full((n + 1, K), math.inf)  # link_margin less the escape reserve
-    link_anticipated = np.full((n + 1, K), math.inf)  # link_now, every point at anticipated_speed_m_s at least
+    link_anticipated = np.full((n + 1, K), math.inf)  # link_now, what may move at anticipated_speed_m_s at least
     link_clearance = np.full((n + 1, K), math.inf)
     passing = np.full(n + 1, math.inf)
     brake_s = latency_s + cell_rate[c] / params.max_acceleration_rad_s2  # until a next plan could stop ψ
@@ -657,7 +657,7 @@ def plan_arm_angle(
                                      axis=1)
     margin_now = now.min(axis=1) if moved.any() else np.full(n, math.inf)
     # Among comfortable cells, the anticipated shortfall: how far the links ψ moves fall short of
-    # h were every point to set off at the anticipated speed (0: none; a link no cell helps
+    # h were what may move to set off at the anticipated speed (0: none; a link no cell helps
     # beyond futile_margin_m does not count, as above).
     ahead = link_anticipated[:n][:, moved]
     shortfall = np.min(ahead - np.minimum(h, ahead.max(axis=0) - params.futile_margin_m), axis=1, initial=math.inf)
