@@ -54,8 +54,8 @@ def obstacle_points(report: ObstacleReport, obstacle_W, velocity=None) -> Obstac
     if velocity is not None:
         velocities[0] = velocity
     velocities[~np.isfinite(velocities).all(axis=1)] = 0.0
-    return ObstaclePoints.of(p_W, radius, np.where((objects >= 0)[:, None], velocities[np.maximum(objects, 0)], 0.0),
-                             objects >= 0)
+    tracked = objects >= 0
+    return ObstaclePoints.of(p_W, radius, np.where(tracked[:, None], velocities[np.maximum(objects, 0)], 0.0), tracked)
 
 
 class _PlannerState(NamedTuple):
