@@ -1,6 +1,6 @@
 """The obstacle memory alone (drake_srs.control.obstacle_memory): what was seen near each link
-is recalled, moved on (the tracked obstacle's at its velocity now, never nearer the arm than
-touching it), until memory_s after it was last seen; a nearer ball replaces it at once, a
+is recalled, moved on (the tracked obstacle's at its velocity now unless its own came faster,
+never nearer the arm than touching it), until memory_s after it was last seen; a nearer ball replaces it at once, a
 farther one does not; a frame's own balls are never recalled to it; the tracked velocity holds
 while the tracker restarts.
 Then in the planner (ArmAnglePlanner): a ball beside the elbow that the frames stop showing
@@ -80,19 +80,26 @@ def test_a_remembered_ball_moves_on_no_farther_than_its_clearance_when_seen():
         recalled = recall(memory, age, MEMORY_S)
         assert recalled.points.p_W[0] == pytest.approx(at_elbow(0.05 - min(age, 0.05)))
         assert recalled.points.v_W[0] == pytest.approx(coming)  # still coming, for the stand-off
-    leaving = recall(memory, 0.2, MEMORY_S, tracked_velocity=-coming)  # turned back: not held
-    assert leaving.points.p_W[0] == pytest.approx(at_elbow(0.05 + 0.2))
+    slower = recall(memory, 0.2, MEMORY_S, tracked_velocity=-coming)  # the nearest tracked obstacle now leaves
+    assert slower.points.p_W[0] == pytest.approx(at_elbow(0.0))  # it may be another: this one came on
 
 
-def test_what_is_remembered_of_the_tracked_obstacle_moves_with_it_now():
-    """A hand seen coming (its balls carry the tracked velocity) that turns back: what is
-    remembered of it is recalled at the velocity the tracker gives now; a static ball stays."""
-    coming, leaving = np.array([0.0, 0.0, -0.3]), np.array([0.0, 0.0, 0.4])
-    _, memory = step(ObstacleMemory.empty(K), seen(at_elbow(0.05), velocity=coming), 0.0)
-    recalled = recall(memory, 0.1, MEMORY_S, tracked_velocity=leaving)
-    assert recalled.points.p_W[0] == pytest.approx(at_elbow(0.05) + 0.1 * leaving)
+def test_what_is_remembered_of_the_tracked_obstacle_moves_with_it_unless_it_came_faster():
+    """A hand seen coming (its balls carry the tracked velocity): what is remembered of it is
+    recalled at the velocity the tracker gives now where that brings it at the arm at least as
+    fast (the hand sped up), at its own where the tracker's is slower: the nearest tracked
+    obstacle now may be another one (a still box, once the hand vanished beside the arm). A
+    static ball stays."""
+    coming, faster, leaving = -0.3 * OUTWARD, -0.6 * OUTWARD, 0.4 * OUTWARD
+    _, memory = step(ObstacleMemory.empty(K), seen(at_elbow(0.1), velocity=coming), 0.0)
+    sped_up = recall(memory, 0.1, MEMORY_S, tracked_velocity=faster)
+    assert sped_up.points.p_W[0] == pytest.approx(at_elbow(0.04))
+    assert sped_up.points.v_W[0] == pytest.approx(faster)
+    other = recall(memory, 0.1, MEMORY_S, tracked_velocity=leaving)
+    assert other.points.p_W[0] == pytest.approx(at_elbow(0.07))
+    assert other.points.v_W[0] == pytest.approx(coming)
     unknown = recall(memory, 0.1, MEMORY_S, tracked_velocity=np.full(3, np.nan))
-    assert unknown.points.p_W[0] == pytest.approx(at_elbow(0.05) + 0.1 * coming)
+    assert unknown.points.p_W[0] == pytest.approx(at_elbow(0.07))
     _, static = step(ObstacleMemory.empty(K), seen(at_elbow(0.05)), 0.0)
     assert recall(static, 0.2, MEMORY_S, tracked_velocity=leaving).points.p_W[0] == pytest.approx(at_elbow(0.05))
 
@@ -100,15 +107,15 @@ def test_what_is_remembered_of_the_tracked_obstacle_moves_with_it_now():
 def test_a_remembered_ball_moves_by_its_velocity_integrated_frame_by_frame():
     """A hand seen at rest that sets off later is recalled as far as it went since, not as
     far as today's velocity would have taken it over its whole age (a phantom ahead of it)."""
-    leaving = np.array([0.0, 0.0, 0.5])  # along z: neither towards nor away from the elbow's normal
+    coming = -0.5 * OUTWARD
     tracked = np.array([True])
     memory = remember(ObstacleMemory.empty(K), PA10, CONFIG, X0, PSI0, seen(at_elbow(0.3)), recall(
         ObstacleMemory.empty(K), 0.0, MEMORY_S), 0.0, tracked=tracked)
-    for time_s, velocity in ((0.1, np.zeros(3)), (0.2, np.zeros(3)), (0.3, leaving), (0.4, leaving)):
+    for time_s, velocity in ((0.1, np.zeros(3)), (0.2, np.zeros(3)), (0.3, coming), (0.4, coming)):
         recalled = recall(memory, time_s, MEMORY_S, tracked_velocity=velocity)
         memory = remember(memory, PA10, CONFIG, X0, PSI0, ObstaclePoints.none(), recalled, time_s)
-    assert recalled.points.p_W[0] == pytest.approx(at_elbow(0.3) + 0.2 * leaving)  # 0.2 s at 0.5 m/s, not 0.4 s
-    assert recall(memory, 0.45, MEMORY_S).points.p_W[0] == pytest.approx(at_elbow(0.3) + 0.25 * leaving)
+    assert recalled.points.p_W[0] == pytest.approx(at_elbow(0.2))  # 0.2 s at 0.5 m/s, not 0.4 s
+    assert recall(memory, 0.45, MEMORY_S).points.p_W[0] == pytest.approx(at_elbow(0.175))
     assert len(recall(memory, MEMORY_S + 0.01, MEMORY_S).points.p_W) == 0  # still forgotten after it was seen
 
 

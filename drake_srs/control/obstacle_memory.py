@@ -9,15 +9,19 @@ left (a ToF camera sees surfaces, not free space, and the arm's own shadow is ne
 The memory holds one ball per capsule (arm.capsules order): of the frame's balls and the
 remembered ones, the nearest to that capsule with the arm where it is now. A remembered ball is
 recalled moved on since the last recall, at the nearest tracked obstacle's velocity now where
-it was that obstacle's and that velocity is known (a hand that turns back takes what is
-remembered of it along), else at the velocity it had: its motion is the velocity integrated
-frame by frame, not today's velocity times its age (a hand seen at rest that sets off later
-would otherwise be recalled as far ahead of itself as it would have gone had it moved all
-along: 10-20 cm, an arm braked for a phantom). It never comes closer to the arm than
-touching it where it was seen: a hand that vanishes beside the elbow has stopped there or
-touched, it has not flown on through the arm (extrapolated on, the remembered hand crossed the
-arm and ψ turned back into the real one, held 2 cm away). It is forgotten memory_s after it was last
-seen, and a capsule's ball is replaced as soon as a frame shows one at least as near.
+it was that obstacle's, that velocity is known and it brings the ball at the arm no slower than
+its own (a hand that speeds up takes what is remembered of it along), else at the velocity it
+had. The nearest tracked obstacle now may be another one: as a hand vanished beside the arm, a
+still box beyond it became the nearest, the hand's ball, recalled at the box's velocity, stood
+still 3 cm from the forearm, ψ set off unbraked, and the hand hit the forearm as it moved. The
+ball's motion is the velocity integrated frame by frame, not today's velocity times its age (a
+hand seen at rest that sets off later would otherwise be recalled as far ahead of itself as it
+would have gone had it moved all along: 10-20 cm, an arm braked for a phantom). It never
+comes closer to the arm than touching it where it was seen: a hand that vanishes beside the
+elbow has stopped there or touched, it has not flown on through the arm (extrapolated on, the
+remembered hand crossed the arm and ψ turned back into the real one, held 2 cm away). It is
+forgotten memory_s after it was last seen, and a capsule's ball is replaced as soon as a frame
+shows one at least as near.
 
 The tracked obstacle's velocity is remembered too (held_velocity): the tracker restarts its
 estimate, and knows no velocity for two frames, whenever the obstacle's centroid jumps, which it
@@ -95,11 +99,16 @@ class Recalled(NamedTuple):
     allowance_m: np.ndarray = np.zeros(0)
 
 
+_SAME_SPEED_M_S = 1e-9
+"""m/s: a ball's own velocity is kept over the tracked obstacle's only where it comes at the arm
+faster by more than this (rounding: a tie takes the tracker's, the newer estimate)."""
+
+
 def recall(memory: ObstacleMemory, time_s: float, memory_s: float, tracked_velocity=None) -> Recalled:
     """The remembered balls seen before time_s (a frame's own balls are its own) and at most
     memory_s before, each moved on since it was last moved (no nearer the arm than its
     allowance_m allows): the tracked obstacle's at tracked_velocity (3,) (its velocity now;
-    None or NaN: unknown), the others at their own; one per ball, however many capsules keep
+    None or NaN: unknown) unless their own comes at the arm faster, the others at their own; one per ball, however many capsules keep
     it."""
     age = time_s - memory.seen_at
     keep = np.flatnonzero(np.isfinite(age) & (age > 0.0) & (age <= memory_s))
@@ -111,7 +120,9 @@ def recall(memory: ObstacleMemory, time_s: float, memory_s: float, tracked_veloc
     rows = np.array(list(first.values()), dtype=int)
     velocity = memory.v_W[rows]
     if tracked_velocity is not None and np.all(np.isfinite(tracked_velocity)):
-        velocity = np.where(memory.tracked[rows, None], np.asarray(tracked_velocity, dtype=float), velocity)
+        renewed = np.where(memory.tracked[rows, None], np.asarray(tracked_velocity, dtype=float), velocity)
+        own_faster = np.einsum("ij,ij->i", renewed - velocity, memory.normal[rows]) > _SAME_SPEED_M_S
+        velocity = np.where(own_faster[:, None], velocity, renewed)
     shift = np.maximum(time_s - memory.moved_at[rows], 0.0)[:, None] * velocity
     towards = -np.einsum("ij,ij->i", shift, memory.normal[rows])  # how far it came at the arm
     allowance = np.maximum(memory.allowance_m[rows], 0.0)
