@@ -29,8 +29,8 @@ class ObstacleTracker(LeafSystem):
     belong to the same frame, between ticks too; the tick then stores the same tracks.
     Discrete state: the tracks (perception.tracking.objects_update's layout).
 
-    Per tick only a new frame costs numpy work (objects_update, once for the output and once
-    for the update); otherwise the update does nothing, and the output, which Drake asks for
+    Per tick only a new frame costs numpy work (objects_update, once: the output and the
+    update share it); otherwise the update does nothing, and the output, which Drake asks for
     again after every tick's update, is the last one computed for the same input and tracks
     (a pure function of their values, remembered by them).
     """
@@ -47,15 +47,20 @@ class ObstacleTracker(LeafSystem):
                                      {self.all_input_ports_ticket(), self.xd_ticket()})
         self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), offset_s, self._tick)
         self._last = (b"", b"", None)  # (input bytes, tracks bytes, output): the last output computed
+        self._last_update = (b"", b"", None)  # (input bytes, tracks bytes, tracks after): the last update computed
 
     def _new_tracks(self, report, tracks):
         """The tracks after the report's frame, or None when the frame is not new (a NaN
         frame_time is no frame): the frame_time is compared as a Python float first, so a tick
-        with no new frame costs no numpy call."""
+        with no new frame costs no numpy call; a new frame's tracks are computed once for the
+        output and the tick's update (the same input and tracks give the same tracks)."""
         frame_time = float(report[self._frame_time])
         if frame_time != frame_time or frame_time == float(tracks[TRACK_FRAME_TIME]):  # NaN, or the same frame
             return None
-        return objects_update(tracks, frame_time, self._report.centroids(report), self._params)
+        key = (report.tobytes(), tracks.tobytes())
+        if key != self._last_update[:2]:
+            self._last_update = (*key, objects_update(tracks, frame_time, self._report.centroids(report), self._params))
+        return self._last_update[2]
 
     def _tick(self, context, discrete_state):
         tracks = discrete_state.get_mutable_value(self._state)  # starts as the current state
