@@ -379,27 +379,53 @@ def _layout(arm: SrsArm) -> _Layout:
     return _LAYOUTS[arm]
 
 
+class _EndTerms(NamedTuple):
+    """One end of every capsule (arm.capsules order) as α·E + const + w·W + f·z: the elbow
+    centre E, the wrist centre W and the flange's z axis."""
+
+    alpha: np.ndarray
+    const: np.ndarray
+    wrist: np.ndarray
+    flange: np.ndarray
+
+
+_END_TERMS: dict = {}
+
+
+def _end_terms(arm: SrsArm) -> tuple[_EndTerms, _EndTerms]:
+    """The capsules' ends p_a and p_b as _EndTerms. An end s along S→E is (1 - s/d_se)·S +
+    (s/d_se)·E, one s along E→W (1 - s/d_ew)·E + (s/d_ew)·W, one s along the flange's axis W +
+    s·z; the base links' ends are fixed."""
+    if arm not in _END_TERMS:
+        layout = _layout(arm)
+        origin, axis = layout.origin, layout.axis
+        p_S = np.array([0.0, 0.0, arm.d_bs])
+        e_z = np.array([0.0, 0.0, 1.0])
+        ends = []
+        for s in (layout.s_a, layout.s_b):
+            alpha = np.where(axis == 1, s / arm.d_se, np.where(axis == 2, 1.0 - s / arm.d_ew, 0.0))
+            const = np.where((origin == 0)[:, None], s[:, None] * e_z,
+                    np.where((axis == 0)[:, None], p_S + s[:, None] * e_z,
+                    np.where((axis == 1)[:, None], (1.0 - s / arm.d_se)[:, None] * p_S, 0.0)))
+            wrist = np.where(axis == 2, s / arm.d_ew, np.where(axis == 3, 1.0, 0.0))
+            ends.append(_EndTerms(alpha, const, wrist, np.where(axis == 3, s, 0.0)))
+        _END_TERMS[arm] = tuple(ends)
+    return _END_TERMS[arm]
+
+
 def _affine_ends(arm: SrsArm, p_wrist, z_flange, which=None):
     """Each capsule end is affine in the elbow centre E: α·E + β, α a scalar per end (fixed by
-    the arm), β (3,) fixed by the pose (the shoulder, the wrist centre W and the flange's z).
-    An end s along S→E is (1 - s/d_se)·S + (s/d_se)·E, one s along E→W (1 - s/d_ew)·E +
-    (s/d_ew)·W. Returns α_a, β_a, α_b, β_b ((K,), (K, 3)) and the radii (K,)."""
-    layout = _layout(arm)
+    the arm), β fixed by the pose (the shoulder, the wrist centre W and the flange's z), for
+    one pose (p_wrist, z_flange (3,): β (K, 3)) or several ((T, 3): β (T, K, 3)). Returns α_a,
+    β_a, α_b, β_b and the radii (K,) (_end_terms)."""
     select = slice(None) if which is None else which
-    origin, axis = layout.origin[select], layout.axis[select]
-    p_S = np.array([0.0, 0.0, arm.d_bs])
-    e_z = np.array([0.0, 0.0, 1.0])
-    p_wrist, z_flange = np.asarray(p_wrist, dtype=float), np.asarray(z_flange, dtype=float)
+    p_wrist = np.asarray(p_wrist, dtype=float)[..., None, :]
+    z_flange = np.asarray(z_flange, dtype=float)[..., None, :]
     out = []
-    for s in (layout.s_a[select], layout.s_b[select]):
-        alpha = np.where(axis == 1, s / arm.d_se, np.where(axis == 2, 1.0 - s / arm.d_ew, 0.0))
-        beta = np.where((origin == 0)[:, None], s[:, None] * e_z,
-               np.where((axis == 0)[:, None], p_S + s[:, None] * e_z,
-               np.where((axis == 1)[:, None], (1.0 - s / arm.d_se)[:, None] * p_S,
-               np.where((axis == 2)[:, None], (s / arm.d_ew)[:, None] * p_wrist,
-                        p_wrist + s[:, None] * z_flange))))
-        out += [alpha, beta]
-    return (*out, layout.radius[select])
+    for end in _end_terms(arm):
+        out += [end.alpha[select], end.const[select] + end.wrist[select, None] * p_wrist
+                + end.flange[select, None] * z_flange]
+    return (*out, _layout(arm).radius[select])
 
 
 def capsule_ends(arm: SrsArm, p_elbow, p_wrist, z_flange, which=None):
