@@ -24,7 +24,7 @@ from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer
 
 from drake_srs.camera_scene import InProcessFrames, build_camera_scene, fault_plan
 from drake_srs.camera_worker import WorkerFrames
-from drake_srs.control import PoseTrajectory, auto_max_frame_age
+from drake_srs.control import PoseTrajectory, auto_max_frame_age, go_on_offsets
 from drake_srs.frame_source import FrameSource
 from drake_srs.kinematics import PA10, Config, solve_ik
 from drake_srs.perception.tracking import TrackerParams
@@ -129,18 +129,20 @@ def build_diagram(scenario: Scenario, meshcat=None, camera: str = "worker") -> B
         camera_cycle = camera_module.GetOutputPort("camera_cycle_s")
         fault_counts = camera_module.GetOutputPort("fault_counts")
 
+    whole_arm = scenario.avoidance and scenario.controller.law == "whole_arm"
+    params = scenario.whole_arm_params() if whole_arm else None
     trajectory = builder.AddSystem(TrajectoryGenerator(
         scenario.task.waypoints, scenario.task.psi_nominal_rad, ramp_s=scenario.watchdog.ramp_s,
-        period_s=rates.robot_period_s if scenario.avoidance else None))
-    whole_arm = scenario.avoidance and scenario.controller.law == "whole_arm"
+        period_s=rates.robot_period_s if scenario.avoidance else None,
+        preview_s=go_on_offsets(params) if whole_arm else ()))
     psi0 = scenario.task.psi_nominal_rad
     if whole_arm:
-        params = scenario.whole_arm_params()
         controller = builder.AddSystem(WholeArmController(params, rates.robot_period_s, psi_initial_rad=psi0))
         planner = builder.AddSystem(ArmAnglePlanner(
             PA10, config, params, rates.robot_period_s, camera_period_s=rates.camera_period_s, psi_initial_rad=psi0))
         builder.Connect(trajectory.GetOutputPort("X_WE_desired"), planner.GetInputPort("X_WE_desired"))
         builder.Connect(trajectory.GetOutputPort("psi_nominal"), planner.GetInputPort("psi_nominal"))
+        builder.Connect(trajectory.GetOutputPort("X_WE_ahead"), planner.GetInputPort("X_WE_ahead"))
         builder.Connect(controller.GetOutputPort("psi_applied"), planner.GetInputPort("psi_current"))
         builder.Connect(planner.GetOutputPort("plan"), controller.GetInputPort("plan"))
     else:

@@ -151,6 +151,8 @@ class WholeArm:
     rest_before_contact: bool = _WHOLE_ARM.rest_before_contact
     caught_fall_m: float = _WHOLE_ARM.caught_fall_m
     caught_hold_s: float = _WHOLE_ARM.caught_hold_s
+    go_on_horizon_s: float = _WHOLE_ARM.go_on_horizon_s
+    go_on_gain_m: float = _WHOLE_ARM.go_on_gain_m
 
 
 CONTROL_LAWS = ("whole_arm", "paper")

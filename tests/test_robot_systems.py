@@ -100,6 +100,24 @@ def test_trajectory_generator_outputs_poses_over_time():
     assert generator.GetOutputPort("psi_nominal").Eval(context)[0] == 0.25
 
 
+def test_trajectory_generator_previews_the_course_ahead_of_the_task_time():
+    """X_WE_ahead: the desired pose at τ + each preview offset, from the paused task's τ too
+    (the course the task would take from where it is); none without preview offsets."""
+    line = [Waypoint(0.0, [0.5, 0.0, 0.6], [math.pi, 0.0, 0.0]), Waypoint(1.0, [0.5, 0.3, 0.6], [math.pi, 0.0, 0.0])]
+    generator = TrajectoryGenerator(line, period_s=T_R, ramp_s=0.05, preview_s=(0.1, 0.2))
+    context = generator.CreateDefaultContext()
+    generator.GetInputPort("task_rate").FixValue(context, [0.0])
+    tick(generator, context, 400)  # paused early on: τ lags t
+    tau = generator.GetOutputPort("task_time_s").Eval(context)[0]
+    assert tau < 0.1 < context.get_time()
+    ahead = generator.GetOutputPort("X_WE_ahead").Eval(context)
+    assert [offset for offset, _ in ahead] == [0.1, 0.2]
+    for offset, X_WE in ahead:
+        np.testing.assert_allclose(X_WE[:3, 3], [0.5, 0.3 * minimum_jerk(tau + offset), 0.6], atol=1e-12)
+    no_preview = TrajectoryGenerator(line)
+    assert no_preview.GetOutputPort("X_WE_ahead").Eval(no_preview.CreateDefaultContext()) == ()
+
+
 def test_controller_keeps_nominal_psi_without_obstacle():
     controller, context = controller_with_inputs(NO_OBSTACLE, psi_nominal=PSI0 + 0.0)
     assert controller.get_name() == "arm_angle_controller"

@@ -16,10 +16,12 @@ from hypothesis import strategies as st
 
 from drake_srs.control.trajectory import rotation_from_rpy
 from drake_srs.control.whole_arm import (
+    GO_ON_STEP_S,
     ObstaclePoints,
     TrackState,
     WholeArmParams,
     capsule_ends,
+    go_on_offsets,
     plan_arm_angle,
     speed_budget,
     task_joint_rates,
@@ -208,6 +210,47 @@ def test_obstacle_at_the_wrist_or_hand_raises_the_protective_stop(link, along, a
     plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, ObstaclePoints.of(point_beyond_flange),
                           LATENCY, PARAMS)
     assert plan.protective_stop and plan.threatened_role == "hand"
+
+
+def course(direction, length_m, params=PARAMS):
+    """The task's poses ahead (control.go_on_offsets) along a straight line from X_WE: the
+    flange moving length_m along `direction` over go_on_horizon_s."""
+    poses = []
+    for offset_s in go_on_offsets(params):
+        X = X_WE.copy()
+        X[:3, 3] += direction * length_m * offset_s / params.go_on_horizon_s
+        poses.append((offset_s, X))
+    return tuple(poses)
+
+
+def test_the_task_goes_on_where_its_course_takes_the_wrist_away_from_what_comes():
+    """A point coming at 0.5 m/s at the wrist end, where no ψ helps, stops the task. Where the
+    task's own course takes the flange 20 cm across its path within go_on_horizon_s, the
+    task goes on instead; a course into it, a task at its end, no course known, or a horizon
+    of 0 pause as before."""
+    point = point_beside("W2", 0.5, 0.0, 0.08)
+    p_a, p_b, _, _, _ = capsule_frame("W2")
+    towards = point - 0.5 * (p_a + p_b)
+    towards /= np.linalg.norm(towards)
+    across = np.cross(X_WE[:3, 2], towards)
+    coming = ObstaclePoints.of(point, 0.0, -0.5 * towards)
+
+    def plan(poses_ahead, params=PARAMS):
+        return plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, coming, LATENCY, params,
+                              poses_ahead=poses_ahead)
+
+    paused = plan(())
+    assert paused.protective_stop and not paused.going_on
+    going = plan(course(across, 0.2))
+    assert going.going_on and not going.protective_stop
+    assert going.psi_target_rad == paused.psi_target_rad and going.threatened_link == paused.threatened_link
+    for poses_ahead in (course(towards, 0.2), course(across, 0.0)):  # into it; the task at its end
+        assert plan(poses_ahead).protective_stop and not plan(poses_ahead).going_on
+    assert go_on_offsets(dataclasses.replace(PARAMS, go_on_horizon_s=0.0)) == ()
+    assert len(go_on_offsets(PARAMS)) == round(PARAMS.go_on_horizon_s / GO_ON_STEP_S)
+    still = ObstaclePoints.of(point_beside("W2", 0.5, 0.0, 0.02))  # still, 2 cm off: no course is clearer
+    assert plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, still, LATENCY, PARAMS,
+                          poses_ahead=course(-towards, 0.01)).protective_stop
 
 
 def test_empty_feasible_set_holds_and_flags():
@@ -525,7 +568,8 @@ KNOB_VALUES = {
     "min_approach_speed_m_s": 0.3, "comfort_margin_m": 0.0, "hysteresis_m": 0.0, "hysteresis_rad": 0.0,
     "futile_margin_m": 0.0, "escape_hysteresis_m": 0.0, "grid_step_rad": math.radians(5.0), "window_rad": 0.3,
     "rate_fraction": 1.0, "max_rate_rad_s": 0.1, "max_acceleration_rad_s2": 1.0, "interval_margin_rad": 0.0,
-    "memory_s": 0.0, "anticipated_speed_m_s": 0.0, "escape_reserve_s": 0.0, "rest_before_contact": False, "caught_fall_m": 0.0, "caught_hold_s": 0.0,
+    "memory_s": 0.0, "anticipated_speed_m_s": 0.0, "escape_reserve_s": 0.0, "rest_before_contact": False,
+    "caught_fall_m": 0.0, "caught_hold_s": 0.0, "go_on_horizon_s": 0.0, "go_on_gain_m": 0.0,
 }
 """A value other than the default for every WholeArmParams field (a limit where it has one)."""
 
@@ -533,15 +577,17 @@ KNOB_VALUES = {
 @pytest.mark.parametrize("knob", sorted(KNOB_VALUES))
 def test_every_knob_away_from_its_default_plans_and_tracks(knob):
     """Each field at another value, against nothing, a still point, one inside the forearm and
-    one coming: two plans (the second with the first as previous) and a tick, without error."""
+    one coming, the task's course ahead known: two plans (the second with the first as
+    previous) and a tick, without error."""
     assert set(KNOB_VALUES) == {field.name for field in dataclasses.fields(WholeArmParams)}
     params = WholeArmParams(**{knob: KNOB_VALUES[knob], **({"stop_distance_m": 0.05} if knob == "contact_margin_m" else {})})
     for points in (ObstaclePoints.none(), ObstaclePoints.of(point_beside("E1", 0.0, 0.0, 0.05)),
                    ObstaclePoints.of(point_beside("E2", 0.5, 0.0, -0.03), 0.05),
                    ObstaclePoints.of(point_beside("E1", 0.0, 0.0, 0.05), 0.03, np.array([0.0, 0.0, -1.0]))):
-        plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, points, LATENCY, params)
+        ahead = course(np.array([0.0, 1.0, 0.0]), 0.1, params)
+        plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, points, LATENCY, params, poses_ahead=ahead)
         again = plan_arm_angle(PA10, CONFIG, X_WE, PSI0 + 0.1, PSI0, INTERVALS, points, LATENCY, params,
-                               previous=plan, now_s=0.02)
+                               previous=plan, now_s=0.02, poses_ahead=ahead)
         step = track_step(again, TrackState(PSI0 + 0.1, 0.0), 1e-3, params, PSI0)
         assert math.isfinite(step.state.psi_rad) and math.isfinite(again.psi_target_rad)
 

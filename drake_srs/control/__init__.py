@@ -38,6 +38,7 @@ from drake_srs.control.whole_arm import (
     TrackState,
     WholeArmParams,
     WholeArmPlan,
+    go_on_offsets,
     hold_plan,
     plan_arm_angle,
     speed_budget,
@@ -64,7 +65,8 @@ __all__ = [
     "avoidance_direction", "clamp_into_interval", "controller_tick", "current_interval", "held_tick", "ik_step",
     "interval_holding", "intrusion", "minimum_jerk", "nonlinear_gain", "redundancy_circle", "robot_module_step",
     "rotation_from_rpy", "rpy_from_rotation", "wrap_angle",
-    "ObstaclePoints", "TrackResult", "TrackState", "WholeArmParams", "WholeArmPlan", "hold_plan", "nearest_interval",
-    "plan_arm_angle", "speed_budget", "task_joint_rates", "track_step", "HeldVelocity", "ObstacleMemory", "Recalled",
+    "ObstaclePoints", "TrackResult", "TrackState", "WholeArmParams", "WholeArmPlan", "go_on_offsets", "hold_plan",
+    "nearest_interval", "plan_arm_angle", "speed_budget", "task_joint_rates", "track_step", "HeldVelocity",
+    "ObstacleMemory", "Recalled",
     "held_velocity", "joined", "recall", "remember",
 ]

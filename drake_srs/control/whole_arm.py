@@ -81,7 +81,13 @@ Once per camera frame (plan_arm_angle: arrays, ≤ 3 ms):
    them), an obstacle on every side of the elbow, a threat too fast for ψ's rate, or no
    feasible arm angle at all (then ψ is held: the safe hold). threatened_link names the
    link of the least margin at the target (at ψ_c for the safe hold). The caller pauses the
-   task (time scaling) while it is raised; ψ keeps steering to the target meanwhile.
+   task (time scaling) while it is raised; ψ keeps steering to the target meanwhile. Pause or
+   go on: a paused task holds the wrist and the hand where what comes at them arrives (a box
+   coming at 1 m/s to where the wrist was on its line hit it there). Where the task's own
+   course (poses_ahead: its desired poses over go_on_horizon_s at full speed, GO_ON_STEP_S
+   apart) keeps every link, the arm at ψ_c, at least go_on_gain_m clearer of the points moved
+   on at their velocity than pausing would, the stop is not raised and the task goes on
+   (going_on), as the oracle's arm keeps its schedule. Step 6's brake always stops it.
 6. At rest before contact (rest_before_contact). Where a point gains on a link ψ moves
    (the upper arm, the elbow, the forearm) faster than ψ's escape opens the gap, g = v_app -
    ψ̇_max·max(∂c/∂ψ toward either neighbouring cell) > 0, and would reach d_min before the next
@@ -220,6 +226,12 @@ class WholeArmParams:
     braking an arm already within d_min (the cube-world's points move in steps of a sub-cube)."""
     caught_hold_s: float = 0.2
     """s: ...and that time (a point coming at 0.1 m/s closes 2 cm in it)."""
+    go_on_horizon_s: float = 0.5
+    """s: how far ahead the task's own course is looked at where the protective stop would
+    pause it (step 5: it goes on instead where that takes the arm away from what comes; 0:
+    it always pauses)."""
+    go_on_gain_m: float = 0.02
+    """m: ...how much more clearance going on must keep than pausing."""
 
     def __post_init__(self):
         for name in ("d_st", "grid_step_rad", "window_rad", "rate_fraction", "max_rate_rad_s",
@@ -229,7 +241,7 @@ class WholeArmParams:
         for name in ("contact_margin_m", "stopping_time_s", "stop_distance_m", "min_approach_speed_m_s",
                      "comfort_margin_m", "hysteresis_m", "hysteresis_rad", "futile_margin_m", "escape_hysteresis_m",
                      "interval_margin_rad", "memory_s", "anticipated_speed_m_s", "escape_reserve_s", "caught_fall_m",
-                     "caught_hold_s"):
+                     "caught_hold_s", "go_on_horizon_s", "go_on_gain_m"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"WholeArmParams.{name} must be >= 0, got {getattr(self, name)}")
         if self.rate_fraction > 1.0:
@@ -285,7 +297,9 @@ class WholeArmPlan(NamedTuple):
     and ψ_frame. brake: a point would reach
     the arm before the next plan: ψ comes to rest (protective_stop is raised with it).
     caught_low_m, caught_low_at_s: while the clearance at ψ_frame is within d_min, its lowest
-    value (stepping by caught_fall_m) and the plan time it was reached (step 6's hold)."""
+    value (stepping by caught_fall_m) and the plan time it was reached (step 6's hold).
+    going_on: the protective stop would have paused the task, and the task goes on instead
+    (its own course takes the arm away from what comes: step 5)."""
 
     psi_frame_rad: float
     psi_target_rad: float
@@ -305,6 +319,7 @@ class WholeArmPlan(NamedTuple):
     brake: bool = False
     caught_low_m: float = math.inf
     caught_low_at_s: float = 0.0
+    going_on: bool = False
 
     @property
     def threatened_role(self) -> str:
@@ -546,10 +561,50 @@ def _grid_kinematics(arm: SrsArm, pose: bytes, config: Config, g_lo: int, g_hi: 
     return ok, edge
 
 
+GO_ON_STEP_S = 0.02
+"""s: how far apart in time step 5 looks at the task's course: a point and a link closing at
+2 m/s meet within 4 cm of one of its samples, less than a link's or a ball's diameter, so no
+crossing slips between them."""
+
+
+def go_on_offsets(params: WholeArmParams) -> tuple[float, ...]:
+    """The task times ahead (s) whose poses step 5 weighs against pausing, GO_ON_STEP_S apart up
+    to go_on_horizon_s (none: it always pauses): what the caller's poses_ahead must hold."""
+    steps = math.floor(params.go_on_horizon_s / GO_ON_STEP_S + 1e-9)
+    return tuple(GO_ON_STEP_S * k for k in range(1, steps + 1))
+
+
+def _course_clearance(arm: SrsArm, config, poses, psi: float, obstacles: ObstaclePoints, latency_s: float) -> float:
+    """The least clearance of any link, the arm at ψ, over poses ((offset_s, X_WE) pairs) to
+    the points moved on at their velocity to the frame's age plus offset_s (-inf where a pose
+    puts ψ's elbow out of reach)."""
+    offsets = np.array([offset_s for offset_s, _ in poses], dtype=float)
+    X_WE = np.array([np.asarray(pose, dtype=float) for _, pose in poses])  # (T, 4, 4)
+    elbows = {}
+    for pose in X_WE:  # a paused course is one pose
+        key = pose.tobytes()
+        if key not in elbows:
+            circle = redundancy_circle(arm, pose, psi, config)
+            if circle is None:
+                return -math.inf
+            elbows[key] = circle.p_elbow
+    p_elbow = np.array([elbows[pose.tobytes()] for pose in X_WE])[:, None, :]  # (T, 1, 3)
+    z_flange = X_WE[:, :3, 2]
+    alpha_a, beta_a, alpha_b, beta_b, radii = _affine_ends(arm, X_WE[:, :3, 3] - arm.d_wf * z_flange, z_flange)
+    p_a = (alpha_a[:, None] * p_elbow + beta_a)[:, :, None, :]  # (T, K, 1, 3)
+    axis = alpha_b[:, None] * p_elbow + beta_b - p_a[:, :, 0, :]
+    axis = axis[:, :, None, :]
+    points = obstacles.p_W[None] + (latency_s + offsets)[:, None, None] * obstacles.v_W[None]  # (T, M, 3)
+    offset = points[:, None] - p_a  # (T, K, M, 3)
+    t = np.clip(np.sum(offset * axis, axis=-1) / np.maximum(np.sum(axis * axis, axis=-1), 1e-300), 0.0, 1.0)
+    distance = np.linalg.norm(offset - t[..., None] * axis, axis=-1)
+    return float(np.min(distance - radii[None, :, None] - obstacles.radius[None, None, :]))
+
+
 def plan_arm_angle(
     arm: SrsArm, config, X_WE, psi_current: float, psi_nominal: float, intervals, obstacles: ObstaclePoints,
     latency_s: float, params: WholeArmParams = WholeArmParams(), previous: WholeArmPlan | None = None,
-    task_rates=None, now_s: float = 0.0,
+    task_rates=None, now_s: float = 0.0, poses_ahead=(),
 ) -> WholeArmPlan:
     """One camera frame's plan (see the module docstring): the target ψ, the protective-stop
     flag, the threatened link and the rate table track_step follows.
@@ -560,7 +615,8 @@ def plan_arm_angle(
     previous: the last frame's plan (its target is kept with hysteresis); task_rates (7,): how
     fast the flange's own motion moves each joint (task_joint_rates; None: at rest), taken
     from ψ's share of the joints' speed limits (speed_budget); now_s: the plan's time (s), for
-    step 6's hold."""
+    step 6's hold; poses_ahead: (offset_s, X_WE) pairs, the task's desired poses offset_s
+    later at full speed (at go_on_offsets(params); none: the protective stop always pauses)."""
     X_WE = np.asarray(X_WE, dtype=float)
     psi_c = _wrap(float(psi_current))
     interval, distance = nearest_interval(intervals, psi_c)
@@ -736,6 +792,13 @@ def plan_arm_angle(
     held = previous is not None and previous.brake and previous.clearance_current_m <= params.contact_margin_m
     if within and not brake and (caught or held) and falling:
         brake = protective_stop = True
+    # Pause, or go on where the task's own course keeps the arm clearer of what comes (step 5).
+    going_on = False
+    if protective_stop and not brake and len(poses_ahead) and len(obstacles.p_W):
+        paused = [(offset_s, X_WE) for offset_s, _ in poses_ahead]
+        going_on = _course_clearance(arm, config, poses_ahead, psi_c, obstacles, latency_s) >= \
+            _course_clearance(arm, config, paused, psi_c, obstacles, latency_s) + params.go_on_gain_m
+        protective_stop = not going_on
     # Within d_min at ψ_c and at every cell, not braked (nothing closing in, as step 6 judges
     # it): ψ holds (a sweep inside an object's conservative space can be one along it).
     inside = np.min(link_clearance[:, moved], axis=1, initial=math.inf) <= params.contact_margin_m  # (n + 1,)
@@ -759,7 +822,7 @@ def plan_arm_angle(
     return WholeArmPlan(
         psi_c, float(target), follow_nominal, protective_stop, threatened, float(margin[n]), float(margin[best]),
         clearance_now, float(link_clearance[best].min()), target_margin, step, int(i_lo),
-        cell_rate.tolist(), lo_range, hi_range, brake, low, low_at,
+        cell_rate.tolist(), lo_range, hi_range, brake, low, low_at, going_on,
     )
 
 

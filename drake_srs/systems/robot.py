@@ -84,17 +84,21 @@ class TrajectoryGenerator(LeafSystem):
     task clock's tick (the robot tick T_r, with offset_s), and the task runs on its own time
     τ = t - delay, whose rate eases toward the `task_rate` input over ramp_s (s) (see
     drake_srs.control.watchdog: what pauses the task sets the input, 1 runs it at full speed).
+    preview_s: the task times ahead (s) of the X_WE_ahead output.
     Input (with a clock): task_rate (1,) in [0, 1].
-    Outputs: X_WE_desired (RigidTransform), psi_nominal (1,), task_time_s (1,) τ (s).
+    Outputs: X_WE_desired (RigidTransform), psi_nominal (1,), task_time_s (1,) τ (s),
+    X_WE_ahead (a tuple of (offset_s, X_WE (4, 4)) pairs: the desired pose at τ + offset_s for
+    each of preview_s, the course the task would take at full speed from now).
     Discrete state (with a clock): signals.TaskClockState.
     """
 
     def __init__(self, waypoints, psi_nominal_rad: float = 0.0, *, period_s: float | None = None,
-                 ramp_s: float = 0.2, offset_s: float = 0.0):
+                 ramp_s: float = 0.2, offset_s: float = 0.0, preview_s=()):
         super().__init__()
         self.set_name("trajectory_generator")
         self._trajectory = PoseTrajectory(waypoints)
         self._psi_nominal = float(psi_nominal_rad)
+        self._preview = tuple(float(t) for t in preview_s)
         self._last_pose = (b"", RigidTransform())  # (pose bytes, its RigidTransform): a pure memo
         self._clock = None
         pose_depends = {self.time_ticket()}
@@ -111,6 +115,7 @@ class TrajectoryGenerator(LeafSystem):
         )
         self.DeclareVectorOutputPort("psi_nominal", 1, self._calc_psi, {self.nothing_ticket()})
         self.DeclareVectorOutputPort("task_time_s", 1, self._calc_task_time, pose_depends)
+        self.DeclareAbstractOutputPort("X_WE_ahead", lambda: AbstractValue.Make(()), self._calc_ahead, pose_depends)
 
     def task_time(self, context) -> float:
         """τ (s) in this system's context."""
@@ -133,6 +138,10 @@ class TrajectoryGenerator(LeafSystem):
 
     def _calc_psi(self, context, output):
         output.SetAtIndex(0, self._psi_nominal)
+
+    def _calc_ahead(self, context, value):
+        tau = self.task_time(context)
+        value.set_value(tuple((offset_s, self._trajectory.pose(tau + offset_s)) for offset_s in self._preview))
 
     def _calc_task_time(self, context, output):
         output.SetAtIndex(0, self.task_time(context))

@@ -88,7 +88,9 @@ class ArmAnglePlanner(LeafSystem):
     plan holds until the next frame, so the latency it allows for is the frame's age plus T_c.
     psi_initial_rad: the arm angle at the start. report: the layout of obstacle_W.
     Inputs: X_WE_desired (RigidTransform), psi_nominal (1,), obstacle_W (report.size, with
-    the tracked velocity), psi_current (1,) (WholeArmController's psi_applied: held state).
+    the tracked velocity), psi_current (1,) (WholeArmController's psi_applied: held state),
+    X_WE_ahead (optional: TrajectoryGenerator's, at control.go_on_offsets(params); where it
+    is not connected, the protective stop always pauses the task).
     Outputs (from the state): plan (control.WholeArmPlan), safety (signals.SafetyStatus),
     task_rate (1,) 0.0 during a protective stop, else 1.0, compute_s (1,) the CPU seconds of
     this thread the last plan took (time.thread_time).
@@ -111,6 +113,7 @@ class ArmAnglePlanner(LeafSystem):
         self._psi_nominal_port = self.DeclareVectorInputPort("psi_nominal", 1)
         self._obstacle_port = self.DeclareVectorInputPort("obstacle_W", report.size)
         self._psi_port = self.DeclareVectorInputPort("psi_current", 1)
+        self._ahead_port = self.DeclareAbstractInputPort("X_WE_ahead", AbstractValue.Make(()))
         initial = hold_plan(arm, float(psi_initial_rad), protective_stop=False)  # until the first plan
         self._state = self.DeclareAbstractState(AbstractValue.Make(
             _PlannerState(initial, None, -math.inf, b"", [], 0.0, ObstacleMemory.empty(len(arm.capsules)),
@@ -151,7 +154,8 @@ class ArmAnglePlanner(LeafSystem):
         plan = plan_arm_angle(
             self._arm, self._config, X_WE, psi, float(self._psi_nominal_port.Eval(context)[0]), intervals,
             joined(seen, recalled), now - seen_at + self._camera_period, self._params, previous=last.plan,
-            task_rates=task_rates, now_s=now)
+            task_rates=task_rates, now_s=now,
+            poses_ahead=self._ahead_port.Eval(context) if self._ahead_port.HasValue(context) else ())
         if self._params.memory_s > 0.0:
             memory = remember(memory, self._arm, self._config, X_WE, psi, seen, recalled, seen_at,
                               tracked=self._report.points(obstacle)[3] == 0)
