@@ -1,7 +1,8 @@
 """The whole-arm law's LeafSystems alone (ArmAnglePlanner, WholeArmController,
 TaskRateArbiter: build a context, fix the inputs, evaluate the outputs), then planner →
 controller → AnalyticIk in a short Simulator: the elbow leaves a ball beside it within the
-joints' speed limits while the flange holds, and a ball at the hand stops the task."""
+joints' speed limits while the flange holds, and a ball at the hand stops the task (or lets it
+go on where the task's course leaves it)."""
 
 
 import dataclasses
@@ -13,7 +14,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from drake_srs.control import IkStatus, WholeArmParams, redundancy_circle
+from drake_srs.control import IkStatus, WholeArmParams, go_on_offsets, redundancy_circle
 from drake_srs.kinematics import LINK_NAMES, PA10, arm_angle, config_of, elbow_position, forward_kinematics
 from drake_srs.signals import OBSTACLE_REPORT, SafetyStatus
 from drake_srs.systems import AnalyticIk, ArmAnglePlanner, TaskRateArbiter, WholeArmController
@@ -40,15 +41,17 @@ def report(p_W, frame_time=0.0, radius=0.03, velocity=None):
     return vector
 
 
-def planned(obstacle_W, psi_current=PSI0, until_s=1e-4):
+def planned(obstacle_W, psi_current=PSI0, until_s=1e-4, ahead=None):
     """The planner's context after it ran (a Simulator, ticks every T_R from 0) until until_s
-    with these inputs."""
+    with these inputs (X_WE_ahead left unconnected unless `ahead` is given)."""
     planner = ArmAnglePlanner(PA10, CONFIG, PARAMS, T_R, camera_period_s=T_C, psi_initial_rad=PSI0)
     context = planner.CreateDefaultContext()
     planner.GetInputPort("X_WE_desired").FixValue(context, RigidTransform(X0))
     planner.GetInputPort("psi_nominal").FixValue(context, [PSI0])
     planner.GetInputPort("obstacle_W").FixValue(context, obstacle_W)
     planner.GetInputPort("psi_current").FixValue(context, [psi_current])
+    if ahead is not None:
+        planner.GetInputPort("X_WE_ahead").FixValue(context, ahead)
     Simulator(planner, context).AdvanceTo(until_s)
     return planner, context
 
@@ -94,6 +97,29 @@ def test_a_ball_at_the_hand_stops_the_task_and_names_the_hand():
     assert planner.GetOutputPort("task_rate").Eval(context)[0] == 0.0
     safety = SafetyStatus(planner.GetOutputPort("safety").Eval(context))
     assert safety.protective_stop == 1.0 and LINK_NAMES[int(safety.threatened_link)] in ("W1", "W2")
+
+
+def test_a_ball_coming_at_the_hand_lets_the_task_go_on_where_its_course_leaves_it():
+    """X_WE_ahead reaches the law: a ball coming at the hand at 0.5 m/s stops the task held
+    in place (no course known, or a course that stays), and lets it go on along a course that
+    takes the flange 25 cm sideways in go_on_horizon_s."""
+    coming = report(AT_HAND, velocity=-0.5 * X0[:3, 2])
+    sideways = np.cross(X0[:3, 2], [0.0, 0.0, 1.0])
+    sideways /= np.linalg.norm(sideways)
+
+    def course(length_m):
+        poses = []
+        for offset_s in go_on_offsets(PARAMS):
+            X = X0.copy()
+            X[:3, 3] += sideways * length_m * offset_s / PARAMS.go_on_horizon_s
+            poses.append((offset_s, X))
+        return tuple(poses)
+
+    for ahead, goes_on in ((None, False), (course(0.0), False), (course(0.25), True)):
+        planner, context = planned(coming, ahead=ahead)
+        plan = planner.GetOutputPort("plan").Eval(context)
+        assert plan.going_on == goes_on and plan.protective_stop == (not goes_on)
+        assert planner.GetOutputPort("task_rate").Eval(context)[0] == float(goes_on)
 
 
 def test_an_approaching_ball_needs_more_room_than_a_still_one():
