@@ -108,8 +108,8 @@ def recall(memory: ObstacleMemory, time_s: float, memory_s: float, tracked_veloc
     """The remembered balls seen before time_s (a frame's own balls are its own) and at most
     memory_s before, each moved on since it was last moved (no nearer the arm than its
     allowance_m allows): the tracked obstacle's at tracked_velocity (3,) (its velocity now;
-    None or NaN: unknown) unless their own comes at the arm faster, the others at their own; one per ball, however many capsules keep
-    it."""
+    None or NaN: unknown) unless their own comes at the arm faster, the others at their own;
+    one per ball, however many capsules keep it."""
     age = time_s - memory.seen_at
     keep = np.flatnonzero(np.isfinite(age) & (age > 0.0) & (age <= memory_s))
     if not len(keep):
