@@ -591,11 +591,10 @@ def _course_clearance(arm: SrsArm, config, poses, psi: float, obstacles: Obstacl
     p_elbow = np.array([elbows[pose.tobytes()] for pose in X_WE])[:, None, :]  # (T, 1, 3)
     z_flange = X_WE[:, :3, 2]
     alpha_a, beta_a, alpha_b, beta_b, radii = _affine_ends(arm, X_WE[:, :3, 3] - arm.d_wf * z_flange, z_flange)
-    p_a = (alpha_a[:, None] * p_elbow + beta_a)[:, :, None, :]  # (T, K, 1, 3)
-    axis = alpha_b[:, None] * p_elbow + beta_b - p_a[:, :, 0, :]
-    axis = axis[:, :, None, :]
+    p_a = alpha_a[:, None] * p_elbow + beta_a  # (T, K, 3)
+    axis = (alpha_b[:, None] * p_elbow + beta_b - p_a)[:, :, None, :]  # (T, K, 1, 3)
     points = obstacles.p_W[None] + (latency_s + offsets)[:, None, None] * obstacles.v_W[None]  # (T, M, 3)
-    offset = points[:, None] - p_a  # (T, K, M, 3)
+    offset = points[:, None] - p_a[:, :, None, :]  # (T, K, M, 3)
     t = np.clip(np.sum(offset * axis, axis=-1) / np.maximum(np.sum(axis * axis, axis=-1), 1e-300), 0.0, 1.0)
     distance = np.linalg.norm(offset - t[..., None] * axis, axis=-1)
     return float(np.min(distance - radii[None, :, None] - obstacles.radius[None, None, :]))
