@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from task_course import straight_course
 
 from drake_srs.control.trajectory import rotation_from_rpy
 from drake_srs.control.whole_arm import (
@@ -212,17 +213,6 @@ def test_obstacle_at_the_wrist_or_hand_raises_the_protective_stop(link, along, a
     assert plan.protective_stop and plan.threatened_role == "hand"
 
 
-def course(direction, length_m, params=PARAMS):
-    """The task's poses ahead (control.go_on_offsets) along a straight line from X_WE: the
-    flange moving length_m along `direction` over go_on_horizon_s."""
-    poses = []
-    for offset_s in go_on_offsets(params):
-        X = X_WE.copy()
-        X[:3, 3] += direction * length_m * offset_s / params.go_on_horizon_s
-        poses.append((offset_s, X))
-    return tuple(poses)
-
-
 def test_the_task_goes_on_where_its_course_takes_the_wrist_away_from_what_comes():
     """A point coming at 0.5 m/s at the wrist end, where no ψ helps, stops the task. Where the
     task's own course takes the flange 20 cm across its path within go_on_horizon_s, the
@@ -241,16 +231,17 @@ def test_the_task_goes_on_where_its_course_takes_the_wrist_away_from_what_comes(
 
     paused = plan(())
     assert paused.protective_stop and not paused.going_on
-    going = plan(course(across, 0.2))
+    going = plan(straight_course(X_WE, across, 0.2, PARAMS))
     assert going.going_on and not going.protective_stop
     assert going.psi_target_rad == paused.psi_target_rad and going.threatened_link == paused.threatened_link
-    for poses_ahead in (course(towards, 0.2), course(across, 0.0)):  # into it; the task at its end
+    for poses_ahead in (straight_course(X_WE, towards, 0.2, PARAMS),  # into it
+                        straight_course(X_WE, across, 0.0, PARAMS)):  # the task at its end
         assert plan(poses_ahead).protective_stop and not plan(poses_ahead).going_on
     assert go_on_offsets(dataclasses.replace(PARAMS, go_on_horizon_s=0.0)) == ()
     assert len(go_on_offsets(PARAMS)) == round(PARAMS.go_on_horizon_s / GO_ON_STEP_S)
     still = ObstaclePoints.of(point_beside("W2", 0.5, 0.0, 0.02))  # still, 2 cm off: no course is clearer
     assert plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, still, LATENCY, PARAMS,
-                          poses_ahead=course(-towards, 0.01)).protective_stop
+                          poses_ahead=straight_course(X_WE, -towards, 0.01, PARAMS)).protective_stop
 
 
 def test_empty_feasible_set_holds_and_flags():
@@ -584,7 +575,7 @@ def test_every_knob_away_from_its_default_plans_and_tracks(knob):
     for points in (ObstaclePoints.none(), ObstaclePoints.of(point_beside("E1", 0.0, 0.0, 0.05)),
                    ObstaclePoints.of(point_beside("E2", 0.5, 0.0, -0.03), 0.05),
                    ObstaclePoints.of(point_beside("E1", 0.0, 0.0, 0.05), 0.03, np.array([0.0, 0.0, -1.0]))):
-        ahead = course(np.array([0.0, 1.0, 0.0]), 0.1, params)
+        ahead = straight_course(X_WE, [0.0, 1.0, 0.0], 0.1, params)
         plan = plan_arm_angle(PA10, CONFIG, X_WE, PSI0, PSI0, INTERVALS, points, LATENCY, params, poses_ahead=ahead)
         again = plan_arm_angle(PA10, CONFIG, X_WE, PSI0 + 0.1, PSI0, INTERVALS, points, LATENCY, params,
                                previous=plan, now_s=0.02, poses_ahead=ahead)

@@ -13,8 +13,9 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
+from task_course import straight_course
 
-from drake_srs.control import IkStatus, WholeArmParams, go_on_offsets, redundancy_circle
+from drake_srs.control import IkStatus, WholeArmParams, redundancy_circle
 from drake_srs.kinematics import LINK_NAMES, PA10, arm_angle, config_of, elbow_position, forward_kinematics
 from drake_srs.signals import OBSTACLE_REPORT, SafetyStatus
 from drake_srs.systems import AnalyticIk, ArmAnglePlanner, TaskRateArbiter, WholeArmController
@@ -107,15 +108,8 @@ def test_a_ball_coming_at_the_hand_lets_the_task_go_on_where_its_course_leaves_i
     sideways = np.cross(X0[:3, 2], [0.0, 0.0, 1.0])
     sideways /= np.linalg.norm(sideways)
 
-    def course(length_m):
-        poses = []
-        for offset_s in go_on_offsets(PARAMS):
-            X = X0.copy()
-            X[:3, 3] += sideways * length_m * offset_s / PARAMS.go_on_horizon_s
-            poses.append((offset_s, X))
-        return tuple(poses)
-
-    for ahead, goes_on in ((None, False), (course(0.0), False), (course(0.25), True)):
+    for ahead, goes_on in ((None, False), (straight_course(X0, sideways, 0.0, PARAMS), False),
+                           (straight_course(X0, sideways, 0.25, PARAMS), True)):
         planner, context = planned(coming, ahead=ahead)
         plan = planner.GetOutputPort("plan").Eval(context)
         assert plan.going_on == goes_on and plan.protective_stop == (not goes_on)
